@@ -1,0 +1,29 @@
+# Two entry points for a fresh machine: `make demo` and `make test`.
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: install demo test lint bench clean
+
+$(VENV)/.installed: pyproject.toml constraints.txt scripts/setup.sh
+	bash scripts/setup.sh
+
+install: $(VENV)/.installed
+
+demo: install
+	$(BIN)/hybrid demo --out out/demo
+
+test: install
+	$(BIN)/ruff check hybrid segmentation mrf rules tests benchmarks
+	$(BIN)/python -m pytest -n 2 --durations=15 tests
+
+lint: install
+	$(BIN)/ruff check hybrid segmentation mrf rules tests benchmarks
+
+bench: install
+	$(BIN)/python benchmarks/bench_segmentation.py
+	$(BIN)/python benchmarks/bench_mrf.py
+	$(BIN)/python benchmarks/bench_model.py
+	$(BIN)/python benchmarks/bench_pipeline.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

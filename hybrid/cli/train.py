@@ -1,0 +1,12 @@
+"""`hybrid train` (placeholder until its issue lands; replaced by the real command)."""
+
+import argparse
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("train", help="(not built yet)")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    raise NotImplementedError("hybrid train is not built yet")

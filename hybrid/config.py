@@ -1,0 +1,113 @@
+"""Configuration as dataclasses: defaults in code (from SPEC.md), overridable from a
+YAML/JSON file and from ``key=value`` strings on the command line; the values used are
+saved beside every output and checkpoint.
+
+Nested dataclasses are addressed with dots: ``mrf.lam=0.7``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from hybrid.errors import InputError
+
+T = TypeVar("T")
+
+
+def config_to_dict(config: Any) -> dict:
+    """A plain (JSON/YAML-ready) dict of a dataclass config, nested ones included."""
+    return json.loads(json.dumps(dataclasses.asdict(config), default=str))
+
+
+def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
+    """Build ``cls`` from a (possibly partial, possibly nested) mapping.
+
+    Unknown keys raise :class:`InputError` listing the valid ones.
+    """
+    if not isinstance(data, Mapping):
+        raise InputError(f"{cls.__name__} config must be a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    unknown = set(data) - set(fields)
+    if unknown:
+        raise InputError(
+            f"unknown {cls.__name__} option(s) {', '.join(sorted(unknown))}; "
+            f"valid: {', '.join(fields)}"
+        )
+    kwargs = {}
+    for key, value in data.items():
+        sub = _dataclass_type(hints[key])
+        kwargs[key] = config_from_dict(sub, value) if sub and isinstance(value, Mapping) else value
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"invalid {cls.__name__} config: {exc}") from None
+
+
+def load_config(cls: type[T], path: str | os.PathLike | None = None,
+                overrides: Iterable[str] = ()) -> T:
+    """Defaults of ``cls``, updated by the YAML/JSON file at ``path``, then by
+    ``key=value`` overrides (values parsed as YAML scalars: ``0.5``, ``true``, ``[1,2]``)."""
+    data: dict = config_to_dict(cls())
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"config file {path} does not exist")
+        try:
+            loaded = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise InputError(f"config file {path} is not valid YAML/JSON: {exc}") from None
+        _merge(data, loaded, cls.__name__)
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise InputError(f"override {item!r} must look like key=value (e.g. mrf.lam=0.7)")
+        node = data
+        *parents, leaf = key.strip().split(".")
+        for part in parents:
+            if not isinstance(node.get(part), dict):
+                raise InputError(f"override {item!r}: {part!r} is not a config section")
+            node = node[part]
+        if leaf not in node:
+            raise InputError(f"override {item!r}: unknown option {leaf!r}; valid: {', '.join(node)}")
+        node[leaf] = yaml.safe_load(raw)
+    return config_from_dict(cls, data)
+
+
+def save_config(config: Any, path: str | os.PathLike) -> Path:
+    """Write the config used, as YAML, atomically."""
+    from hybrid.fileio import write_atomic
+
+    text = yaml.safe_dump(config_to_dict(config), sort_keys=False)
+    return write_atomic(path, lambda p: p.write_text(text))
+
+
+def _merge(base: dict, update: Mapping, where: str) -> None:
+    if not isinstance(update, Mapping):
+        raise InputError(f"config for {where} must be a mapping, got {update!r}")
+    for key, value in update.items():
+        if key not in base:
+            raise InputError(f"unknown option {key!r} in {where}; valid: {', '.join(base)}")
+        if isinstance(base[key], dict) and isinstance(value, Mapping):
+            _merge(base[key], value, f"{where}.{key}")
+        else:
+            base[key] = value
+
+
+def _dataclass_type(hint: Any) -> type | None:
+    if dataclasses.is_dataclass(hint):
+        return hint
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        for arg in typing.get_args(hint):
+            if dataclasses.is_dataclass(arg):
+                return arg
+    return None

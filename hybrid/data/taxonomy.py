@@ -1,0 +1,196 @@
+"""The label space: 15 element classes and 6 scene types (SPEC §5), with fixed colours.
+
+Maps from dataset vocabularies (S3DIS classes and room types, Matterport3D mpcat40
+categories and region codes) are plain dictionaries that a user can edit or replace.
+Names that a map does not cover are reported by :func:`map_names`, never silently
+dropped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+ELEMENT_CLASSES: tuple[str, ...] = (
+    "wall", "ceiling", "floor", "door", "beam", "board", "window", "bed",
+    "chair", "table", "bookshelf", "pillow", "cushion", "sofa", "other",
+)
+SCENE_TYPES: tuple[str, ...] = (
+    "bedroom", "conference", "hospital", "office", "restaurant", "parlor",
+)
+# One fixed RGB colour per element class (0-255), chosen to be distinguishable.
+CLASS_COLORS: tuple[tuple[int, int, int], ...] = (
+    (174, 199, 232),  # wall
+    (152, 223, 138),  # ceiling
+    (140, 86, 75),    # floor
+    (214, 39, 40),    # door
+    (255, 187, 120),  # beam
+    (148, 103, 189),  # board
+    (23, 190, 207),   # window
+    (255, 127, 14),   # bed
+    (44, 160, 44),    # chair
+    (31, 119, 180),   # table
+    (188, 189, 34),   # bookshelf
+    (247, 182, 210),  # pillow
+    (227, 119, 194),  # cushion
+    (140, 140, 20),   # sofa
+    (127, 127, 127),  # other
+)
+
+
+@dataclass(frozen=True)
+class Taxonomy:
+    """Names of the element classes and scene types, and a colour per class.
+
+    Parameters
+    ----------
+    classes : tuple of str
+        Element class names; a point label is an index into this tuple (-1 = unlabeled).
+    scenes : tuple of str
+        Scene type names; a scene label is an index into this tuple.
+    colors : tuple of (r, g, b)
+        One 0-255 colour per class, used for class-coloured outputs.
+    """
+
+    classes: tuple[str, ...] = ELEMENT_CLASSES
+    scenes: tuple[str, ...] = SCENE_TYPES
+    colors: tuple[tuple[int, int, int], ...] = field(default=CLASS_COLORS)
+
+    def __post_init__(self) -> None:
+        if len(set(self.classes)) != len(self.classes) or not self.classes:
+            raise ValueError(f"class names must be unique and non-empty, got {self.classes}")
+        if len(set(self.scenes)) != len(self.scenes) or not self.scenes:
+            raise ValueError(f"scene names must be unique and non-empty, got {self.scenes}")
+        if len(self.colors) != len(self.classes):
+            raise ValueError(
+                f"taxonomy has {len(self.classes)} classes but {len(self.colors)} colours"
+            )
+
+    @property
+    def num_classes(self) -> int:
+        return len(self.classes)
+
+    @property
+    def num_scenes(self) -> int:
+        return len(self.scenes)
+
+    def class_index(self, name: str) -> int:
+        """Index of an element class; raises ``ValueError`` listing the valid names."""
+        try:
+            return self.classes.index(name)
+        except ValueError:
+            raise ValueError(
+                f"unknown element class {name!r}; expected one of {', '.join(self.classes)}"
+            ) from None
+
+    def scene_index(self, name: str) -> int:
+        """Index of a scene type; raises ``ValueError`` listing the valid names."""
+        try:
+            return self.scenes.index(name)
+        except ValueError:
+            raise ValueError(
+                f"unknown scene type {name!r}; expected one of {', '.join(self.scenes)}"
+            ) from None
+
+    def color_table(self) -> np.ndarray:
+        """Class colours as an array of shape (num_classes, 3), uint8."""
+        return np.asarray(self.colors, dtype=np.uint8)
+
+    def to_dict(self) -> dict:
+        return {"classes": list(self.classes), "scenes": list(self.scenes),
+                "colors": [list(c) for c in self.colors]}
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> Taxonomy:
+        try:
+            return cls(tuple(data["classes"]), tuple(data["scenes"]),
+                       tuple(tuple(int(v) for v in c) for c in data["colors"]))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"malformed taxonomy {dict(data)!r}: {exc}") from None
+
+    def same_labels(self, other: Taxonomy) -> bool:
+        """True when both taxonomies name the same classes and scenes in the same order."""
+        return self.classes == other.classes and self.scenes == other.scenes
+
+
+DEFAULT_TAXONOMY = Taxonomy()
+
+# --- dataset vocabularies -> this taxonomy (edit freely; None = unlabeled) -------------
+
+_IDENTITY_CLASSES = {name: name for name in ELEMENT_CLASSES}
+_IDENTITY_SCENES = {name: name for name in SCENE_TYPES}
+
+#: S3DIS's 13 classes (Annotations/<class>_<k>.txt). Our own names map to themselves so
+#: the synthetic benchmark, written in the S3DIS layout, reads through the same map.
+S3DIS_CLASS_MAP: dict[str, str | None] = {
+    **_IDENTITY_CLASSES,
+    "bookcase": "bookshelf",
+    "clutter": "other",
+    "column": "other",   # no pillar class in the 15; a column is structure, not furniture
+    "stairs": "other",
+}
+#: S3DIS room types (folder name before the last '_'). Types with no counterpart among
+#: the six scenes map to None and are reported by the loader.
+S3DIS_SCENE_MAP: dict[str, str | None] = {
+    **_IDENTITY_SCENES,
+    "office": "office",
+    "conferenceRoom": "conference",
+    "lounge": "parlor",
+    "pantry": "restaurant",
+    "hallway": None, "auditorium": None, "lobby": None, "copyRoom": None,
+    "storage": None, "WC": None, "openspace": None,
+}
+#: Matterport3D mpcat40 names -> element classes.
+MPCAT40_CLASS_MAP: dict[str, str | None] = {
+    "void": None, "unlabeled": None,
+    "wall": "wall", "floor": "floor", "chair": "chair", "door": "door", "table": "table",
+    "picture": "other", "cabinet": "other", "cushion": "cushion", "window": "window",
+    "sofa": "sofa", "bed": "bed", "curtain": "window", "chest_of_drawers": "other",
+    "plant": "other", "sink": "other", "stairs": "other", "ceiling": "ceiling",
+    "toilet": "other", "stool": "chair", "towel": "other", "mirror": "other",
+    "tv_monitor": "other", "shower": "other", "column": "other", "bathtub": "other",
+    "counter": "table", "fireplace": "other", "lighting": "other", "beam": "beam",
+    "railing": "other", "shelving": "bookshelf", "blinds": "window",
+    "gym_equipment": "other", "seating": "sofa", "board_panel": "board",
+    "furniture": "other", "appliances": "other", "clothes": "other", "objects": "other",
+    "misc": "other", "pillow": "pillow",
+}
+#: Matterport3D region label codes (.house 'R' lines) -> scene types.
+MATTERPORT_REGION_MAP: dict[str, str | None] = {
+    "b": "bedroom", "o": "office", "m": "conference", "l": "parlor", "f": "parlor",
+    "n": "parlor", "d": "restaurant", "D": "restaurant", "B": "restaurant",
+    "a": None, "c": None, "e": None, "g": None, "h": None, "i": None, "j": None,
+    "k": None, "p": None, "r": None, "s": None, "t": None, "u": None, "v": None,
+    "w": None, "x": None, "y": None, "z": None, "C": None, "S": None, "Z": None, "-": None,
+}
+
+
+def map_names(
+    names: Iterable[str], mapping: Mapping[str, str | None], vocabulary: tuple[str, ...]
+) -> tuple[np.ndarray, set[str]]:
+    """Map dataset names to indices of ``vocabulary``.
+
+    Returns
+    -------
+    indices : ndarray of shape (n,), int64
+        Index into ``vocabulary``; -1 where the name maps to None or is not in the map.
+    unmapped : set of str
+        Names absent from ``mapping`` (mapped-to-None names are deliberate, not listed).
+    """
+    names = list(names)
+    lookup = {v: i for i, v in enumerate(vocabulary)}
+    indices = np.full(len(names), -1, dtype=np.int64)
+    unmapped: set[str] = set()
+    for i, name in enumerate(names):  # one entry per file/category, not per point
+        if name not in mapping:
+            unmapped.add(name)
+            continue
+        target = mapping[name]
+        if target is None:
+            continue
+        if target not in lookup:
+            raise ValueError(f"map sends {name!r} to {target!r}, which is not in {vocabulary}")
+        indices[i] = lookup[target]
+    return indices, unmapped

@@ -1,0 +1,1 @@
+"""Model zoo (dual-task PointNet++ and the ablation baselines) and point ops."""

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Create .venv and install the project with the CPU torch pinned (constraints.txt).
+# Installs Debian's libusb-1.0-0 (open3d needs it) when it is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
+    echo "setup: installing libusb-1.0-0 (needed by open3d)"
+    if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+    $SUDO apt-get update -qq && $SUDO apt-get install -y -qq libusb-1.0-0
+fi
+PYTHON=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip
+.venv/bin/python -m pip install -q -c constraints.txt -e ".[test,notebooks,bench]"
+touch .venv/.installed
