@@ -1,12 +1,129 @@
-"""`hybrid segment` (placeholder until its issue lands; replaced by the real command)."""
+"""`hybrid segment`: region-growing oversegmentation of a point-cloud file (seed 001,
+Algorithm 1; the `segmentation` package).
+
+Writes the cloud with a ``segment`` field (-1 = removed by the sparse filter) and a
+colour per segment, and prints the segment count, the stage timings and, when the input
+has labels, the achievable segmentation accuracy (ASA).
+"""
+
+from __future__ import annotations
 
 import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from hybrid.errors import InputError
+
+log = logging.getLogger(__name__)
+
+#: Colour of points outside every segment (removed by the sparse filter).
+UNASSIGNED_COLOR = (0, 0, 0)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("segment", help="(not built yet)")
+    parser = subparsers.add_parser(
+        "segment", help="oversegment a point cloud by region growing",
+        description="Oversegment IN by normal- and colour-based region growing (seed 001, "
+        "Algorithm 1): sparse-point filter, normals and curvature, curvature-ordered growing, "
+        "colour and small-region merging. Writes OUT with a 'segment' field and one colour "
+        "per segment; prints segment count, stage timings and, if IN has labels, the ASA. "
+        "Unset parameters come from --preset: 'auto' (density-aware sparse filter) or "
+        "'paper' (40 neighbours within 1 cm, for dense RGB-D fusion only).",
+        epilog="example: hybrid segment room.ply --out room_segments.ply --theta 10")
+    parser.add_argument("input", type=Path, metavar="IN",
+                        help="point cloud (.ply .pcd .txt .xyz .npy .npz .las .laz)")
+    parser.add_argument("--out", required=True, type=Path, metavar="OUT",
+                        help="output cloud; the format follows the extension (e.g. .ply)")
+    parser.add_argument("--preset", choices=("auto", "paper"), default="auto",
+                        help="source of unset parameters (default: auto)")
+    parser.add_argument("--k", type=int, help="neighbours per point, itself included (30)")
+    parser.add_argument("--theta", type=float, dest="theta_deg", metavar="DEG",
+                        help="normal-angle threshold in degrees, sign ignored (7)")
+    parser.add_argument("--color-threshold", type=float, metavar="D",
+                        help="RGB 0-255 distance to the current seed (30)")
+    parser.add_argument("--curvature-threshold", type=float, metavar="C",
+                        help="joined points below this curvature become seeds (0.05)")
+    parser.add_argument("--min-size", type=int, metavar="Q",
+                        help="smaller regions merge into their closest neighbour (30)")
+    parser.add_argument("--merge-color-threshold", type=float, metavar="D",
+                        help="adjacent regions with closer mean colours merge (10)")
+    parser.add_argument("--merge-theta", type=float, dest="merge_theta_deg", metavar="DEG",
+                        help="colour merging also needs mean normals within DEG "
+                        "(auto: 15; paper: off)")
+    parser.add_argument("--sparse-k", type=int, metavar="N",
+                        help="remove points with fewer neighbours within --sparse-radius "
+                        "(auto: 4, paper: 40; 0 keeps all)")
+    parser.add_argument("--sparse-radius", type=float, metavar="R",
+                        help="sparse-filter radius in metres (auto: from the point spacing; "
+                        "paper: 0.01)")
+    parser.add_argument("--no-color", action="store_true",
+                        help="grow on normals only (needed when IN has no colours)")
+    parser.add_argument("--file-normals", action="store_true",
+                        help="use the normals stored in IN instead of estimating them")
+    parser.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     parser.set_defaults(func=_run)
 
 
+def segment_colors(point_segment: np.ndarray) -> np.ndarray:
+    """A fixed pseudo-random colour per segment id (same id, same colour, any cloud).
+
+    Parameters
+    ----------
+    point_segment : ndarray of shape (n_points,), int
+        Segment ids, -1 = unassigned (gets :data:`UNASSIGNED_COLOR`).
+
+    Returns
+    -------
+    ndarray of shape (n_points, 3), uint8
+        Channels in 48-255 for segments, so none is confused with unassigned black.
+    """
+    ids = np.asarray(point_segment, np.int64)
+    with np.errstate(over="ignore"):
+        h = (ids.astype(np.uint64) + np.uint64(1)) * np.uint64(0x9E3779B97F4A7C15)
+    channels = [(h >> np.uint64(shift)) & np.uint64(0xFF) for shift in (40, 48, 56)]
+    rgb = (48 + np.stack(channels, axis=1) * 207 // 255).astype(np.uint8)
+    rgb[ids < 0] = UNASSIGNED_COLOR
+    return rgb
+
+
 def _run(args: argparse.Namespace) -> int:
-    raise NotImplementedError("hybrid segment is not built yet")
+    from hybrid.data.cloud import LabeledCloud
+    from hybrid.data.io import read_cloud, write_cloud
+    from segmentation import RegionGrowing, achievable_segmentation_accuracy
+
+    if args.out.exists() and not args.overwrite:
+        raise InputError(f"{args.out} exists; pass --overwrite to replace it")
+    if args.out.resolve() == args.input.resolve():
+        raise InputError(f"--out {args.out} is the input file; inputs are never modified")
+    log.info("reading %s", args.input)
+    cloud = read_cloud(args.input)
+    if not args.no_color and cloud.rgb is None:
+        raise InputError(f"{args.input} has no colours; pass --no-color to grow on normals only")
+    if args.file_normals and cloud.normals is None:
+        raise InputError(f"{args.input} has no normals; drop --file-normals to estimate them")
+    names = ("k", "theta_deg", "color_threshold", "curvature_threshold", "min_size",
+             "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius")
+    estimator = RegionGrowing(preset=args.preset, use_color=not args.no_color,
+                              **{name: getattr(args, name) for name in names})
+    estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.file_normals else None)
+    seg = estimator.segmentation_
+
+    out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name)
+    write_cloud(args.out, out, extra={"segment": seg.point_segment})
+
+    removed = int((~seg.assigned).sum())
+    params = estimator.params_
+    sparse = (f"fewer than {params['sparse_k']} neighbours within "
+              f"{params['sparse_radius']:.4g} m" if params["sparse_k"] else "filter off")
+    print(f"{cloud.name}: {len(cloud)} points -> {seg.n_segments} segments, "
+          f"{len(seg.edges)} adjacencies; {removed} points removed as sparse ({sparse}; "
+          f"preset {args.preset})")
+    print("timings: " + ", ".join(f"{stage} {sec:.2f} s"
+                                  for stage, sec in estimator.timings_.items()))
+    if cloud.has_labels:
+        asa = achievable_segmentation_accuracy(seg.point_segment, cloud.labels)
+        print(f"ASA {asa:.4f} (labelled points in a segment)")
+    print(f"wrote {args.out}")
+    return 0

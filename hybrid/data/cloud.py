@@ -72,9 +72,17 @@ class LabeledCloud:
                 # floats in [0, 1] are the Open3D convention; scale them to 0-255
                 rgb = rgb * 255.0 if rgb.size and rgb.max() <= 1.0 else rgb
                 rgb = np.clip(np.rint(rgb), 0, 255)
+            elif rgb.dtype.kind in "iu" and rgb.size and (rgb.min() < 0 or rgb.max() > 255):
+                # a plain uint8 cast would wrap 256 -> 0 silently
+                raise InputError(
+                    f"cloud {self.name!r}: integer rgb must lie in [0, 255], got "
+                    f"[{rgb.min()}, {rgb.max()}]; rescale 16-bit colours with rgb // 257"
+                )
             self.rgb = _as_points(rgb, "rgb", np.uint8, n)
         if self.normals is not None:
             self.normals = _as_points(self.normals, "normals", np.float32, n)
+            if not np.isfinite(self.normals).all():
+                raise InputError(f"cloud {self.name!r}: normals have NaN/inf values")
         if self.labels is not None:
             self.labels = _as_ids(self.labels, "labels", n)
             if self.labels.size and (self.labels.min() < -1
@@ -127,6 +135,8 @@ class LabeledCloud:
 
 def _as_points(a: np.ndarray, what: str, dtype: type, n: int | None = None) -> np.ndarray:
     a = np.asarray(a)
+    if a.dtype.kind not in "biuf":
+        raise InputError(f"{what} must be numeric, got dtype {a.dtype}")
     if a.ndim != 2 or a.shape[1] != 3:
         raise InputError(f"{what} must have shape (n_points, 3), got {a.shape}")
     if n is not None and len(a) != n:
@@ -136,6 +146,8 @@ def _as_points(a: np.ndarray, what: str, dtype: type, n: int | None = None) -> n
 
 def _as_ids(a: np.ndarray, what: str, n: int) -> np.ndarray:
     a = np.asarray(a)
+    if a.dtype.kind not in "biuf":
+        raise InputError(f"{what} must be integers, got dtype {a.dtype}")
     if a.shape != (n,):
         raise InputError(f"{what} must have shape ({n},), got {a.shape}")
     if np.issubdtype(a.dtype, np.floating):

@@ -1,0 +1,37 @@
+"""Training, checkpoints, distributed data parallelism and evaluation.
+
+=====================  ===================================================================
+``config``             :class:`TrainConfig` (paper defaults) and :class:`AugmentConfig`
+``dataset``            whole-scene samples of rooms (:class:`RoomSamples`), normalisation,
+                       features, augmentation
+``losses``             ``k1·CE(scene) + k2·CE(seg)`` (:class:`DualTaskLoss`), class weights
+``checkpoint``         save/load (``weights_only=True``), :func:`load_model`
+``trainer``            :class:`Trainer` / :func:`train`: storage strategies, resume, metrics
+``distributed``        DDP under ``torchrun`` (gloo on CPU, nccl on CUDA)
+``evaluate``           whole-room scores of a model or checkpoint
+=====================  ===================================================================
+
+Whole-scene inference is :func:`hybrid.infer.predict`. Names are imported lazily, so
+``import hybrid.engine`` stays cheap and free of import cycles.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "TrainConfig": "config", "AugmentConfig": "dataset", "InputSpec": "dataset",
+    "RoomSamples": "dataset", "DualTaskLoss": "losses", "dual_task_loss": "losses",
+    "class_weights": "losses", "save_checkpoint": "checkpoint",
+    "load_checkpoint": "checkpoint", "load_model": "checkpoint", "Trainer": "trainer",
+    "train": "trainer", "evaluate_checkpoint": "evaluate",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'hybrid.engine' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"hybrid.engine.{_EXPORTS[name]}"), name)

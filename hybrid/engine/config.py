@@ -1,0 +1,180 @@
+"""Training configuration: :class:`TrainConfig` (its nested :class:`AugmentConfig` lives in
+:mod:`hybrid.engine.dataset`, beside the code it configures).
+
+Defaults are the paper's training setup (seed 000 §4.1, SPEC §2): 4096 points per
+sample, batch 24, Adam with learning rate 1e-3 and weight decay 1e-4, 50 epochs, loss
+``k1·CE(scene) + k2·CE(seg)`` with ``k1 = k2 = 1``, the single-task-optimum storage
+strategy, a checkpoint every 5 epochs and scene-based loading.
+
+A config is read with :func:`hybrid.config.load_config` (defaults, then a YAML/JSON
+file, then ``key=value`` overrides such as ``epochs=10`` or ``augment.scale_low=0.9``)
+and saved beside the checkpoints as ``config.yaml``.
+
+>>> from hybrid.engine.config import TrainConfig
+>>> cfg = TrainConfig(epochs=2, n_points=1024)
+>>> cfg.input_spec().num_channels
+3
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hybrid.engine.dataset import AugmentConfig, InputSpec
+from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
+
+#: Storage strategies of seed 000 §3.2 (4): which validation results save ``best.pt``.
+STORAGE_STRATEGIES: tuple[str, ...] = ("single-task", "full-task")
+#: Loading modes of seed 000 §3.1: one scene label per sample, or one per point.
+LOADING_MODES: tuple[str, ...] = ("scene", "point")
+
+
+def _default_model() -> dict[str, Any]:
+    return {"type": "dual_task_pointnet2", "tasks": ["seg", "scene"]}
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run.
+
+    Parameters
+    ----------
+    model : dict, default={"type": "dual_task_pointnet2", "tasks": ["seg", "scene"]}
+        Model config for :func:`hybrid.models.registry.build_model`. ``num_classes``,
+        ``num_scenes`` and ``in_channels`` are filled in from the taxonomy and the input
+        features (giving them with other values is an error); point-based loading adds
+        ``point_scene: true``.
+    data_root : str, default=""
+        Folder of rooms in the S3DIS layout (``hybrid train --data`` sets it).
+    train_split, val_split : str, default="train", "val"
+        Splits of ``data_root`` to train and validate on.
+    loading : {"scene", "point"}, default="scene"
+        Scene-based loading (one scene label per sample, the model's ``scene_logits``)
+        or point-based loading (a scene label per point, the model's
+        ``point_scene_logits``; the predicted scene is the argmax of the mean per-point
+        probability).
+    n_points : int, default=4096
+        Points per training sample (drawn from the whole room).
+    samples_per_room : int, default=1
+        Samples drawn from every training room per epoch.
+    features : list of str, default=["rgb"]
+        Input features after the 3 normalised coordinates: ``"rgb"`` (colour / 255) and
+        ``"room_xyz"`` (position in the room's bounding box, in [0, 1]).
+    normalize : {"floor", "center"}, default="floor"
+        Vertical origin: the room's lowest point or its bounding-box centre (the
+        horizontal origin is always the bounding-box centre).
+    scale : {"unit", "none"}, default="unit"
+        ``"unit"`` divides by the largest distance from the origin (coordinates in the
+        unit ball); ``"none"`` keeps metres.
+    augment : AugmentConfig
+        Training augmentation.
+    batch_size : int, default=24
+    epochs : int, default=50
+    lr : float, default=1e-3
+        Adam learning rate.
+    weight_decay : float, default=1e-4
+        Adam weight decay (L2 added to the gradient, as ``torch.optim.Adam`` does).
+    lr_step : int, default=0
+        Step decay: multiply the learning rate by ``lr_gamma`` every ``lr_step`` epochs;
+        0 keeps it constant.
+    lr_gamma : float, default=0.7
+    k1, k2 : float, default=1.0
+        Weights of the scene and segmentation losses, each in [0, 1].
+    loss : {"ce", "nll", "ce+nll"}, default="ce"
+        Loss variant of the ablation, see :mod:`hybrid.engine.losses`.
+    seg_weights, scene_weights : {"none", "balanced"} or list of float, default="none"
+        Class weights of the two cross-entropies; ``"balanced"`` is computed from the
+        training rooms' label counts (:func:`hybrid.engine.losses.class_weights`).
+    storage : {"single-task", "full-task"}, default="single-task"
+        When ``best.pt`` is saved: when any active task's validation mIoU beats its own
+        best so far (single-task optimum), or only when all of them do (full-task).
+    save_every : int, default=5
+        Also save ``epoch_XXXX.pt`` every this many epochs (0: never).
+    seed : int, default=0
+        Seeds model initialisation, sampling, augmentation and shuffling.
+    val_seed : int, default=12345
+        Seed of the fixed validation samples (identical every epoch).
+    device : str, default="auto"
+        ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:K"``.
+    num_workers : int, default=0
+        DataLoader worker processes.
+    deterministic : bool, default=True
+        Ask torch for deterministic algorithms (warn-only) and disable cuDNN autotuning.
+    """
+
+    model: dict = field(default_factory=_default_model)
+    data_root: str = ""
+    train_split: str = "train"
+    val_split: str = "val"
+    loading: str = "scene"
+    n_points: int = 4096
+    samples_per_room: int = 1
+    features: list = field(default_factory=lambda: ["rgb"])
+    normalize: str = "floor"
+    scale: str = "unit"
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    batch_size: int = 24
+    epochs: int = 50
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    lr_step: int = 0
+    lr_gamma: float = 0.7
+    k1: float = 1.0
+    k2: float = 1.0
+    loss: str = "ce"
+    seg_weights: Any = "none"
+    scene_weights: Any = "none"
+    storage: str = "single-task"
+    save_every: int = 5
+    seed: int = 0
+    val_seed: int = 12345
+    device: str = "auto"
+    num_workers: int = 0
+    deterministic: bool = True
+
+    def __post_init__(self) -> None:
+        self.model = dict(self.model)
+        if "type" not in self.model:
+            raise ValueError(f"model config needs a 'type' key, got {self.model}")
+        self.features = list(self.features)
+        _choice("loading", self.loading, LOADING_MODES)
+        _choice("loss", self.loss, LOSS_VARIANTS)
+        _choice("storage", self.storage, STORAGE_STRATEGIES)
+        for name in ("n_points", "samples_per_room", "batch_size", "epochs"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("lr_step", "save_every", "num_workers"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.lr <= 0 or self.weight_decay < 0 or self.lr_gamma <= 0:
+            raise ValueError(
+                f"need lr > 0, weight_decay >= 0, lr_gamma > 0; got lr={self.lr}, "
+                f"weight_decay={self.weight_decay}, lr_gamma={self.lr_gamma}"
+            )
+        for name in ("k1", "k2"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name} must lie in [0, 1] (seed 000 eq. 1), got "
+                                 f"{getattr(self, name)}")
+        for name in ("seg_weights", "scene_weights"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                _choice(name, value, WEIGHT_MODES)
+            elif not isinstance(value, list | tuple):
+                raise ValueError(f"{name} must be one of {', '.join(WEIGHT_MODES)} or a list of "
+                                 f"floats, got {value!r}")
+        self.input_spec()  # validates features / normalize / scale
+
+    def input_spec(self) -> InputSpec:
+        """How rooms become network inputs (stored in checkpoints, used by inference)."""
+        return InputSpec(features=tuple(self.features), normalize=self.normalize,
+                         scale=self.scale)
+
+
+def _choice(name: str, value: str, options: tuple[str, ...]) -> None:
+    if value not in options:
+        raise ValueError(f"{name} must be one of {', '.join(options)}; got {value!r}")
+
+
+
+__all__ = ["AugmentConfig", "TrainConfig", "STORAGE_STRATEGIES", "LOADING_MODES"]

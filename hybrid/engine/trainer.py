@@ -1,0 +1,409 @@
+"""Training loop of the dual-task model (and of the single-task baselines).
+
+One epoch: every training sample once (shuffled by ``(seed, epoch)``, split over DDP
+ranks), Adam steps, the optional step decay, then validation on fixed samples of the
+validation rooms (one sample of ``n_points`` per room per ``samples_per_room``, identical
+every epoch; point-level scores on the sampled points, scene scores per sample). For
+scores on every point of whole rooms use :func:`hybrid.engine.evaluate.evaluate`.
+
+Files in the run folder (written by rank 0, each atomically):
+
+``config.yaml``
+    The :class:`~hybrid.engine.config.TrainConfig` used.
+``metrics.csv``, ``metrics.json``
+    One row per epoch: learning rate, training losses (total and per task), validation
+    scene oAcc/mIoU and segmentation oAcc/mIoU, whether ``best.pt`` was saved, seconds.
+``best.pt``
+    Saved by the storage strategy (seed 000 §3.2 (4), Fig. 4). Both tasks' best
+    validation mIoU start at 0 and are running maxima over the epochs. ``single-task``
+    (single-task optimum) saves when *any* active task's mIoU beats its own best;
+    ``full-task`` (full-task optimum) only when *every* active task's does.
+``epoch_XXXX.pt``
+    Every ``save_every`` epochs.
+``last.pt``
+    After every epoch, with optimizer, scheduler and per-rank RNG states: ``resume``
+    continues exactly where it stopped (2 epochs + resume to 3 gives the same weights as
+    3 epochs in one go).
+"""
+
+from __future__ import annotations
+
+import csv
+import inspect
+import io
+import logging
+import math
+import os
+import random
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, DistributedSampler, Subset
+from tqdm.auto import tqdm
+
+from hybrid.config import config_to_dict, save_config
+from hybrid.data.cloud import LabeledCloud
+from hybrid.engine import distributed as D
+from hybrid.engine.checkpoint import (
+    load_checkpoint,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
+from hybrid.engine.config import TrainConfig
+from hybrid.engine.dataset import RoomSamples, load_split
+from hybrid.engine.evaluate import ConfusionAccumulator
+from hybrid.engine.losses import DualTaskLoss, class_weights
+from hybrid.errors import InputError
+from hybrid.fileio import write_atomic, write_json
+from hybrid.infer import scene_probabilities
+
+logger = logging.getLogger(__name__)
+
+TASKS: tuple[str, ...] = ("scene", "seg")
+#: Columns of metrics.csv, in order.
+METRIC_COLUMNS: tuple[str, ...] = (
+    "epoch", "lr", "train_loss", "train_loss_scene", "train_loss_seg",
+    "val_scene_oacc", "val_scene_miou", "val_seg_oacc", "val_seg_miou", "saved_best", "time_s",
+)
+
+
+def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> dict:
+    """The full model config of a run: ``config.model`` plus the sizes it implies.
+
+    ``num_classes``, ``num_scenes`` and ``in_channels`` (and ``point_scene=True`` for
+    point-based loading) are added where the model's constructor takes them.
+
+    Raises
+    ------
+    InputError
+        Unknown model type, a given size that contradicts the data, or point-based
+        loading with a model that has no per-point scene output.
+    """
+    import hybrid.models  # noqa: F401  (registers the model zoo)
+    from hybrid.models.registry import MODELS
+
+    name = config.model["type"]
+    if name not in MODELS:
+        raise InputError(f"unknown model type {name!r}; known types: {', '.join(sorted(MODELS))}")
+    params = inspect.signature(MODELS[name]).parameters
+    takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    derived = {"num_classes": num_classes, "num_scenes": num_scenes,
+               "in_channels": config.input_spec().num_channels}
+    if config.loading == "point":
+        if "point_scene" not in params and not takes_any:
+            raise InputError(f"point-based loading needs per-point scene logits, which model "
+                             f"{name!r} does not have; use loading=scene or a dual-task model")
+        derived["point_scene"] = True
+    out = dict(config.model)
+    for key, value in derived.items():
+        if key not in params and not takes_any:
+            continue
+        if key in out and out[key] != value:
+            raise InputError(f"model.{key}={out[key]!r} contradicts the data and features, "
+                             f"which give {value!r}; remove it from the model config")
+        out[key] = value
+    return out
+
+
+def storage_decision(mious: dict[str, float], best: dict[str, float],
+                     strategy: str) -> tuple[bool, dict[str, float]]:
+    """Whether to save ``best.pt`` after an epoch, and the updated per-task bests.
+
+    Parameters
+    ----------
+    mious : dict
+        Validation mIoU of each active task this epoch, e.g. ``{"scene": .6, "seg": .7}``.
+    best : dict
+        Best mIoU of each task so far (0 before the first epoch).
+    strategy : {"single-task", "full-task"}
+        ``single-task``: save when any task beats its own best; ``full-task``: only when
+        every active task does. Either way each best is the running maximum.
+
+    Returns
+    -------
+    save : bool
+    best : dict
+        A new dict.
+
+    Examples
+    --------
+    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "single-task")
+    (True, {'scene': 0.6, 'seg': 0.4})
+    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "full-task")
+    (False, {'scene': 0.6, 'seg': 0.4})
+    """
+    improved = [value > best[task] for task, value in mious.items()]
+    save = bool(improved) and (any(improved) if strategy == "single-task" else all(improved))
+    new = dict(best)
+    for task, value in mious.items():
+        new[task] = max(best[task], value) if not math.isnan(value) else best[task]
+    return save, new
+
+
+class Trainer:
+    """Train a model from a :class:`TrainConfig`; see the module docstring.
+
+    Parameters
+    ----------
+    config : TrainConfig
+    out_dir : path-like
+        The run folder.
+    train_rooms, val_rooms : sequence of LabeledCloud, optional
+        Default: the ``train_split`` / ``val_split`` of ``config.data_root``.
+
+    Attributes
+    ----------
+    model_ : torch.nn.Module
+        The trained model (last epoch, unwrapped from DDP).
+    history_ : list of dict
+        One row of metrics per epoch (columns :data:`METRIC_COLUMNS`).
+    best_ : dict
+        Best validation mIoU per active task.
+    best_path_ : Path or None
+        ``best.pt`` when one was saved.
+
+    Examples
+    --------
+    >>> Trainer(TrainConfig(epochs=2), "runs/a", train_rooms=rooms,
+    ...         val_rooms=val).fit()  # doctest: +SKIP
+    """
+
+    def __init__(self, config: TrainConfig, out_dir: str | os.PathLike, *,
+                 train_rooms: Sequence[LabeledCloud] | None = None,
+                 val_rooms: Sequence[LabeledCloud] | None = None) -> None:
+        self.config = config
+        self.out_dir = Path(out_dir)
+        self.train_rooms = train_rooms
+        self.val_rooms = val_rooms
+
+    def fit(self, *, resume: bool = False, overwrite: bool = False) -> Trainer:
+        """Run the remaining epochs.
+
+        Parameters
+        ----------
+        resume : bool, default=False
+            Continue from ``out_dir/last.pt``.
+        overwrite : bool, default=False
+            Start afresh even if ``out_dir`` already holds a run.
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        InputError
+            A run already exists and neither ``resume`` nor ``overwrite`` is given, or
+            ``resume`` without ``last.pt``.
+        CheckpointError
+            ``last.pt`` holds another model or taxonomy.
+        """
+        cfg = self.config
+        last = self.out_dir / "last.pt"
+        if resume and not last.is_file():
+            raise InputError(f"cannot resume: {last} does not exist; train without --resume")
+        if not resume and not overwrite and last.is_file():
+            raise InputError(f"{self.out_dir} already holds a run (last.pt); pass --resume to "
+                             "continue it, --overwrite to start again, or choose another --out")
+        ctx = D.init_distributed(cfg.device)
+        try:
+            self._fit(ctx, resume)
+        finally:
+            D.cleanup(ctx)
+        return self
+
+    # -- the steps of fit ------------------------------------------------------------------
+
+    def _fit(self, ctx: D.DistContext, resume: bool) -> None:
+        cfg = self.config
+        last = self.out_dir / "last.pt"
+        if cfg.deterministic:
+            torch.use_deterministic_algorithms(True, warn_only=True)
+            torch.backends.cudnn.benchmark = False
+        train_rooms = self.train_rooms or load_split(cfg.data_root, cfg.train_split)
+        val_rooms = self.val_rooms or load_split(cfg.data_root, cfg.val_split)
+        spec = cfg.input_spec()
+        common = {"spec": spec, "n_points": cfg.n_points, "loading": cfg.loading,
+                  "samples_per_room": cfg.samples_per_room}
+        train_ds = RoomSamples(train_rooms, augment=cfg.augment if cfg.augment.enabled else None,
+                               seed=cfg.seed, **common)
+        val_ds = RoomSamples(val_rooms, seed=cfg.val_seed, fixed=True, **common)
+        taxonomy = train_ds.taxonomy
+        if not val_ds.taxonomy.same_labels(taxonomy):
+            raise InputError("training and validation rooms use different taxonomies")
+        model_config = model_config_for(cfg, taxonomy.num_classes, taxonomy.num_scenes)
+
+        from hybrid.models.registry import build_model
+
+        torch.manual_seed(cfg.seed)  # identical initial weights on every rank
+        model = build_model(model_config).to(ctx.device)
+        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        scheduler = (torch.optim.lr_scheduler.StepLR(optimizer, cfg.lr_step, cfg.lr_gamma)
+                     if cfg.lr_step else None)
+        loss_fn = DualTaskLoss(
+            k1=cfg.k1, k2=cfg.k2, variant=cfg.loss,
+            seg_weight=class_weights(train_ds.class_counts(), cfg.seg_weights),
+            scene_weight=class_weights(train_ds.scene_counts(), cfg.scene_weights),
+        ).to(ctx.device)
+        seed_state = np.random.SeedSequence([cfg.seed, ctx.rank]).generate_state(2)
+        torch.manual_seed(int(seed_state[0]))  # dropout etc., distinct per rank
+        np.random.seed(int(seed_state[1]))  # noqa: NPY002  (for libraries using the global)
+        random.seed(int(seed_state[1]))
+
+        history: list[dict] = []
+        best = {t: 0.0 for t in TASKS}
+        start = 0
+        if resume:
+            ckpt = load_checkpoint(last, map_location=ctx.device,
+                                   model_config=model.config, taxonomy=taxonomy)
+            model.load_state_dict(ckpt.model_state)
+            optimizer.load_state_dict(ckpt.optimizer_state)
+            if scheduler is not None and ckpt.scheduler_state is not None:
+                scheduler.load_state_dict(ckpt.scheduler_state)
+            states = ckpt.rng_state or []
+            if len(states) == ctx.world_size:
+                set_rng_state(states[ctx.rank])
+            else:
+                logger.warning("resuming with %d processes instead of %d: random streams are "
+                               "reseeded, so the run is not bit-identical", ctx.world_size,
+                               len(states))
+            start, history, best = ckpt.epoch, ckpt.extra["history"], ckpt.extra["best"]
+            logger.info("resuming %s after epoch %d", self.out_dir, start)
+        if ctx.is_main:
+            save_config(cfg, self.out_dir / "config.yaml")
+
+        ddp_model = D.wrap_model(model, ctx)
+        sampler = DistributedSampler(train_ds, num_replicas=ctx.world_size, rank=ctx.rank,
+                                     shuffle=True, seed=cfg.seed)
+        # a batch of one sample breaks BatchNorm in training mode: drop it when it occurs
+        drop_last = len(sampler) > cfg.batch_size and len(sampler) % cfg.batch_size == 1
+        loader = DataLoader(train_ds, batch_size=cfg.batch_size, sampler=sampler,
+                            num_workers=cfg.num_workers, drop_last=drop_last,
+                            pin_memory=ctx.device.type == "cuda")
+        val_loader = DataLoader(Subset(val_ds, range(ctx.rank, len(val_ds), ctx.world_size)),
+                                batch_size=cfg.batch_size, num_workers=cfg.num_workers)
+        ckpt_kw = {"taxonomy": taxonomy, "input_spec": spec, "train_config": config_to_dict(cfg)}
+        best_path = self.out_dir / "best.pt"
+        self.best_path_ = best_path if resume and best_path.is_file() else None
+        for epoch in range(start, cfg.epochs):
+            tic = time.perf_counter()
+            sampler.set_epoch(epoch)
+            train_ds.set_epoch(epoch)
+            lr = optimizer.param_groups[0]["lr"]
+            losses = self._train_epoch(ddp_model, loader, optimizer, loss_fn, ctx, epoch)
+            if scheduler is not None:
+                scheduler.step()
+            D.sync_buffers(model, ctx)
+            scores = validate(model, val_loader, taxonomy.num_classes, taxonomy.num_scenes,
+                              ctx)
+            mious = {t: scores[f"val_{t}_miou"] for t in TASKS if f"val_{t}_miou" in scores}
+            save_best, best = storage_decision(mious, best, cfg.storage)
+            row = {"epoch": epoch + 1, "lr": lr, **losses, **scores, "saved_best": save_best,
+                   "time_s": time.perf_counter() - tic}
+            history.append(row)
+            rngs = D.all_gather_object(rng_state(), ctx)
+            if ctx.is_main:
+                extra = {"history": history, "best": best}
+                save_checkpoint(last, model, epoch=epoch + 1, metrics=row, extra=extra,
+                                optimizer=optimizer, scheduler=scheduler, rng_state=rngs,
+                                **ckpt_kw)
+                if save_best:
+                    self.best_path_ = save_checkpoint(best_path, model, epoch=epoch + 1,
+                                                      metrics=row, extra=extra, **ckpt_kw)
+                if cfg.save_every and (epoch + 1) % cfg.save_every == 0:
+                    save_checkpoint(self.out_dir / f"epoch_{epoch + 1:04d}.pt", model,
+                                    epoch=epoch + 1, metrics=row, extra=extra, **ckpt_kw)
+                write_json(self.out_dir / "metrics.json", extra)
+                write_atomic(self.out_dir / "metrics.csv",
+                             lambda p: p.write_text(_csv(history)))  # noqa: B023
+            D.barrier(ctx)
+            logger.info("epoch %d/%d: %s", epoch + 1, cfg.epochs, _summary(row))
+        self.model_, self.history_, self.best_ = model, history, best
+
+    def _train_epoch(self, model: torch.nn.Module, loader: DataLoader,
+                     optimizer: torch.optim.Optimizer, loss_fn: DualTaskLoss,
+                     ctx: D.DistContext, epoch: int) -> dict:
+        model.train()
+        # sums over samples of: total loss, scene term, seg term; then the sample count
+        sums = torch.zeros(4, dtype=torch.float64, device=ctx.device)
+        seen = torch.zeros(2, dtype=torch.float64, device=ctx.device)
+        bar = tqdm(loader, desc=f"epoch {epoch + 1}/{self.config.epochs}", leave=False,
+                   disable=not ctx.is_main, unit="batch")
+        for batch in bar:
+            points = batch["points"].to(ctx.device, non_blocking=True)
+            seg = batch["seg"].to(ctx.device, non_blocking=True)
+            scene = batch["scene"].to(ctx.device, non_blocking=True)
+            out = loss_fn(model(points), seg, scene)
+            optimizer.zero_grad(set_to_none=True)
+            out["loss"].backward()
+            optimizer.step()
+            n = len(points)
+            sums[0] += out["loss"].detach() * n
+            sums[3] += n
+            for i, task in ((1, "scene"), (2, "seg")):
+                if task in out:
+                    sums[i] += out[task].detach() * n
+                    seen[i - 1] = 1
+            bar.set_postfix(loss=f"{out['loss'].item():.4f}")
+        D.all_reduce_sum(sums, ctx)
+        D.all_reduce_sum(seen, ctx)
+        count = max(float(sums[3]), 1.0)
+        row = {"train_loss": float(sums[0]) / count}
+        for i, task in ((1, "scene"), (2, "seg")):
+            if seen[i - 1] > 0:
+                row[f"train_loss_{task}"] = float(sums[i]) / count
+        return row
+
+
+@torch.no_grad()
+def validate(model: torch.nn.Module, loader: DataLoader, num_classes: int, num_scenes: int,
+             ctx: D.DistContext | None = None) -> dict:
+    """Scores of ``model`` on the samples of ``loader`` (summed over DDP ranks).
+
+    Returns
+    -------
+    dict
+        ``val_seg_oacc``, ``val_seg_miou`` (over the sampled points) when the model
+        outputs ``seg_logits``; ``val_scene_oacc``, ``val_scene_miou`` (over samples)
+        when it outputs scene logits (per-point ones averaged over the sample's points).
+    """
+    ctx = ctx or D.DistContext()
+    model.eval()
+    acc = ConfusionAccumulator(num_classes, num_scenes)
+    for batch in loader:
+        out = model(batch["points"].to(ctx.device))
+        seg_probs = out["seg_logits"].softmax(-1) if "seg_logits" in out else None
+        scene_probs = scene_probabilities(out)
+        scene = batch["scene"]
+        acc.add(seg_true=batch["seg"], seg_probs=seg_probs,
+                scene_true=scene[:, 0] if scene.dim() == 2 else scene, scene_probs=scene_probs)
+    acc.reduce(ctx)
+    return {f"val_{k}": v for k, v in acc.summary().items()}
+
+
+def train(config: TrainConfig, out_dir: str | os.PathLike, *, resume: bool = False,
+          overwrite: bool = False, train_rooms: Sequence[LabeledCloud] | None = None,
+          val_rooms: Sequence[LabeledCloud] | None = None) -> Trainer:
+    """Functional form: ``Trainer(config, out_dir, ...).fit(resume=..., overwrite=...)``."""
+    return Trainer(config, out_dir, train_rooms=train_rooms,
+                   val_rooms=val_rooms).fit(resume=resume, overwrite=overwrite)
+
+
+def _csv(history: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=METRIC_COLUMNS, extrasaction="ignore",
+                            lineterminator="\n")
+    writer.writeheader()
+    for row in history:
+        writer.writerow({k: "" if isinstance(v, float) and math.isnan(v) else v
+                         for k, v in row.items()})
+    return buf.getvalue()
+
+
+def _summary(row: dict) -> str:
+    keys = ("train_loss", "val_scene_oacc", "val_scene_miou", "val_seg_oacc", "val_seg_miou")
+    return ", ".join(f"{k}={row[k]:.4f}" for k in keys if k in row)

@@ -1,0 +1,239 @@
+"""Whole-scene inference: per-point class probabilities and scene probabilities.
+
+:func:`predict` runs a model on ``votes`` sampled subsets of the whole cloud:
+
+1. The cloud becomes network input with the model's :class:`~hybrid.engine.dataset.InputSpec`
+   (room-normalised xyz and features, exactly as in training, no augmentation).
+2. *Anchor* points: every point (default), or ``max_points`` of them drawn at random
+   when ``max_points`` is given and the cloud is larger.
+3. Each vote is a random partition of the anchors into chunks of ``n_points`` (the last
+   chunk is filled up with random anchors; a cloud smaller than ``n_points`` is one chunk
+   of all its points plus random repeats, as in training). Every chunk is a whole-scene
+   sample, so every anchor is predicted at least once per vote.
+4. Chunks of all votes go through the model in batches of ``batch_size``; per-point
+   softmax probabilities are averaged over every occurrence of the point, scene
+   probabilities (``softmax(scene_logits)``, or for point-based models the mean
+   per-point ``softmax(point_scene_logits)``) over all chunks.
+5. Points that are not anchors get the 3-NN inverse-distance interpolation
+   ``Σ_k w_k p_k / Σ_k w_k``, ``w_k = 1 / max(d_k, 1e-8)``, of the anchors'
+   probabilities (``scipy.spatial.cKDTree``), as PointNet++'s feature propagation does.
+
+The result is deterministic for a given ``seed`` and runs on CPU or CUDA.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from hybrid.data.cloud import LabeledCloud
+from hybrid.data.taxonomy import Taxonomy
+from hybrid.engine.dataset import InputSpec, room_inputs
+from hybrid.errors import CheckpointError, InputError
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class Prediction:
+    """What :func:`predict` returns.
+
+    Attributes
+    ----------
+    point_probs : ndarray of shape (n_points, num_classes), float32, or None
+        Class probabilities of every point (rows sum to 1); None when the model's
+        segmentation task is off.
+    scene_probs : ndarray of shape (num_scenes,), float32, or None
+        Scene probabilities (sum to 1); None when the scene task is off.
+    taxonomy : Taxonomy
+        Label space of the indices.
+    num_samples : int
+        Forward samples run (chunks over all votes).
+    """
+
+    point_probs: np.ndarray | None
+    scene_probs: np.ndarray | None
+    taxonomy: Taxonomy
+    num_samples: int
+
+    @property
+    def labels(self) -> np.ndarray | None:
+        """Most probable class per point, shape (n_points,), int64."""
+        return None if self.point_probs is None else self.point_probs.argmax(axis=1)
+
+    @property
+    def scene(self) -> int:
+        """Most probable scene index (-1 when the scene task is off)."""
+        return -1 if self.scene_probs is None else int(self.scene_probs.argmax())
+
+    @property
+    def scene_name(self) -> str | None:
+        return self.taxonomy.scenes[self.scene] if self.scene >= 0 else None
+
+
+def scene_probabilities(outputs: dict) -> torch.Tensor | None:
+    """Scene probabilities (B, S) from a model's outputs: ``softmax(scene_logits)``, or the
+    mean over points of ``softmax(point_scene_logits)`` (point-based models; the scene is
+    the argmax of the mean per-point probability); None when the scene task is off."""
+    if "point_scene_logits" in outputs:
+        return outputs["point_scene_logits"].softmax(-1).mean(dim=1)
+    if "scene_logits" in outputs:
+        return outputs["scene_logits"].softmax(-1)
+    return None
+
+
+def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_points: int = 4096,
+            batch_size: int = 8, device: str | torch.device | None = None, seed: int = 0, *,
+            max_points: int | None = None, input_spec: InputSpec | None = None) -> Prediction:
+    """Predict class probabilities for every point of ``cloud`` and its scene probabilities.
+
+    Parameters
+    ----------
+    model : torch.nn.Module
+        A registry model (``model(points)`` returns a dict of logits), e.g. from
+        :func:`hybrid.engine.checkpoint.load_model`.
+    cloud : LabeledCloud
+        Any number of points (also fewer than ``n_points``).
+    votes : int, default=3
+        Random partitions of the cloud, each predicted completely.
+    n_points : int, default=4096
+        Points per forward sample (the training sample size).
+    batch_size : int, default=8
+        Samples per forward pass.
+    device : str or torch.device, optional
+        Default: the device of the model's parameters; otherwise the model is moved there.
+    seed : int, default=0
+    max_points : int, optional
+        Predict at most this many anchor points and interpolate the rest (module
+        docstring); default: predict every point.
+    input_spec : InputSpec, optional
+        Default: ``model.input_spec`` (set by ``load_model``), else ``InputSpec()``.
+
+    Returns
+    -------
+    Prediction
+
+    Raises
+    ------
+    InputError
+        A non-cloud input, a non-positive parameter, missing colours the model needs, or
+        input channels that do not match the model.
+    """
+    if not isinstance(cloud, LabeledCloud):
+        raise InputError(f"predict needs a LabeledCloud, got {type(cloud).__name__}; wrap "
+                         "arrays as LabeledCloud(xyz, rgb)")
+    for name, value in (("votes", votes), ("n_points", n_points), ("batch_size", batch_size),
+                        ("max_points", 1 if max_points is None else max_points)):
+        if int(value) < 1:
+            raise InputError(f"{name} must be >= 1, got {value}")
+    spec = input_spec or getattr(model, "input_spec", None) or InputSpec()
+    expected = getattr(model, "config", {}).get("in_channels")
+    if expected is not None and expected != spec.num_channels:
+        raise InputError(f"the model takes {expected} feature channels but input spec "
+                         f"{spec.features} gives {spec.num_channels}; pass the input_spec the "
+                         "model was trained with (load_model sets it)")
+    if device is None:
+        device = next(model.parameters()).device
+    model = model.to(device)
+    inputs = room_inputs(cloud, spec)
+    n_total = len(inputs)
+    if max_points is not None and n_total > max_points:
+        pick = np.random.default_rng([seed, 0]).choice(n_total, size=max_points, replace=False)
+        anchors = np.sort(pick)
+    else:
+        anchors = np.arange(n_total)
+    chunks = np.concatenate([_partition(len(anchors), n_points, np.random.default_rng([seed, v + 1]))
+                             for v in range(votes)])
+    was_training = model.training
+    model.eval()
+    try:
+        point_sum, scene_sum = _run(model, inputs[anchors], chunks, batch_size,
+                                    torch.device(device))
+    finally:
+        model.train(was_training)
+    point_probs = None
+    if point_sum is not None:
+        counts = np.bincount(chunks.ravel(), minlength=len(anchors)).astype(np.float32)
+        anchor_probs = point_sum / counts[:, None]
+        point_probs = _spread(anchor_probs, anchors, cloud.xyz)
+    scene_probs = None if scene_sum is None else (scene_sum / len(chunks)).astype(np.float32)
+    taxonomy = getattr(model, "taxonomy", None) or cloud.taxonomy
+    logger.debug("predicted %d points with %d samples", n_total, len(chunks))
+    return Prediction(point_probs=point_probs, scene_probs=scene_probs, taxonomy=taxonomy,
+                      num_samples=len(chunks))
+
+
+def _partition(n_total: int, n_points: int, rng: np.random.Generator) -> np.ndarray:
+    # (K, n_points) indices: a random permutation cut into chunks, the last one filled
+    # up with random points; fewer points than n_points: all once plus random repeats
+    k = max(1, -(-n_total // n_points))
+    fill = rng.integers(0, n_total, k * n_points - n_total)
+    return np.concatenate([rng.permutation(n_total), fill]).reshape(k, n_points)
+
+
+@torch.inference_mode()
+def _run(model: torch.nn.Module, inputs: np.ndarray, chunks: np.ndarray, batch_size: int,
+         device: torch.device) -> tuple[np.ndarray | None, np.ndarray | None]:
+    # per-anchor sums of class probabilities (M, C) and the sum of scene probabilities (S,)
+    point_sum = scene_sum = None
+    source = torch.from_numpy(inputs)
+    for start in range(0, len(chunks), batch_size):
+        idx = torch.from_numpy(chunks[start:start + batch_size])
+        out = model(source[idx].to(device, non_blocking=True))
+        if "seg_logits" in out:
+            probs = out["seg_logits"].float().softmax(-1)
+            if point_sum is None:
+                point_sum = torch.zeros(len(inputs), probs.shape[-1], device=device)
+            point_sum.index_add_(0, idx.to(device).reshape(-1), probs.reshape(-1, probs.shape[-1]))
+        scene = scene_probabilities(out)
+        if scene is not None:
+            total = scene.float().sum(dim=0)
+            scene_sum = total if scene_sum is None else scene_sum + total
+    return (None if point_sum is None else point_sum.cpu().numpy(),
+            None if scene_sum is None else scene_sum.cpu().numpy())
+
+
+def _spread(anchor_probs: np.ndarray, anchors: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+    # anchors keep their own probabilities; other points: 3-NN inverse-distance weights
+    if len(anchors) == len(xyz):
+        return anchor_probs.astype(np.float32)
+    out = np.empty((len(xyz), anchor_probs.shape[1]), dtype=np.float32)
+    out[anchors] = anchor_probs
+    rest = np.setdiff1d(np.arange(len(xyz)), anchors, assume_unique=True)
+    k = min(3, len(anchors))
+    dist, nn = cKDTree(xyz[anchors]).query(xyz[rest], k=k)
+    dist, nn = dist.reshape(len(rest), k), nn.reshape(len(rest), k)
+    weights = 1.0 / np.maximum(dist, 1e-8)
+    weights /= weights.sum(axis=1, keepdims=True)
+    out[rest] = np.einsum("rk,rkc->rc", weights, anchor_probs[nn])
+    return out
+
+
+def demo_model_path() -> Path:
+    """Where the bundled demo checkpoint lives (``hybrid/assets/demo_model.pt``)."""
+    return Path(str(resources.files("hybrid") / "assets" / "demo_model.pt"))
+
+
+def load_demo_model(device: str | torch.device | None = None) -> torch.nn.Module:
+    """The bundled dual-task model trained on the synthetic benchmark (eval mode).
+
+    Its metrics, command, seed and wall time are in ``hybrid/assets/demo_model.json``.
+
+    Raises
+    ------
+    CheckpointError
+        When the asset is missing (create it with ``scripts/train_demo_model.sh``).
+    """
+    from hybrid.engine.checkpoint import load_model
+
+    path = demo_model_path()
+    if not path.is_file():
+        raise CheckpointError(f"the bundled demo model {path} is missing; create it with "
+                              "scripts/train_demo_model.sh")
+    return load_model(path, device=device)

@@ -1,0 +1,77 @@
+"""Self-contained HTML report: an interactive 3D view (software renderer on a canvas, no
+external scripts, opens offline), the per-class table, the scene decision with the rules
+that fired, accuracy against ground truth when present, MRF energies and timings."""
+
+from __future__ import annotations
+
+import base64
+import json
+from importlib import resources
+from pathlib import Path
+from string import Template
+
+import numpy as np
+
+from hybrid.fileio import write_atomic
+
+#: Points embedded in the page; more makes the file large and the view slow.
+MAX_POINTS = 150_000
+
+
+def render_html(report: dict, xyz: np.ndarray, class_rgb: np.ndarray, segment_rgb: np.ndarray,
+                input_rgb: np.ndarray | None = None, max_points: int = MAX_POINTS,
+                seed: int = 0) -> str:
+    """The report page as a string.
+
+    Parameters
+    ----------
+    report : dict
+        The JSON report of :class:`hybrid.pipeline.LabelingResult` (``to_report()``).
+    xyz : ndarray of shape (n_points, 3), float32, metres
+    class_rgb, segment_rgb, input_rgb : ndarray of shape (n_points, 3), uint8
+        Colours for the three colouring modes; ``input_rgb`` None shows grey.
+    max_points : int, default=150000
+        A seeded random subset of this size is embedded when the cloud is larger.
+    """
+    n = len(xyz)
+    keep = np.arange(n)
+    if n > max_points:
+        keep = np.sort(np.random.default_rng(seed).choice(n, max_points, replace=False))
+    pts = np.asarray(xyz, dtype=np.float64)[keep]
+    lo = pts.min(axis=0)
+    span = np.maximum(pts.max(axis=0) - lo, 1e-9)
+    quantised = np.rint((pts - lo) / span * 65535).astype("<u2")
+    if input_rgb is None:
+        input_rgb = np.full((n, 3), 160, dtype=np.uint8)
+
+    def b64(a: np.ndarray) -> str:
+        return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+    cloud = {"xyz": b64(quantised), "lo": lo.tolist(), "span": span.tolist(),
+             "class_rgb": b64(class_rgb[keep].astype(np.uint8)),
+             "segment_rgb": b64(segment_rgb[keep].astype(np.uint8)),
+             "input_rgb": b64(input_rgb[keep].astype(np.uint8))}
+    template = Template(resources.files("hybrid.report").joinpath("template.html").read_text())
+    name = report.get("input", {}).get("name", "cloud")
+    scene = report.get("scene", {})
+    return template.substitute(
+        title=_escape(f"{name}: {scene.get('corrected', '?')}"),
+        subtitle=_escape(f"{report['input']['points']} points, mode {report['config']['mode']}"),
+        shown=len(keep), total=n,
+        report_json=_script_json(report), cloud_json=_script_json(cloud),
+    )
+
+
+def write_html(path: str | Path, *args, **kwargs) -> Path:
+    """Render with :func:`render_html` and write atomically."""
+    page = render_html(*args, **kwargs)
+    return write_atomic(path, lambda p: p.write_text(page, encoding="utf-8"))
+
+
+def _script_json(data: dict) -> str:
+    # inside <script>, "</" would end the element early
+    return json.dumps(data, default=lambda v: v.tolist()).replace("</", "<\\/")
+
+
+def _escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")

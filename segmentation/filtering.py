@@ -1,0 +1,114 @@
+"""Sparse-point filter (step 1 of seed 001's Algorithm 1) and its density-aware radius.
+
+A point is *sparse* when fewer than ``min_neighbors`` other points lie within
+``radius`` of it. The paper removes points with fewer than 40 neighbours within 1 cm,
+which suits dense RGB-D fusion (~13 points/cm^2: a full 1 cm disc holds ~41 points),
+but deletes most points of an S3DIS-like scan (~1 point/cm^2). The density-aware
+radius of :func:`auto_sparse_radius` removes only points whose local density is far
+below the cloud's typical density, whatever the sampling.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pykdtree.kdtree import KDTree
+
+from segmentation._validation import check_float, check_int, check_points
+from segmentation.neighbors import _query
+
+__all__ = ["sparse_filter", "auto_sparse_radius", "AUTO_RADIUS_FACTOR"]
+
+#: ``auto`` radius = this factor x the median distance to the ``min_neighbors``-th
+#: neighbour. On a surface the neighbour count grows with r^2, so a point is removed
+#: only where its local density is below 1 / 3^2 = 1/9 of the median density: isolated
+#: stray points go, edges (1/2 density), corners (1/4) and far, thinner scan areas stay.
+AUTO_RADIUS_FACTOR = 3.0
+
+#: Points used to estimate the median neighbour distance (a deterministic stride sample).
+_SPACING_SAMPLE = 20000
+
+
+def sparse_filter(xyz: np.ndarray, min_neighbors: int, radius: float) -> np.ndarray:
+    """Mask of the points that have at least ``min_neighbors`` others within ``radius``.
+
+    Parameters
+    ----------
+    xyz : ndarray of shape (n_points, 3)
+        Coordinates, metres.
+    min_neighbors : int
+        Neighbours required (the point itself not counted); 0 keeps every point.
+        Paper (seed 001): 40.
+    radius : float
+        Ball radius in the units of ``xyz``, inclusive. Paper: 0.01 (1 cm).
+
+    Returns
+    -------
+    ndarray of shape (n_points,), bool
+        True for points that are kept.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> xyz = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [5, 5, 5]])
+    >>> sparse_filter(xyz, 1, 0.1).tolist()
+    [True, True, True, False]
+    """
+    points = check_points(xyz)
+    min_neighbors = check_int(min_neighbors, "min_neighbors", 0)
+    radius = check_float(radius, "radius", 0.0)
+    pts32 = points.astype(np.float32)
+    return _sparse_mask(KDTree(pts32), pts32, min_neighbors, radius)
+
+
+def _sparse_mask(tree: KDTree, points: np.ndarray, min_neighbors: int,
+                 radius: float) -> np.ndarray:
+    # valid: tree built on ``points`` (float32); the (min_neighbors+1)-th neighbour
+    # (self included) within radius  <=>  at least min_neighbors others within radius
+    if min_neighbors == 0:
+        return np.ones(len(points), bool)
+    if min_neighbors >= len(points):
+        return np.zeros(len(points), bool)
+    _, idx = _query(tree, points, min_neighbors + 1, max(radius, np.finfo(np.float32).tiny))
+    return idx[:, -1] >= 0
+
+
+def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
+                       factor: float = AUTO_RADIUS_FACTOR) -> float:
+    """Density-aware radius for :func:`sparse_filter`.
+
+    ``radius = factor * median_i d_i``, where ``d_i`` is the distance from point ``i``
+    to its ``min_neighbors``-th nearest other point (median over a deterministic sample
+    of up to 20 000 points). Points whose local density is below ``1 / factor**2`` of
+    the median density are then removed.
+
+    Parameters
+    ----------
+    xyz : ndarray of shape (n_points, 3)
+        Coordinates.
+    min_neighbors : int
+        The filter's neighbour count (>= 1, < n_points).
+    factor : float, default=3.0
+        Multiple of the typical neighbour distance.
+
+    Returns
+    -------
+    float
+        The radius, in the units of ``xyz`` (0.0 when all sampled points coincide).
+    """
+    points = check_points(xyz)
+    min_neighbors = check_int(min_neighbors, "min_neighbors", 1)
+    if min_neighbors >= len(points):
+        raise ValueError(
+            f"min_neighbors={min_neighbors} needs more than {min_neighbors} points, "
+            f"the cloud has {len(points)}; lower it"
+        )
+    factor = check_float(factor, "factor", 0.0)
+    pts32 = points.astype(np.float32)
+    return _auto_radius(KDTree(pts32), pts32, min_neighbors, factor)
+
+
+def _auto_radius(tree: KDTree, points: np.ndarray, min_neighbors: int, factor: float) -> float:
+    # valid: tree built on ``points``; 1 <= min_neighbors < len(points)
+    sample = points[:: max(1, len(points) // _SPACING_SAMPLE)]
+    dist, _ = _query(tree, sample, min_neighbors + 1, None)
+    return factor * float(np.median(dist[:, -1]))

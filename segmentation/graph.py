@@ -1,0 +1,176 @@
+"""Segment adjacency graph with contact counts, its contraction under merges, and
+per-segment statistics.
+
+Two segments are adjacent when some point of one lists a point of the other among its
+k nearest neighbours. Their *contact* is the number of such point pairs, each
+unordered pair ``{p, q}`` counted once (whether ``q`` is a neighbour of ``p``, ``p`` of
+``q``, or both). Because every pair is counted once, merging segments just adds
+contacts, so the graph of the grown regions is built once and contracted through the
+merges (:func:`_contract`) instead of being rebuilt from the points.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from segmentation._validation import check_labels, check_neighbors
+
+__all__ = ["segment_adjacency"]
+
+
+def segment_adjacency(point_segment: np.ndarray,
+                      neighbors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Adjacency edges and contact counts of a per-point segmentation.
+
+    Parameters
+    ----------
+    point_segment : ndarray of shape (n_points,), integer
+        Segment id per point, -1 = unassigned (ignored).
+    neighbors : ndarray of shape (n_points, k), integer
+        k-NN table (e.g. ``knn(xyz, k)[1]``); -1 = no neighbour.
+
+    Returns
+    -------
+    edges : ndarray of shape (n_edges, 2), int64
+        Unique pairs ``i < j`` of adjacent segment ids, sorted lexicographically.
+    contact : ndarray of shape (n_edges,), int64
+        Unordered k-NN point pairs joining the two segments.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> seg = np.array([0, 0, 1, 1])
+    >>> nbr = np.array([[1], [2], [1], [2]])
+    >>> e, c = segment_adjacency(seg, nbr)
+    >>> e.tolist(), c.tolist()
+    ([[0, 1]], [1])
+    """
+    labels = check_labels(point_segment, len(np.asarray(point_segment)), "point_segment")
+    table = check_neighbors(neighbors, len(labels))
+    return _adjacency(labels, table)
+
+
+def _adjacency(labels: np.ndarray, neighbors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # valid: int64 labels >= -1, int32 neighbour table in [-1, n)
+    lo, hi = _cross_pairs(labels, neighbors)
+    n = np.int64(len(labels))
+    pairs = np.unique(lo * n + hi)  # each unordered point pair once
+    a, b = labels[pairs // n], labels[pairs % n]
+    return _count_edges(np.minimum(a, b), np.maximum(a, b), np.ones(len(pairs), np.int64))
+
+
+def _count_edges(a: np.ndarray, b: np.ndarray,
+                 weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # a < b elementwise, non-negative; sums the weights of repeated (a, b)
+    if len(a) == 0:
+        return np.empty((0, 2), np.int64), np.empty(0, np.int64)
+    width = np.int64(b.max()) + 1
+    keys, inverse = np.unique(a * width + b, return_inverse=True)
+    contact = np.bincount(inverse, weights=weight, minlength=len(keys)).astype(np.int64)
+    return np.stack([keys // width, keys % width], axis=1), contact
+
+
+def _contract(edges: np.ndarray, contact: np.ndarray,
+              mapping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # mapping: old segment id -> new id; edges inside a new segment disappear
+    a, b = mapping[edges[:, 0]], mapping[edges[:, 1]]
+    keep = a != b
+    a, b = a[keep], b[keep]
+    return _count_edges(np.minimum(a, b), np.maximum(a, b), contact[keep])
+
+
+@numba.njit(cache=True)
+def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
+    """Point pairs (lo < hi) of the k-NN table whose labels differ (both >= 0)."""
+    n, k = neighbors.shape
+    count = 0
+    for i in range(n):
+        if labels[i] < 0:
+            continue
+        for j in range(k):
+            q = neighbors[i, j]
+            if q >= 0 and labels[q] >= 0 and labels[q] != labels[i]:
+                count += 1
+    lo = np.empty(count, np.int64)
+    hi = np.empty(count, np.int64)
+    m = 0
+    for i in range(n):
+        if labels[i] < 0:
+            continue
+        for j in range(k):
+            q = neighbors[i, j]
+            if q >= 0 and labels[q] >= 0 and labels[q] != labels[i]:
+                lo[m], hi[m] = min(i, q), max(i, q)
+                m += 1
+    return lo, hi
+
+
+@numba.njit(cache=True)
+def _first_seen_ids(labels, n_segments):  # pragma: no cover - numba
+    """Renumber ids in order of first appearance (canonical ids); -1 stays -1."""
+    new_id = np.full(n_segments, -1, np.int64)
+    out = np.empty_like(labels)
+    nxt = 0
+    for i in range(len(labels)):
+        v = labels[i]
+        if v < 0:
+            out[i] = -1
+            continue
+        if new_id[v] < 0:
+            new_id[v] = nxt
+            nxt += 1
+        out[i] = new_id[v]
+    return out
+
+
+def _segment_statistics(labels: np.ndarray, n_segments: int, xyz: np.ndarray,
+                        normals: np.ndarray, colors: np.ndarray | None,
+                        curvature: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Sizes (V,), centroids (V, 3), unit mean normals (V, 3), mean colours (V, 3) or None.
+
+    Assumes validated input with every id in [0, n_segments) used (-1 ignored). Normals
+    are sign-aligned to the normal of the segment's minimum-curvature point (its seed)
+    before averaging; a mean that cancels to zero falls back to that seed normal.
+    """
+    order = np.argsort(curvature, kind="stable")
+    palette = colors if colors is not None else np.zeros((1, 3), np.float32)
+    sizes, xyz_sum, normal_sum, color_sum, reference = _segment_sums(
+        labels, n_segments, xyz, normals, palette, colors is not None, order)
+    length = np.linalg.norm(normal_sum, axis=1, keepdims=True)
+    seed_normal = normals[reference].astype(np.float64)
+    mean_normal = np.where(length > 0, normal_sum / np.where(length > 0, length, 1.0),
+                           seed_normal)
+    centroids = xyz_sum / sizes[:, None]
+    mean_color = color_sum / sizes[:, None] if colors is not None else None
+    return sizes, centroids, mean_normal, mean_color
+
+
+@numba.njit(cache=True)
+def _segment_sums(labels, n_segments, xyz, normals, colors, has_color,
+                  order):  # pragma: no cover - numba
+    """Per-segment sums; ``reference[v]`` = first point of segment v in ``order``."""
+    reference = np.full(n_segments, -1, np.int64)
+    for i in order:
+        v = labels[i]
+        if v >= 0 and reference[v] < 0:
+            reference[v] = i
+    sizes = np.zeros(n_segments, np.int64)
+    xyz_sum = np.zeros((n_segments, 3))
+    normal_sum = np.zeros((n_segments, 3))
+    color_sum = np.zeros((n_segments, 3))
+    for i in range(len(labels)):
+        v = labels[i]
+        if v < 0:
+            continue
+        sizes[v] += 1
+        r = reference[v]
+        dot = (normals[i, 0] * normals[r, 0] + normals[i, 1] * normals[r, 1]
+               + normals[i, 2] * normals[r, 2])
+        sign = -1.0 if dot < 0 else 1.0
+        for c in range(3):
+            xyz_sum[v, c] += xyz[i, c]
+            normal_sum[v, c] += sign * normals[i, c]
+            if has_color:
+                color_sum[v, c] += colors[i, c]
+    return sizes, xyz_sum, normal_sum, color_sum, reference

@@ -1,0 +1,346 @@
+"""`RegionGrowing`: seed 001's Algorithm 1 as an estimator, plus `region_growing(...)`.
+
+Stages (each timed in ``timings_``):
+
+``filter``     Morton sort, KD-tree, sparse-point filter (density-aware radius for ``auto``)
+``neighbors``  k nearest neighbours of every kept point (one table used by every stage)
+``normals``    covariance normals and curvature (skipped normals when given; curvature kept)
+``growing``    curvature-ordered seeded region growing
+``merging``    region adjacency graph, colour merging, small-region merging
+``graph``      canonical ids, final adjacency (contracted), per-segment statistics
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from pykdtree.kdtree import KDTree
+
+from segmentation._validation import (
+    check_colors,
+    check_float,
+    check_int,
+    check_normals,
+    check_points,
+)
+from segmentation.filtering import AUTO_RADIUS_FACTOR, _auto_radius, _sparse_mask
+from segmentation.graph import _adjacency, _contract, _first_seen_ids, _segment_statistics
+from segmentation.growing import _grow
+from segmentation.merging import _merge_by_color, _merge_small
+from segmentation.neighbors import _morton_order, _query
+from segmentation.normals import _normals
+from segmentation.segmentation import Segmentation
+
+__all__ = ["RegionGrowing", "region_growing", "PRESETS"]
+
+logger = logging.getLogger(__name__)
+
+#: Parameter sets. ``paper`` is seed 001 (theta=7 deg, d=30, q=30, 40 neighbours within
+#: 1 cm); the paper gives no k, curvature or region-colour threshold, so those are PCL's
+#: usual values (30 neighbours, curvature 0.05) and a small colour threshold. ``auto``
+#: keeps the paper's thresholds but derives the sparse-filter radius from the cloud
+#: (``sparse_radius=None``: 3 x the median distance to the 4th neighbour, see
+#: :func:`segmentation.auto_sparse_radius`) and gates colour merging by normals.
+PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
+    "paper": MappingProxyType({
+        "k": 30, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
+        "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": None,
+        "sparse_k": 40, "sparse_radius": 0.01,
+    }),
+    "auto": MappingProxyType({
+        "k": 30, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
+        "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": 15.0,
+        "sparse_k": 4, "sparse_radius": None,
+    }),
+})
+
+_PARAMS = ("k", "theta_deg", "color_threshold", "curvature_threshold", "min_size",
+           "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius")
+
+
+class RegionGrowing:
+    """Normal- and colour-based region-growing oversegmentation (seed 001, Algorithm 1).
+
+    Every parameter left as None takes the value of ``preset`` (see :data:`PRESETS`).
+
+    Parameters
+    ----------
+    k : int, optional
+        Neighbours per point, the point itself included, for normals, growing and the
+        adjacency graph (>= 3). Presets: 30.
+    theta_deg : float, optional
+        Normal-angle threshold in degrees, sign ignored (0-90). Presets: 7.
+    color_threshold : float, optional
+        RGB (0-255) Euclidean distance to the current seed below which a point may join.
+        Presets: 30.
+    curvature_threshold : float, optional
+        A joined point becomes a seed when its curvature is below this (0-1/3 range;
+        >= 1/3 makes every point a seed). Presets: 0.05.
+    min_size : int, optional
+        Regions with fewer points merge into their closest neighbour (0 or 1: off).
+        Presets: 30.
+    merge_color_threshold : float, optional
+        Adjacent regions whose mean colours differ by less than this merge (0: off).
+        Presets: 10.
+    merge_theta_deg : float, optional
+        When set, colour merging also needs the mean normals within this angle.
+        ``paper``: None (colour only, as in the paper); ``auto``: 15.
+    sparse_k : int, optional
+        Points with fewer than ``sparse_k`` neighbours within ``sparse_radius`` are
+        removed (0: keep all, as PCL does). ``paper``: 40; ``auto``: 4.
+    sparse_radius : float, optional
+        Radius of the sparse filter, metres. ``paper``: 0.01. None under ``auto``:
+        derived from the cloud (3 x the median distance to the ``sparse_k``-th
+        neighbour), because the paper's 1 cm suits ~13 points/cm^2 and deletes most
+        points of S3DIS-density scans.
+    preset : {"auto", "paper"}, default="auto"
+        Where unset parameters come from.
+    use_color : bool, default=True
+        Use the colour test in growing and colour merging. Needs ``rgb``.
+
+    Attributes
+    ----------
+    segmentation_ : Segmentation
+        The result.
+    params_ : dict
+        Parameters used (preset resolved; ``sparse_radius`` as derived).
+    timings_ : dict of str to float
+        Seconds per stage (filter, neighbors, normals, growing, merging, graph) and total.
+    normals_ : ndarray of shape (n_points, 3), float32
+        Point normals used (NaN for filtered-out points).
+    curvature_ : ndarray of shape (n_points,), float32
+        Point curvature (NaN for filtered-out points).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.stack(np.meshgrid(np.arange(20.0), np.arange(20.0)), -1).reshape(-1, 2)
+    >>> floor = np.c_[g, np.zeros(400)]
+    >>> wall = np.c_[g[:, 0], np.zeros(400), g[:, 1] + 1]
+    >>> seg = RegionGrowing(use_color=False).segment(np.r_[floor, wall] * 0.05)
+    >>> seg.n_segments, seg.sizes.tolist(), seg.edges.tolist()
+    (2, [400, 400], [[0, 1]])
+    """
+
+    def __init__(self, *, k: int | None = None, theta_deg: float | None = None,
+                 color_threshold: float | None = None,
+                 curvature_threshold: float | None = None, min_size: int | None = None,
+                 merge_color_threshold: float | None = None,
+                 merge_theta_deg: float | None = None, sparse_k: int | None = None,
+                 sparse_radius: float | None = None, preset: str = "auto",
+                 use_color: bool = True) -> None:
+        self.k = k
+        self.theta_deg = theta_deg
+        self.color_threshold = color_threshold
+        self.curvature_threshold = curvature_threshold
+        self.min_size = min_size
+        self.merge_color_threshold = merge_color_threshold
+        self.merge_theta_deg = merge_theta_deg
+        self.sparse_k = sparse_k
+        self.sparse_radius = sparse_radius
+        self.preset = preset
+        self.use_color = use_color
+
+    def get_params(self) -> dict[str, Any]:
+        """The constructor parameters (scikit-learn convention)."""
+        return {name: getattr(self, name) for name in (*_PARAMS, "preset", "use_color")}
+
+    def __repr__(self) -> str:
+        given = {k: v for k, v in self.get_params().items()
+                 if v is not None and not (k == "preset" and v == "auto")
+                 and not (k == "use_color" and v)}
+        return f"RegionGrowing({', '.join(f'{k}={v!r}' for k, v in given.items())})"
+
+    def _resolve_params(self) -> dict[str, Any]:
+        if self.preset not in PRESETS:
+            raise ValueError(
+                f"unknown preset {self.preset!r}; choose one of {', '.join(map(repr, PRESETS))}"
+            )
+        p = {name: getattr(self, name) for name in _PARAMS}
+        p = {name: PRESETS[self.preset][name] if value is None else value
+             for name, value in p.items()}
+        p["k"] = check_int(p["k"], "k", 3)
+        p["theta_deg"] = check_float(p["theta_deg"], "theta_deg", 0.0, 90.0)
+        p["color_threshold"] = check_float(p["color_threshold"], "color_threshold")
+        p["curvature_threshold"] = check_float(p["curvature_threshold"], "curvature_threshold")
+        p["min_size"] = check_int(p["min_size"], "min_size", 0)
+        p["merge_color_threshold"] = check_float(p["merge_color_threshold"],
+                                                 "merge_color_threshold")
+        if p["merge_theta_deg"] is not None:
+            p["merge_theta_deg"] = check_float(p["merge_theta_deg"], "merge_theta_deg", 0.0, 90.0)
+        p["sparse_k"] = check_int(p["sparse_k"], "sparse_k", 0)
+        if p["sparse_radius"] is not None:
+            p["sparse_radius"] = check_float(p["sparse_radius"], "sparse_radius")
+        return p
+
+    def fit(self, xyz: np.ndarray, rgb: np.ndarray | None = None,
+            normals: np.ndarray | None = None) -> RegionGrowing:
+        """Oversegment a cloud.
+
+        Parameters
+        ----------
+        xyz : ndarray of shape (n_points, 3)
+            Coordinates, metres (finite).
+        rgb : ndarray of shape (n_points, 3), optional
+            Colours 0-255; required when ``use_color=True``.
+        normals : ndarray of shape (n_points, 3), optional
+            Point normals to use instead of estimated ones (curvature is still
+            computed from the neighbourhood covariance).
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        ValueError
+            Bad arrays or parameters, ``rgb`` missing with ``use_color=True``, or fewer
+            points (left by the sparse filter) than ``k``.
+        """
+        points = check_points(xyz)
+        n = len(points)
+        params = self._resolve_params()
+        if self.use_color and rgb is None:
+            raise ValueError(
+                "rgb is None but use_color=True; pass colours (0-255) or "
+                "RegionGrowing(use_color=False) to grow on normals only"
+            )
+        colors = None if rgb is None else check_colors(rgb, n)
+        given_normals = None if normals is None else check_normals(normals, n)
+        k = params["k"]
+
+        timings: dict[str, float] = {}
+        clock = time.perf_counter()
+
+        def lap(stage: str, detail: str) -> None:
+            nonlocal clock
+            now = time.perf_counter()
+            timings[stage] = now - clock
+            clock = now
+            logger.info("%s: %s (%.2f s)", stage, detail, timings[stage])
+
+        # filter: work in Morton order on float32 coordinates from here on
+        order = _morton_order(points)
+        pts = points[order].astype(np.float32)
+        tree = KDTree(pts)
+        if params["sparse_k"] > 0 and params["sparse_radius"] is None:
+            params["sparse_radius"] = (_auto_radius(tree, pts, params["sparse_k"],
+                                                    AUTO_RADIUS_FACTOR)
+                                       if params["sparse_k"] < n else 0.0)
+        keep = _sparse_mask(tree, pts, params["sparse_k"], params["sparse_radius"] or 0.0)
+        kept = order[keep]
+        if len(kept) < k:
+            raise ValueError(self._too_few_message(n, len(kept), params))
+        if len(kept) < n:
+            pts = pts[keep]
+            tree = KDTree(pts)
+        lap("filter", f"kept {len(kept)} of {n} points")
+
+        _, neighbors = _query(tree, pts, k, None)
+        del tree
+        lap("neighbors", f"{k}-NN of {len(kept)} points")
+
+        point_normals, curvature = _normals(pts, neighbors)
+        if given_normals is not None:
+            point_normals = given_normals[kept]
+        lap("normals", "covariance normals and curvature")
+
+        kept_colors = None if colors is None else colors[kept]
+        labels, n_regions = _grow(neighbors, point_normals,
+                                  kept_colors if self.use_color else None, curvature,
+                                  params["theta_deg"], params["color_threshold"],
+                                  params["curvature_threshold"])
+        lap("growing", f"{n_regions} regions")
+
+        edges, contact = _adjacency(labels, neighbors)
+        mapping = np.arange(n_regions, dtype=np.int64)
+        grown_colors = kept_colors if self.use_color else None
+        sizes, _, region_normals, region_colors = _segment_statistics(
+            labels, n_regions, pts, point_normals, grown_colors, curvature)
+        if grown_colors is not None and params["merge_color_threshold"] > 0:
+            gate = params["merge_theta_deg"]
+            mapping = _merge_by_color(edges, region_colors, params["merge_color_threshold"],
+                                      region_normals,
+                                      None if gate is None else float(np.cos(np.deg2rad(gate))))
+            edges, contact = _contract(edges, contact, mapping)
+        n_colour = int(mapping.max()) + 1
+        if params["min_size"] > 1:
+            color_sums = None if grown_colors is None else np.stack(
+                [np.bincount(mapping, weights=region_colors[:, c] * sizes, minlength=n_colour)
+                 for c in range(3)], axis=1)
+            step, edges, contact = _merge_small(
+                edges, contact, np.bincount(mapping, weights=sizes).astype(np.int64),
+                params["min_size"], color_sums)
+            mapping = step[mapping]
+        lap("merging", f"{n_regions} -> {n_colour} (colour) -> {int(mapping.max()) + 1} regions")
+
+        point_segment = np.full(n, -1, np.int64)
+        point_segment[kept] = mapping[labels]
+        n_segments = int(mapping.max()) + 1
+        canonical = _first_seen_ids(point_segment, n_segments)
+        renumber = np.empty(n_segments, np.int64)
+        renumber[point_segment[kept]] = canonical[kept]
+        edges, contact = _contract(edges, contact, renumber)
+        sizes, centroids, seg_normals, seg_colors = _segment_statistics(
+            canonical[kept], n_segments, points[kept], point_normals, kept_colors, curvature)
+        self.segmentation_ = Segmentation(
+            point_segment=canonical, sizes=sizes, centroids=centroids, normals=seg_normals,
+            colors=seg_colors, edges=edges, contact=contact)
+        self.normals_ = np.full((n, 3), np.nan, np.float32)
+        self.normals_[kept] = point_normals
+        self.curvature_ = np.full(n, np.nan, np.float32)
+        self.curvature_[kept] = curvature
+        lap("graph", f"{n_segments} segments, {len(edges)} edges")
+        timings["total"] = sum(timings.values())
+        self.timings_ = timings
+        self.params_ = params
+        return self
+
+    def segment(self, xyz: np.ndarray, rgb: np.ndarray | None = None,
+                normals: np.ndarray | None = None) -> Segmentation:
+        """``fit(xyz, rgb, normals).segmentation_``."""
+        return self.fit(xyz, rgb, normals).segmentation_
+
+    @staticmethod
+    def _too_few_message(n: int, n_kept: int, params: Mapping[str, Any]) -> str:
+        if n_kept == n:
+            return (f"k={params['k']} neighbours requested but the cloud has only {n} points; "
+                    "lower k")
+        return (f"only {n_kept} of {n} points survive the sparse filter (points with fewer "
+                f"than sparse_k={params['sparse_k']} neighbours within "
+                f"{params['sparse_radius']:g} are removed), fewer than k={params['k']}; "
+                "use preset='auto', lower sparse_k or raise sparse_radius")
+
+
+def region_growing(xyz: np.ndarray, rgb: np.ndarray | None = None,
+                   normals: np.ndarray | None = None, *, preset: str = "auto",
+                   use_color: bool | None = None, **params: Any) -> Segmentation:
+    """Oversegment a cloud in one call: ``RegionGrowing(**params).segment(xyz, rgb, normals)``.
+
+    Parameters
+    ----------
+    xyz, rgb, normals
+        As in :meth:`RegionGrowing.fit`.
+    preset : {"auto", "paper"}, default="auto"
+        Source of unset parameters.
+    use_color : bool, optional
+        Default: use colours when ``rgb`` is given.
+    **params
+        Any :class:`RegionGrowing` parameter (``k``, ``theta_deg``, ...).
+
+    Returns
+    -------
+    Segmentation
+    """
+    unknown = set(params) - set(_PARAMS)
+    if unknown:
+        raise ValueError(
+            f"unknown parameter(s) {', '.join(sorted(unknown))}; valid: {', '.join(_PARAMS)}"
+        )
+    use = rgb is not None if use_color is None else use_color
+    return RegionGrowing(preset=preset, use_color=use, **params).segment(xyz, rgb, normals)

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from hybrid.data.cloud import LabeledCloud
+from hybrid.engine.dataset import InputSpec, room_inputs
+from hybrid.errors import CheckpointError, InputError
+from hybrid.infer import Prediction, demo_model_path, load_demo_model, predict
+from hybrid.models.registry import build_model
+
+
+class PerPoint(nn.Module):
+    """Class logits of a point depend on that point only; constant scene logits; it
+    records the batches it sees."""
+
+    def __init__(self, in_channels=3, num_classes=4):
+        super().__init__()
+        torch.manual_seed(0)
+        self.lin = nn.Linear(3 + in_channels, num_classes)
+        self.scene_bias = nn.Parameter(torch.tensor([0.5, -1.0, 2.0]))
+        self.config = {"in_channels": in_channels}
+        self.batches = []
+
+    def forward(self, points):
+        self.batches.append(points.detach().clone())
+        return {"seg_logits": self.lin(points),
+                "scene_logits": self.scene_bias.expand(len(points), -1)}
+
+
+def _cloud(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return LabeledCloud(xyz=rng.uniform(0, 5, (n, 3)), rgb=rng.integers(0, 256, (n, 3)))
+
+
+@pytest.mark.parametrize(("n", "n_points", "votes", "batch"), [
+    (1, 16, 1, 8), (2, 16, 3, 1), (31, 16, 2, 3), (33, 16, 3, 8), (100, 100, 1, 2)])
+def test_every_point_predicted_directly(n, n_points, votes, batch):
+    cloud, model = _cloud(n), PerPoint()
+    pred = predict(model, cloud, votes=votes, n_points=n_points, batch_size=batch)
+    want = torch.softmax(model.lin(torch.from_numpy(room_inputs(cloud, InputSpec()))), -1)
+    np.testing.assert_allclose(pred.point_probs, want.detach().numpy(), atol=1e-6)
+    assert pred.point_probs.dtype == np.float32 and pred.point_probs.shape == (n, 4)
+    np.testing.assert_allclose(pred.scene_probs, torch.softmax(model.scene_bias, 0).detach(),
+                               atol=1e-6)
+    chunks = -(-n // n_points)
+    assert pred.num_samples == votes * chunks
+    assert all(b.shape[1:] == (n_points, 6) and len(b) <= batch for b in model.batches)
+    # every vote covers every point: each input row is seen at least `votes` times
+    seen = torch.cat(model.batches).reshape(-1, 6).numpy()
+    rows = room_inputs(cloud, InputSpec())
+    counts = [(np.abs(seen - r).max(axis=1) == 0).sum() for r in rows]
+    assert min(counts) >= votes
+    assert pred.labels.tolist() == pred.point_probs.argmax(1).tolist() and pred.scene == 2
+    assert pred.scene_name == cloud.taxonomy.scenes[2]
+
+
+def test_max_points_interpolates_by_inverse_distance():
+    cloud, model = _cloud(200, seed=4), PerPoint()
+    pred = predict(model, cloud, votes=2, n_points=16, max_points=40)
+    direct = torch.softmax(model.lin(torch.from_numpy(room_inputs(cloud, InputSpec()))), -1)
+    direct = direct.detach().numpy()
+    hits = np.isclose(pred.point_probs, direct, atol=1e-6).all(axis=1)
+    assert hits.sum() >= 40  # the anchors
+    anchors = np.flatnonzero(hits)[:40] if hits.sum() == 40 else None
+    if anchors is not None:  # brute-force 3-NN inverse distance for the rest
+        for i in np.flatnonzero(~hits)[:20]:
+            d = np.linalg.norm(cloud.xyz[anchors] - cloud.xyz[i], axis=1)
+            nn3 = np.argsort(d)[:3]
+            w = 1 / d[nn3]
+            want = (w[:, None] * direct[anchors[nn3]]).sum(0) / w.sum()
+            np.testing.assert_allclose(pred.point_probs[i], want, atol=1e-5)
+    np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
+    assert pred.num_samples == 2 * 3
+
+
+def test_deterministic_and_batch_invariant():
+    torch.manual_seed(0)
+    model = build_model({"type": "tiny_dual_test"}).eval()
+    cloud = _cloud(150, seed=2)
+    a = predict(model, cloud, votes=2, n_points=64, batch_size=1, seed=3)
+    b = predict(model, cloud, votes=2, n_points=64, batch_size=6, seed=3)
+    np.testing.assert_allclose(a.point_probs, b.point_probs, atol=1e-5)
+    np.testing.assert_allclose(a.scene_probs, b.scene_probs, atol=1e-6)
+    c = predict(model, cloud, votes=2, n_points=64, seed=4)
+    assert not np.allclose(a.scene_probs, c.scene_probs)
+    assert a.scene_probs.sum() == pytest.approx(1, abs=1e-5)
+
+
+def test_task_switches_and_point_scene():
+    torch.manual_seed(0)
+    cloud = _cloud(50)
+    seg_only = build_model({"type": "tiny_dual_test", "tasks": ["seg"]})
+    pred = predict(seg_only, cloud, n_points=32)
+    assert pred.scene_probs is None and pred.scene == -1 and pred.scene_name is None
+    scene_only = build_model({"type": "tiny_dual_test", "tasks": ["scene"]})
+    pred = predict(scene_only, cloud, n_points=32)
+    assert pred.point_probs is None and pred.labels is None and pred.scene_probs.shape == (6,)
+    point = build_model({"type": "tiny_dual_test", "point_scene": True})
+    pred = predict(point, cloud, n_points=32)
+    assert pred.scene_probs.shape == (6,)
+    assert pred.scene_probs.sum() == pytest.approx(1, abs=1e-5)
+
+
+def test_uses_model_input_spec_and_restores_mode():
+    model = PerPoint(in_channels=6)
+    model.input_spec = InputSpec(features=("rgb", "room_xyz"))
+    model.train()
+    pred = predict(model, _cloud(20), n_points=8)
+    assert model.training and model.batches[0].shape[-1] == 9
+    assert isinstance(pred, Prediction)
+
+
+def test_predict_errors():
+    model = PerPoint()
+    with pytest.raises(InputError, match="predict needs a LabeledCloud, got ndarray"):
+        predict(model, np.zeros((4, 3)))
+    with pytest.raises(InputError, match="votes must be >= 1, got 0"):
+        predict(model, _cloud(4), votes=0)
+    with pytest.raises(InputError, match="max_points must be >= 1, got 0"):
+        predict(model, _cloud(4), max_points=0)
+    with pytest.raises(InputError, match=r"the model takes 3 feature channels but input spec "
+                                         r"\('rgb', 'room_xyz'\) gives 6"):
+        predict(model, _cloud(4), input_spec=InputSpec(features=("rgb", "room_xyz")))
+
+
+def test_missing_demo_model(monkeypatch, tmp_path):
+    monkeypatch.setattr("hybrid.infer.demo_model_path", lambda: tmp_path / "none.pt")
+    with pytest.raises(CheckpointError, match="demo model .* is missing; create it with "
+                                              "scripts/train_demo_model.sh"):
+        load_demo_model()
+    assert demo_model_path().name == "demo_model.pt"

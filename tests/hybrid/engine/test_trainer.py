@@ -1,0 +1,214 @@
+import csv
+import dataclasses
+import json
+
+import pytest
+import torch
+import yaml
+
+from hybrid.engine.checkpoint import load_checkpoint
+from hybrid.engine.config import TrainConfig
+from hybrid.engine.trainer import METRIC_COLUMNS, model_config_for, storage_decision, train
+from hybrid.errors import CheckpointError, InputError
+
+
+def _weights(path):
+    return load_checkpoint(path).model_state
+
+
+def _same_state(a, b):
+    assert a.keys() == b.keys()
+    return all(torch.equal(a[k], b[k]) for k in a)
+
+
+# --- storage strategies: hand-made cases ------------------------------------------------
+
+@pytest.mark.parametrize(
+    ("mious", "best", "strategy", "save", "new_best"),
+    [
+        ({"scene": 0.1, "seg": 0.1}, {"scene": 0.0, "seg": 0.0}, "single-task", True,
+         {"scene": 0.1, "seg": 0.1}),
+        ({"scene": 0.1, "seg": 0.1}, {"scene": 0.0, "seg": 0.0}, "full-task", True,
+         {"scene": 0.1, "seg": 0.1}),
+        ({"scene": 0.5, "seg": 0.2}, {"scene": 0.4, "seg": 0.3}, "single-task", True,
+         {"scene": 0.5, "seg": 0.3}),
+        ({"scene": 0.5, "seg": 0.2}, {"scene": 0.4, "seg": 0.3}, "full-task", False,
+         {"scene": 0.5, "seg": 0.3}),
+        ({"scene": 0.4, "seg": 0.3}, {"scene": 0.4, "seg": 0.3}, "single-task", False,
+         {"scene": 0.4, "seg": 0.3}),  # equal is not better
+        ({"seg": 0.2}, {"scene": 0.0, "seg": 0.1}, "full-task", True,
+         {"scene": 0.0, "seg": 0.2}),  # only the active task counts
+        ({"seg": float("nan")}, {"scene": 0.0, "seg": 0.1}, "single-task", False,
+         {"scene": 0.0, "seg": 0.1}),
+        ({}, {"scene": 0.0, "seg": 0.0}, "single-task", False, {"scene": 0.0, "seg": 0.0}),
+    ],
+)
+def test_storage_decision(mious, best, strategy, save, new_best):
+    got_save, got_best = storage_decision(mious, best, strategy)
+    assert got_save is save
+    assert got_best == new_best
+
+
+def test_storage_decision_does_not_mutate():
+    best = {"scene": 0.0, "seg": 0.0}
+    storage_decision({"scene": 1.0, "seg": 1.0}, best, "single-task")
+    assert best == {"scene": 0.0, "seg": 0.0}
+
+
+# --- model config ----------------------------------------------------------------------
+
+def test_model_config_fills_sizes(tiny_config):
+    cfg = dataclasses.replace(tiny_config, features=["rgb", "room_xyz"], loading="point")
+    got = model_config_for(cfg, 15, 6)
+    assert got == {"type": "tiny_dual_test", "num_classes": 15, "num_scenes": 6,
+                   "in_channels": 6, "point_scene": True}
+
+
+def test_model_config_contradiction(tiny_config):
+    cfg = dataclasses.replace(tiny_config, model={"type": "tiny_dual_test", "in_channels": 9})
+    with pytest.raises(InputError, match=r"model.in_channels=9 contradicts .* give 3"):
+        model_config_for(cfg, 15, 6)
+
+
+def test_model_config_unknown_type(tiny_config):
+    cfg = dataclasses.replace(tiny_config, model={"type": "nope"})
+    with pytest.raises(InputError, match="unknown model type 'nope'; known types: .*tiny_dual_test"):
+        model_config_for(cfg, 15, 6)
+
+
+def test_model_config_point_loading_needs_point_scene(tiny_config):
+    from hybrid.models.registry import MODELS
+
+    class NoPointScene(torch.nn.Module):
+        def __init__(self, num_classes=15):
+            super().__init__()
+
+    MODELS["no_point_scene_test"] = NoPointScene
+    try:
+        cfg = dataclasses.replace(tiny_config, model={"type": "no_point_scene_test"},
+                                  loading="point")
+        with pytest.raises(InputError, match="point-based loading needs per-point scene"):
+            model_config_for(cfg, 15, 6)
+        # sizes the constructor does not take are not added
+        plain = dataclasses.replace(cfg, loading="scene")
+        assert model_config_for(plain, 15, 6) == {"type": "no_point_scene_test",
+                                                  "num_classes": 15}
+    finally:
+        del MODELS["no_point_scene_test"]
+
+
+# --- runs ------------------------------------------------------------------------------
+
+def test_run_writes_everything(tmp_path, tiny_config, rooms, val_rooms):
+    trainer = train(tiny_config, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"config.yaml", "metrics.csv", "metrics.json", "last.pt", "best.pt",
+            "epoch_0002.pt"} <= names
+    assert "epoch_0001.pt" not in names  # save_every=2
+    with open(tmp_path / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == METRIC_COLUMNS
+    assert [int(r["epoch"]) for r in rows] == [1, 2]
+    history = json.loads((tmp_path / "metrics.json").read_text())["history"]
+    assert history == json.loads(json.dumps(trainer.history_))
+    for row in history:
+        assert 0 <= row["val_seg_oacc"] <= 1 and 0 <= row["val_scene_miou"] <= 1
+        assert row["train_loss"] == pytest.approx(row["train_loss_scene"] + row["train_loss_seg"])
+    assert yaml.safe_load((tmp_path / "config.yaml").read_text())["n_points"] == 128
+    last = load_checkpoint(tmp_path / "last.pt")
+    assert last.epoch == 2 and last.optimizer_state is not None and len(last.rng_state) == 1
+    assert last.train_config["batch_size"] == 4
+    assert trainer.best_path_ == tmp_path / "best.pt"
+    assert _same_state(last.model_state, {k: v.cpu() for k, v in
+                                          trainer.model_.state_dict().items()})
+
+
+def test_resume_is_exact(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=3, lr_step=1, lr_gamma=0.5, save_every=0)
+    train(cfg, tmp_path / "full", train_rooms=rooms, val_rooms=val_rooms)
+    train(dataclasses.replace(cfg, epochs=2), tmp_path / "part", train_rooms=rooms,
+          val_rooms=val_rooms)
+    resumed = train(cfg, tmp_path / "part", resume=True, train_rooms=rooms, val_rooms=val_rooms)
+    assert _same_state(_weights(tmp_path / "full" / "last.pt"),
+                       _weights(tmp_path / "part" / "last.pt"))
+    full = json.loads((tmp_path / "full" / "metrics.json").read_text())
+    part = json.loads((tmp_path / "part" / "metrics.json").read_text())
+    for a, b in zip(full["history"], part["history"], strict=True):
+        a.pop("time_s"), b.pop("time_s")
+        assert a == b
+    assert [r["lr"] for r in resumed.history_] == [1e-3, 5e-4, 2.5e-4]
+
+
+def test_storage_strategies_in_runs(tmp_path, tiny_config, rooms, val_rooms):
+    for strategy, rule in (("single-task", any), ("full-task", all)):
+        cfg = dataclasses.replace(tiny_config, epochs=4, storage=strategy, save_every=0)
+        history = train(cfg, tmp_path / strategy, train_rooms=rooms,
+                        val_rooms=val_rooms).history_
+        best = {"scene": 0.0, "seg": 0.0}
+        for row in history:
+            mious = {t: row[f"val_{t}_miou"] for t in best}
+            assert row["saved_best"] == rule(mious[t] > best[t] for t in best)
+            best = {t: max(best[t], mious[t]) for t in best}
+        saved = [r["epoch"] for r in history if r["saved_best"]]
+        if saved:
+            assert load_checkpoint(tmp_path / strategy / "best.pt").epoch == saved[-1]
+        else:
+            assert not (tmp_path / strategy / "best.pt").exists()
+
+
+def test_single_task_model(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1,
+                              model={"type": "tiny_dual_test", "tasks": ["seg"]})
+    trainer = train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    row = trainer.history_[0]
+    assert "val_seg_miou" in row and "val_scene_miou" not in row
+    assert "train_loss_scene" not in row
+    assert trainer.best_ == {"scene": 0.0, "seg": row["val_seg_miou"]}
+
+
+def test_point_based_loading(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1, loading="point")
+    trainer = train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    assert load_checkpoint(tmp_path / "last.pt").model_config["point_scene"] is True
+    assert "val_scene_oacc" in trainer.history_[0]
+
+
+def test_refuses_existing_run(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1)
+    train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    with pytest.raises(InputError, match="already holds a run .*--resume"):
+        train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    trainer = train(cfg, tmp_path, overwrite=True, train_rooms=rooms, val_rooms=val_rooms)
+    assert len(trainer.history_) == 1
+
+
+def test_resume_without_run(tmp_path, tiny_config, rooms, val_rooms):
+    with pytest.raises(InputError, match="cannot resume: .*last.pt does not exist"):
+        train(tiny_config, tmp_path, resume=True, train_rooms=rooms, val_rooms=val_rooms)
+
+
+def test_resume_with_other_model_is_refused(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1)
+    train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    other = dataclasses.replace(cfg, epochs=2, model={"type": "tiny_dual_test", "width": 8})
+    with pytest.raises(CheckpointError, match=r"different model \(width: checkpoint 16 vs "
+                                              r"expected 8\)"):
+        train(other, tmp_path, resume=True, train_rooms=rooms, val_rooms=val_rooms)
+
+
+def test_mixed_taxonomies_refused(tmp_path, tiny_config, rooms):
+    from hybrid.data.cloud import LabeledCloud
+    from hybrid.data.taxonomy import DEFAULT_TAXONOMY, Taxonomy
+
+    other = Taxonomy(classes=DEFAULT_TAXONOMY.classes, scenes=("a", "b"))
+    odd = [LabeledCloud(xyz=r.xyz, rgb=r.rgb, labels=r.labels, scene=0, taxonomy=other)
+           for r in rooms[:2]]
+    with pytest.raises(InputError, match="different taxonomies"):
+        train(tiny_config, tmp_path, train_rooms=rooms, val_rooms=odd)
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="storage must be one of single-task, full-task"):
+        TrainConfig(storage="best")
+    with pytest.raises(ValueError, match=r"k1 must lie in \[0, 1\]"):
+        TrainConfig(k1=2.0)

@@ -1,0 +1,231 @@
+"""Rule mining: hand-computed supports/confidences/lifts, a brute-force oracle, both
+mlxtend algorithms, both association_rules signatures, and every error."""
+
+import inspect
+import itertools
+import logging
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mlxtend.frequent_patterns import association_rules as real_association_rules
+
+import rules.mining as mining
+from rules import RelationshipSample, Rule, association_rules_kwargs, mine_rules, scene_item
+
+# Eight hand-built transactions. Item counts: chair 6, table 5, board 3, bed 2, sofa 1;
+# scenes: office 3, conference 2, bedroom 2, parlor 1.
+TRANSACTIONS = [
+    {"chair", "table", "scene=office"},
+    {"chair", "table", "board", "scene=office"},
+    {"chair", "board", "scene=office"},
+    {"chair", "table", "scene=conference"},
+    {"chair", "table", "board", "scene=conference"},
+    {"bed", "scene=bedroom"},
+    {"bed", "chair", "scene=bedroom"},
+    {"sofa", "table", "scene=parlor"},
+]
+
+
+def _as_tuples(mined):
+    return [(tuple(sorted(r.antecedent)), r.scene, r.support, r.confidence, r.lift)
+            for r in mined]
+
+
+def _hand_rules():
+    # min_support 0.25 (>= 2 of 8 transactions), min_confidence 0.5, by hand:
+    #   {bed}->bedroom: 2/8; conf 2/2; lift 1/(2/8) = 4
+    #   {chair,table}->conference: 2/8; conf 2/4 (antecedent in t1,t2,t4,t5); lift .5/(2/8)
+    #   {board}->office: 2/8; conf 2/3; lift (2/3)/(3/8) = 16/9
+    #   {board,chair}->office: 2/8; conf 2/3 (antecedent t2,t3,t5); lift 16/9
+    #   {chair}->office: 3/8; conf 3/6; lift .5/(3/8) = 4/3
+    #   {chair,table}->office: 2/8; conf 2/4; lift 4/3
+    # dropped: {table}->office conf 2/5, {chair}->conference 2/6, {table}->conference 2/5;
+    # {sofa}, {bed,chair}, {board}->conference are below 2 transactions.
+    return [
+        (("bed",), "bedroom", 0.25, 1.0, 4.0),
+        (("chair", "table"), "conference", 0.25, 0.5, 2.0),
+        (("board",), "office", 0.25, 2 / 3, 16 / 9),
+        (("board", "chair"), "office", 0.25, 2 / 3, 16 / 9),
+        (("chair",), "office", 0.375, 0.5, 4 / 3),
+        (("chair", "table"), "office", 0.25, 0.5, 4 / 3),
+    ]
+
+
+@pytest.mark.parametrize("algorithm", ["fpgrowth", "apriori"])
+def test_hand_computed_rules(algorithm):
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2,
+                       algorithm=algorithm)
+    got, want = _as_tuples(mined), _hand_rules()
+    assert [g[:2] for g in got] == [w[:2] for w in want]
+    np.testing.assert_allclose([g[2:] for g in got], [w[2:] for w in want], rtol=1e-12)
+
+
+def test_max_len_limits_the_antecedent():
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=1)
+    assert [(tuple(sorted(r.antecedent)), r.scene) for r in mined] == [
+        (("bed",), "bedroom"), (("board",), "office"), (("chair",), "office")]
+
+
+def test_min_confidence_is_inclusive_and_filters():
+    strict = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.6, max_len=2)
+    assert {(tuple(sorted(r.antecedent)), r.scene) for r in strict} == {
+        (("bed",), "bedroom"), (("board",), "office"), (("board", "chair"), "office")}
+
+
+def test_relationship_sample_restricts_rules():
+    sample = RelationshipSample({"office": ("chair", "table"), "bedroom": ("bed",)})
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2,
+                       relationship=sample)
+    assert [(tuple(sorted(r.antecedent)), r.scene) for r in mined] == [
+        (("bed",), "bedroom"), (("chair",), "office"), (("chair", "table"), "office")]
+
+
+def test_no_frequent_itemset_gives_no_rule(caplog):
+    with caplog.at_level(logging.WARNING, logger="rules.mining"):
+        mined = mine_rules([{"a", "scene=x"}, {"b", "scene=y"}], min_support=0.9)
+    assert mined == []
+    assert "no itemset reaches min_support=0.9" in caplog.text
+
+
+def test_duplicate_items_in_a_transaction_count_once():
+    mined = mine_rules([["bed", "bed", "scene=bedroom"], ["bed", "scene=bedroom"]],
+                       min_support=0.5, min_confidence=0.5)
+    assert _as_tuples(mined) == [(("bed",), "bedroom", 1.0, 1.0, 1.0)]
+
+
+# --- brute force -------------------------------------------------------------------------
+
+def _brute_force(transactions, min_support, min_confidence, max_len):
+    n = len(transactions)
+    elements = sorted({i for t in transactions for i in t if not i.startswith("scene=")})
+    scenes = sorted({i for t in transactions for i in t if i.startswith("scene=")})
+    out = {}
+    for k in range(1, max_len + 1):
+        for antecedent in itertools.combinations(elements, k):
+            a = set(antecedent)
+            n_a = sum(a <= t for t in transactions)
+            for s in scenes:
+                n_as = sum(a <= t and s in t for t in transactions)
+                n_s = sum(s in t for t in transactions)
+                if n_as and n_as / n >= min_support and n_as / n_a >= min_confidence:
+                    out[(antecedent, s[6:])] = (n_as / n, n_as / n_a, (n_as / n_a) / (n_s / n))
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 33),
+       min_support=st.sampled_from([0.05, 0.1, 0.3]),
+       min_confidence=st.sampled_from([0.0, 0.4, 0.8]), max_len=st.integers(1, 3))
+def test_matches_brute_force(seed, n, min_support, min_confidence, max_len):
+    rng = np.random.default_rng(seed)
+    names = ["a", "b", "c", "d", "e"]
+    transactions = [{*(x for x, keep in zip(names, rng.random(5) < 0.5, strict=True) if keep),
+                     scene_item(f"s{rng.integers(3)}")} for _ in range(n)]
+    mined = mine_rules(transactions, min_support=min_support, min_confidence=min_confidence,
+                       max_len=max_len)
+    want = _brute_force(transactions, min_support, min_confidence, max_len)
+    got = {(tuple(sorted(r.antecedent)), r.scene): (r.support, r.confidence, r.lift)
+           for r in mined}
+    assert got.keys() == want.keys()
+    for key, metrics in want.items():
+        np.testing.assert_allclose(got[key], metrics, rtol=1e-9)
+    for r in mined:  # the invariants of any rule
+        assert 0 <= r.support <= r.confidence <= 1
+        assert r.lift >= 0
+
+
+# --- the two association_rules signatures ----------------------------------------------
+
+def test_kwargs_follow_the_signature():
+    def old(df, metric="confidence", min_threshold=0.8, support_only=False):
+        """mlxtend <= 0.23.1"""
+
+    def new(df, num_itemsets, df_orig=None, null_values=False, metric="confidence"):
+        """mlxtend 0.23.2 - 0.23.4"""
+
+    assert association_rules_kwargs(old, 8) == {}
+    assert association_rules_kwargs(new, 8) == {"num_itemsets": 8}
+    installed = "num_itemsets" in inspect.signature(real_association_rules).parameters
+    assert association_rules_kwargs(real_association_rules, 8) == (
+        {"num_itemsets": 8} if installed else {})
+
+
+def test_mining_with_old_signature(monkeypatch):
+    calls = []
+
+    def old_association_rules(df, metric="confidence", min_threshold=0.8, support_only=False):
+        calls.append("old")
+        return real_association_rules(df, metric=metric, min_threshold=min_threshold,
+                                      support_only=support_only)
+
+    monkeypatch.setattr(mining, "association_rules", old_association_rules)
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2)
+    assert calls == ["old"]
+    np.testing.assert_allclose([t[2:] for t in _as_tuples(mined)],
+                               [t[2:] for t in _hand_rules()])
+
+
+def test_mining_with_new_signature_passes_num_itemsets(monkeypatch):
+    seen = {}
+
+    def new_association_rules(df, num_itemsets, df_orig=None, null_values=False,
+                              metric="confidence", min_threshold=0.8):
+        seen["num_itemsets"] = num_itemsets
+        return real_association_rules(df, metric=metric, min_threshold=min_threshold)
+
+    monkeypatch.setattr(mining, "association_rules", new_association_rules)
+    mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5)
+    assert seen == {"num_itemsets": len(TRANSACTIONS)}
+
+
+# --- Rule and errors ---------------------------------------------------------------------
+
+def test_rule_round_trip_and_str():
+    rule = Rule(["table", "chair"], "office", 0.25, 0.5, 4 / 3)
+    assert str(rule) == "{chair, table} → office"
+    assert Rule.from_dict(rule.to_dict()) == rule
+    assert rule.to_dict()["antecedent"] == ["chair", "table"]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"antecedent": "chair"}, "wrap it in a list"),
+    ({"antecedent": []}, "at least one element name"),
+    ({"antecedent": [1]}, "at least one element name"),
+    ({"scene": ""}, "scene must be a scene name"),
+    ({"support": 1.5}, r"support must be a number in \[0, 1\]"),
+    ({"confidence": -0.1}, r"confidence must be a number in \[0, 1\]"),
+    ({"lift": float("inf")}, "lift must be a finite number >= 0"),
+    ({"lift": "2"}, "lift must be a finite number >= 0"),
+])
+def test_rule_rejects_bad_fields(kwargs, match):
+    fields = {"antecedent": ["chair"], "scene": "office", "support": 0.1,
+              "confidence": 0.5, "lift": 1.0, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        Rule(**fields)
+
+
+@pytest.mark.parametrize("transactions, match", [
+    ([], "transactions is empty"),
+    (["chair scene=office"], "transaction 0 is the string"),
+    ([{"chair", 3, "scene=office"}], "non-string items"),
+    ([{"chair"}], "exactly one scene item"),
+    ([{"chair", "scene=a", "scene=b"}], "exactly one scene item"),
+])
+def test_bad_transactions(transactions, match):
+    with pytest.raises(ValueError, match=match):
+        mine_rules(transactions)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"min_support": 0}, "min_support must be > 0"),
+    ({"min_support": 2}, r"min_support must be a number in \[0, 1\]"),
+    ({"min_confidence": -1}, r"min_confidence must be a number in \[0, 1\]"),
+    ({"max_len": 0}, "max_len must be an integer >= 1"),
+    ({"max_len": 1.5}, "max_len must be an integer >= 1"),
+    ({"algorithm": "eclat"}, "algorithm must be one of 'fpgrowth', 'apriori'"),
+])
+def test_bad_parameters(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        mine_rules(TRANSACTIONS, **kwargs)
