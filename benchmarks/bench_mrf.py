@@ -54,19 +54,28 @@ def make_instance(n_nodes: int, n_labels: int = 15, k: int = 5, seed: int = 0
     return -log_p, edges, weights
 
 
-def run_gco(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, float]:
-    """GCO alpha-expansion on integer-scaled costs: ``(labels, seconds)``."""
+def run_gco(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray
+            ) -> tuple[np.ndarray, float, float]:
+    """GCO alpha-expansion on integer-scaled costs: ``(labels, wall s, cpu s)``."""
     import gco
 
     scale = GCO_SCALE / max(unary.max(), weights.max())
     unary_int = np.rint(unary * scale).astype(np.int32)
     weights_int = np.rint(weights * scale).astype(np.int32)
     potts = (1 - np.eye(unary.shape[1])).astype(np.int32)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     # integer inputs and down_weight_factor=1: GCO uses our rounded costs unchanged
     labels = gco.cut_general_graph(edges.astype(np.int32), weights_int, unary_int, potts,
                                    n_iter=-1, algorithm="expansion", down_weight_factor=1)
-    return labels.astype(np.int64), time.perf_counter() - start
+    return labels.astype(np.int64), time.perf_counter() - start, time.process_time() - cpu
+
+
+def run_ours(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray, method: str
+             ) -> tuple[mrf.MRFResult, float]:
+    """``mrf.solve``: ``(result, cpu s)``; ``result.time`` is the wall time."""
+    cpu = time.process_time()
+    result = mrf.solve(unary, edges, weights, method, max_cycles=1000)
+    return result, time.process_time() - cpu
 
 
 def peak_rss_mb() -> float:
@@ -81,27 +90,28 @@ def main() -> None:
     parser.add_argument("--no-gco", action="store_true", help="skip the GCO comparison")
     args = parser.parse_args()
     print(f"GCO costs: round(x * {GCO_SCALE} / max term) to int32; energies scored in float")
-    header = (f"{'nodes':>7} {'edges':>7} {'deg':>4} | {'exp s':>6} {'s/cyc':>6} {'cyc':>3} "
-              f"{'nodes/s':>9} {'E exp':>12} | {'icm s':>6} {'E icm':>12} | {'gco s':>6} "
-              f"{'E gco':>12} {'E ratio':>8} {'t ratio':>7} | {'RSS MB':>6}")
-    print(header)
+    print("times in seconds (wall and CPU; the machine is shared, so CPU time is the steadier "
+          f"figure), best of {args.repeats}; ratios are ours / GCO, time ratio on CPU time")
+    print(f"{'nodes':>7} {'edges':>7} {'deg':>4} | {'exp wall':>8} {'exp cpu':>7} {'cyc':>3} "
+          f"{'cpu/cyc':>7} {'nodes/s':>8} {'E exp':>12} | {'icm cpu':>7} {'E icm':>12} | "
+          f"{'gco wall':>8} {'gco cpu':>7} {'E gco':>12} {'E ratio':>8} {'t ratio':>7} | "
+          f"{'RSS MB':>6}")
     for n in args.sizes:
         unary, edges, weights = make_instance(n, args.labels, seed=n)
-        results = [mrf.solve(unary, edges, weights, "expansion") for _ in range(args.repeats)]
-        ours = min(results, key=lambda r: r.time)
-        icm = mrf.solve(unary, edges, weights, "icm", max_cycles=1000)
-        line = (f"{n:>7} {edges.shape[0]:>7} {2 * edges.shape[0] / n:>4.1f} | {ours.time:>6.3f} "
-                f"{ours.time / ours.iterations:>6.3f} {ours.iterations:>3} "
-                f"{n / ours.time:>9.0f} {ours.energy:>12.3f} | {icm.time:>6.3f} "
-                f"{icm.energy:>12.3f} | ")
+        ours, cpu = min((run_ours(unary, edges, weights, "expansion")
+                         for _ in range(args.repeats)), key=lambda r: r[1])
+        icm, icm_cpu = run_ours(unary, edges, weights, "icm")
+        line = (f"{n:>7} {edges.shape[0]:>7} {2 * edges.shape[0] / n:>4.1f} | {ours.time:>8.3f} "
+                f"{cpu:>7.3f} {ours.iterations:>3} {cpu / ours.iterations:>7.3f} "
+                f"{n / cpu:>8.0f} {ours.energy:>12.3f} | {icm_cpu:>7.3f} {icm.energy:>12.3f} | ")
         if args.no_gco:
-            line += f"{'-':>6} {'-':>12} {'-':>8} {'-':>7} | "
+            line += f"{'-':>8} {'-':>7} {'-':>12} {'-':>8} {'-':>7} | "
         else:
-            runs = [run_gco(unary, edges, weights) for _ in range(args.repeats)]
-            gco_labels, gco_time = min(runs, key=lambda r: r[1])
-            gco_energy = mrf.energy(gco_labels, unary, edges, weights)
-            line += (f"{gco_time:>6.3f} {gco_energy:>12.3f} {ours.energy / gco_energy:>8.5f} "
-                     f"{ours.time / gco_time:>7.2f} | ")
+            labels, wall_gco, cpu_gco = min((run_gco(unary, edges, weights)
+                                             for _ in range(args.repeats)), key=lambda r: r[2])
+            energy_gco = mrf.energy(labels, unary, edges, weights)
+            line += (f"{wall_gco:>8.3f} {cpu_gco:>7.3f} {energy_gco:>12.3f} "
+                     f"{ours.energy / energy_gco:>8.5f} {cpu / cpu_gco:>7.2f} | ")
         print(line + f"{peak_rss_mb():>6.0f}", flush=True)
 
 

@@ -37,13 +37,14 @@ def binary_cut(cost0: np.ndarray, cost1: np.ndarray, i: np.ndarray, j: np.ndarra
     ``max(-d, 0)`` to the sink with ``d = cost1 - cost0``: choosing 1 (sink side) cuts the
     source edge, choosing 0 cuts the sink edge, so the cut is ``sum_v cost_x - cost0 -
     min(d, 0)`` plus the pairwise terms. Insertion is vectorised (``add_edges``,
-    ``add_grid_tedges``); only edges with a positive capacity are added.
+    ``add_grid_tedges``). Zero-capacity edges are inserted too: filtering them costs
+    more than Boykov-Kolmogorov spends skipping them (measured at 100k nodes).
+    ``i`` and ``j`` are fastest as int32 (PyMaxflow's node id type).
     """
     n = cost0.shape[0]
-    keep = (cap > 0) | (rcap > 0)
-    graph = maxflow.Graph[float](n, int(np.count_nonzero(keep)))
+    graph = maxflow.Graph[float](n, i.shape[0])
     nodes = graph.add_nodes(n)
-    graph.add_edges(i[keep], j[keep], cap[keep], rcap[keep])
+    graph.add_edges(i, j, cap, rcap)
     d = cost1 - cost0
     graph.add_grid_tedges(nodes, np.maximum(d, 0.0), np.maximum(-d, 0.0))
     cut = float(graph.maxflow())
@@ -104,13 +105,16 @@ def locality_order(n_nodes: int, edges: np.ndarray) -> np.ndarray:
 def reordered(cycles: CycleFn) -> CycleFn:
     """Wrap a cycle function to run on a :func:`locality_order` renumbering of the graph.
 
-    Edges are renumbered, sorted and handed over with their weights; labels (also
-    those in the callback's moves) are translated back, so callers see no difference.
+    Zero-weight edges (e.g. gated off by the normal test) never add energy and are
+    dropped; the others are renumbered, sorted and handed over with their weights.
+    Labels (also those in the callback's moves) are translated back, so callers see
+    no difference.
     """
 
     def run(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray, labels: np.ndarray,
             current: float, max_cycles: int, callback: Callable[[Move], None] | None
             ) -> tuple[np.ndarray, list[float], bool]:
+        edges, weights = edges[weights > 0], weights[weights > 0]
         perm = locality_order(unary.shape[0], edges)
         rank = np.empty_like(perm)
         rank[perm] = np.arange(perm.size)

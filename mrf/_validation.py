@@ -158,13 +158,9 @@ def check_coords(coords: ArrayLike) -> np.ndarray:
     return _as_array(coords, "coords", np.int64, "(n_voxels, 3)", 2, trailing=3)
 
 
-def check_vectors(values: ArrayLike, name: str, shape: str = "(n_points, 3)",
-                  n_rows: int | None = None) -> np.ndarray:
-    """Return 3-d points or normals as a finite float64 array of shape (n_rows, 3)."""
+def check_vectors(values: ArrayLike, name: str, shape: str = "(n_points, 3)") -> np.ndarray:
+    """Return 3-d points or normals as a finite float64 array of ``shape`` (n, 3)."""
     values = _as_array(values, name, np.float64, shape, 2, trailing=3)
-    if n_rows is not None and values.shape[0] != n_rows:
-        raise ValueError(f"{name} has {values.shape[0]} rows but {n_rows} were expected "
-                         f"(shape {shape})")
     _check_finite(values, name)
     return values
 

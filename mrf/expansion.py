@@ -23,25 +23,50 @@ from mrf._graphcut import binary_cut, run_cycles
 from mrf.result import Move
 
 
-def expansion_move(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray,
-                   labels: np.ndarray, alpha: int) -> tuple[np.ndarray, float, float]:
-    """Best alpha-expansion of ``labels``: ``(new_labels, cut, constant)``.
+class ExpansionMoves:
+    """Alpha-expansion moves on one graph (inputs assumed validated).
 
-    ``energy(new_labels) == cut + constant`` (up to rounding) and it is the least
-    energy over all labelings one expansion away. Inputs are assumed validated.
+    Terms that depend only on the current labeling (labels at the edge ends, the
+    current pairwise and data costs) are kept until the labeling changes: most moves
+    of the later cycles are rejected, so they reuse them.
     """
-    n = unary.shape[0]
-    i, j = edges[:, 0], edges[:, 1]
-    a, b = labels[i], labels[j]
-    same = weights * (a != b)
-    keep_i = weights * (a != alpha)
-    keep_j = weights * (b != alpha)
-    cost0 = unary[np.arange(n), labels]
-    cost1 = (unary[:, alpha] + np.bincount(i, weights=keep_j - same, minlength=n)
-             - np.bincount(j, weights=keep_j, minlength=n))
-    cap = keep_i + keep_j - same
-    x, cut, constant = binary_cut(cost0, cost1, i, j, cap, np.zeros_like(cap))
-    return np.where(x, alpha, labels), cut, constant + float(same.sum())
+
+    def __init__(self, unary: np.ndarray, edges: np.ndarray, weights: np.ndarray) -> None:
+        self.unary_t = np.ascontiguousarray(unary.T)  # unary_t[alpha]: contiguous column
+        self.unary = unary
+        self.i, self.j = edges[:, 0], edges[:, 1]
+        self.i32, self.j32 = self.i.astype(np.int32), self.j.astype(np.int32)
+        self.weights = weights
+        self.no_reverse = np.zeros_like(weights)
+        self.rows = np.arange(unary.shape[0])
+        self._labels: np.ndarray | None = None
+
+    def _cache(self, labels: np.ndarray) -> None:
+        if labels is not self._labels:
+            self._labels = labels
+            self.a, self.b = labels[self.i], labels[self.j]
+            self.same = np.where(self.a != self.b, self.weights, 0.0)  # A = w [a != b]
+            self.cost0 = self.unary[self.rows, labels]
+
+    def __call__(self, labels: np.ndarray, alpha: int, beta: None = None
+                 ) -> tuple[np.ndarray, float, float]:
+        """Best alpha-expansion of ``labels``: ``(new_labels, cut, constant)``.
+
+        ``energy(new_labels) == cut + constant`` (up to rounding) and it is the least
+        energy over all labelings one expansion away.
+        """
+        self._cache(labels)
+        n = labels.shape[0]
+        keep_i = self.weights.copy()  # B = w [a != alpha]
+        keep_i[self.a == alpha] = 0.0
+        keep_j = self.weights.copy()  # C = w [b != alpha]
+        keep_j[self.b == alpha] = 0.0
+        cost1 = (self.unary_t[alpha] + np.bincount(self.i, keep_j - self.same, n)
+                 - np.bincount(self.j, keep_j, n))
+        cap = keep_i + keep_j - self.same
+        x, cut, constant = binary_cut(self.cost0, cost1, self.i32, self.j32, cap,
+                                      self.no_reverse)
+        return np.where(x, alpha, labels), cut, constant + float(self.same.sum())
 
 
 def expansion_cycles(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray,
@@ -50,7 +75,5 @@ def expansion_cycles(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray,
                      ) -> tuple[np.ndarray, list[float], bool]:
     """Expansion cycles over labels ``0..C-1`` until no expansion lowers the energy."""
     n_labels = unary.shape[1]
-    return run_cycles(
-        labels, current, lambda: ((alpha, None) for alpha in range(n_labels)),
-        lambda y, alpha, _: expansion_move(unary, edges, weights, y, alpha),
-        max_cycles, callback)
+    return run_cycles(labels, current, lambda: ((alpha, None) for alpha in range(n_labels)),
+                      ExpansionMoves(unary, edges, weights), max_cycles, callback)

@@ -22,19 +22,18 @@ def swap_move(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray, labels:
               alpha: int, beta: int) -> tuple[np.ndarray, float, float]:
     """Best alpha-beta swap of ``labels``: ``(new_labels, cut, constant)``.
 
-    ``energy(new_labels) == cut + constant`` (up to rounding); an empty move returns an
-    infinite cut. Inputs are assumed validated.
+    ``energy(new_labels) == cut + constant`` (up to rounding). Inputs are assumed validated.
     """
     active = (labels == alpha) | (labels == beta)
     nodes = np.flatnonzero(active)
-    if nodes.size == 0:  # neither label present: nothing to move, never accepted
-        return labels, np.inf, 0.0
     local = np.full(labels.shape[0], -1, dtype=np.int64)
     local[nodes] = np.arange(nodes.size)
     inside = active[edges[:, 0]] & active[edges[:, 1]]
     outside_unary = unary[np.arange(labels.shape[0]), labels][~active].sum()
     cut_edges = labels[edges[:, 0]] != labels[edges[:, 1]]
     outside_pairwise = weights[~inside & cut_edges].sum()
+    if nodes.size == 0:  # neither label present: the move changes nothing
+        return labels, 0.0, float(outside_unary + outside_pairwise)
     w = weights[inside]
     x, cut, constant = binary_cut(unary[nodes, alpha], unary[nodes, beta],
                                   local[edges[inside, 0]], local[edges[inside, 1]], w, w)

@@ -25,6 +25,7 @@ from rules.correction import DEFAULT_DELTA, Correction, correct
 from rules.mining import (
     DEFAULT_MAX_LEN,
     DEFAULT_MIN_CONFIDENCE,
+    DEFAULT_MIN_LIFT,
     DEFAULT_MIN_SUPPORT,
     Rule,
     _check_mining_params,
@@ -51,6 +52,8 @@ class RuleMiner(BaseEstimator):
         Minimum support of ``antecedent ∪ {scene}`` over all scenes.
     min_confidence : float in [0, 1], default=0.5
         Minimum confidence P(scene | antecedent).
+    min_lift : float ≥ 0, default=1.0
+        Rules need lift strictly above it (1: the antecedent makes the scene likelier).
     presence_min_points : int ≥ 1, default=50
         An element with at least this many points in a scene is present.
     presence_min_fraction : float in [0, 1], default=0.005
@@ -62,6 +65,9 @@ class RuleMiner(BaseEstimator):
         Maximum number of elements in a rule's antecedent.
     algorithm : {"fpgrowth", "apriori"}, default="fpgrowth"
         mlxtend's frequent-itemset algorithm.
+    prune_redundant : bool, default=True
+        Drop ``A → s`` when a rule ``B → s`` with ``B ⊊ A`` is at least as confident
+        (see :func:`rules.mine_rules`).
 
     Attributes
     ----------
@@ -87,17 +93,21 @@ class RuleMiner(BaseEstimator):
 
     def __init__(self, *, min_support: float = DEFAULT_MIN_SUPPORT,
                  min_confidence: float = DEFAULT_MIN_CONFIDENCE,
+                 min_lift: float = DEFAULT_MIN_LIFT,
                  presence_min_points: int = DEFAULT_MIN_POINTS,
                  presence_min_fraction: float = DEFAULT_MIN_FRACTION,
                  occurrence_threshold: float = DEFAULT_OCCURRENCE_THRESHOLD,
-                 max_len: int = DEFAULT_MAX_LEN, algorithm: str = "fpgrowth") -> None:
+                 max_len: int = DEFAULT_MAX_LEN, algorithm: str = "fpgrowth",
+                 prune_redundant: bool = True) -> None:
         self.min_support = min_support
         self.min_confidence = min_confidence
+        self.min_lift = min_lift
         self.presence_min_points = presence_min_points
         self.presence_min_fraction = presence_min_fraction
         self.occurrence_threshold = occurrence_threshold
         self.max_len = max_len
         self.algorithm = algorithm
+        self.prune_redundant = prune_redundant
 
     def check_params(self) -> tuple[tuple, int, float, float]:
         """Validate the parameters (``fit`` does it too); raises ``ValueError``.
@@ -105,8 +115,8 @@ class RuleMiner(BaseEstimator):
         Returns the validated ``(mining parameters, presence_min_points,
         presence_min_fraction, occurrence_threshold)``.
         """
-        return (_check_mining_params(self.min_support, self.min_confidence, self.max_len,
-                                     self.algorithm),
+        return (_check_mining_params(self.min_support, self.min_confidence, self.min_lift,
+                                     self.max_len, self.algorithm, self.prune_redundant),
                 check_int(self.presence_min_points, "presence_min_points", 1),
                 check_fraction(self.presence_min_fraction, "presence_min_fraction"),
                 check_fraction(self.occurrence_threshold, "occurrence_threshold"))

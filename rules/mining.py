@@ -7,8 +7,10 @@ consequent is exactly one scene item, ``{elements} → scene``, with
 
 - support    = fraction of transactions containing the antecedent and the scene,
 - confidence = support / (fraction containing the antecedent) = P(scene | antecedent),
-- lift       = confidence / (fraction of transactions of that scene).
+- lift       = confidence / (fraction of transactions of that scene),
 
+and drop rules with lift ≤ ``min_lift`` (default 1: an antecedent that does not make
+the scene likelier is no evidence for it; lift is rounded to 12 decimals first).
 (No transaction holds two scene items, so an antecedent never contains one.)
 
 mlxtend 0.23.2 added a ``num_itemsets`` argument to ``association_rules`` (the number
@@ -20,6 +22,7 @@ it only where it exists (pyproject pins ``mlxtend>=0.23,<0.26``).
 from __future__ import annotations
 
 import inspect
+import itertools
 import logging
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -33,9 +36,11 @@ from mlxtend.preprocessing import TransactionEncoder
 from rules._validation import (
     SCENE_ITEM_PREFIX,
     RuleFileError,
+    check_bool,
     check_choice,
     check_fraction,
     check_int,
+    check_nonnegative,
 )
 from rules.relationship import RelationshipSample
 
@@ -45,6 +50,8 @@ log = logging.getLogger(__name__)
 ALGORITHMS: dict[str, Callable[..., pd.DataFrame]] = {"fpgrowth": fpgrowth, "apriori": apriori}
 DEFAULT_MIN_SUPPORT = 0.05
 DEFAULT_MIN_CONFIDENCE = 0.5
+#: Rules need lift > 1: an antecedent independent of the scene carries no evidence.
+DEFAULT_MIN_LIFT = 1.0
 #: Default maximum number of elements in an antecedent.
 DEFAULT_MAX_LEN = 3
 
@@ -137,7 +144,9 @@ def association_rules_kwargs(func: Callable, n_transactions: int) -> dict:
 def mine_rules(transactions: Iterable[Iterable[str]], *,
                min_support: float = DEFAULT_MIN_SUPPORT,
                min_confidence: float = DEFAULT_MIN_CONFIDENCE,
+               min_lift: float = DEFAULT_MIN_LIFT,
                max_len: int = DEFAULT_MAX_LEN, algorithm: str = "fpgrowth",
+               prune_redundant: bool = True,
                relationship: RelationshipSample | None = None) -> list[Rule]:
     """Mine ``{elements} → scene`` rules from transactions.
 
@@ -150,11 +159,18 @@ def mine_rules(transactions: Iterable[Iterable[str]], *,
         Minimum support of the itemset ``antecedent ∪ {scene}``.
     min_confidence : float in [0, 1], default=0.5
         Minimum confidence P(scene | antecedent).
+    min_lift : float ≥ 0, default=1.0
+        Rules need lift *strictly* above it; the default drops rules whose antecedent
+        is independent of (or repels) the scene.
     max_len : int ≥ 1, default=3
         Maximum number of elements in an antecedent (itemsets of up to ``max_len + 1``
         items are mined).
     algorithm : {"fpgrowth", "apriori"}, default="fpgrowth"
         mlxtend's frequent-itemset algorithm; both give the same rules.
+    prune_redundant : bool, default=True
+        Drop a rule ``A → s`` when a kept rule ``B → s`` with ``B ⊊ A`` has at least its
+        confidence (within 1e-12): the extra elements add nothing (Bayardo's minimum
+        improvement > 0). Lift is confidence / P(s), so it never improves either.
     relationship : RelationshipSample, optional
         When given, a rule ``A → s`` is kept only if every element of ``A`` is listed
         under ``s`` (seed 000 step iii mines the reviewed sample).
@@ -175,7 +191,8 @@ def mine_rules(transactions: Iterable[Iterable[str]], *,
         raise ValueError("transactions is empty; pass at least one labeled scene")
     encoder = TransactionEncoder().fit(transactions)
     onehot = pd.DataFrame(encoder.transform(transactions), columns=encoder.columns_)
-    params = _check_mining_params(min_support, min_confidence, max_len, algorithm)
+    params = _check_mining_params(min_support, min_confidence, min_lift, max_len, algorithm,
+                                  prune_redundant)
     return _mine_onehot(onehot, *params, relationship)
 
 
@@ -194,16 +211,19 @@ def _check_transaction(transaction: Iterable[str], index: int) -> list[str]:
     return items
 
 
-def _check_mining_params(min_support: float, min_confidence: float, max_len: int,
-                         algorithm: str) -> tuple[float, float, int, str]:
+def _check_mining_params(min_support: float, min_confidence: float, min_lift: float,
+                         max_len: int, algorithm: str, prune_redundant: bool
+                         ) -> tuple[float, float, float, int, str, bool]:
     """Validated mining parameters (shared by :func:`mine_rules` and :class:`RuleMiner`)."""
     if check_fraction(min_support, "min_support") == 0:
         raise ValueError("min_support must be > 0 (0 would enumerate every itemset); use a "
                          "small positive value such as 0.01")
     return (float(min_support),
             check_fraction(min_confidence, "min_confidence"),
+            check_nonnegative(min_lift, "min_lift"),
             check_int(max_len, "max_len", 1),
-            check_choice(algorithm, "algorithm", tuple(ALGORITHMS)))
+            check_choice(algorithm, "algorithm", tuple(ALGORITHMS)),
+            check_bool(prune_redundant, "prune_redundant"))
 
 
 def _onehot_frame(present: np.ndarray, labels: np.ndarray, element_names: Sequence[str],
@@ -218,7 +238,7 @@ def _onehot_frame(present: np.ndarray, labels: np.ndarray, element_names: Sequen
 
 
 def _mine_onehot(onehot: pd.DataFrame, min_support: float, min_confidence: float,
-                 max_len: int, algorithm: str,
+                 min_lift: float, max_len: int, algorithm: str, prune_redundant: bool,
                  relationship: RelationshipSample | None) -> list[Rule]:
     # onehot: bool DataFrame (n_transactions, n_items), one scene item set per row.
     itemsets = ALGORITHMS[algorithm](onehot, min_support=min_support, use_colnames=True,
@@ -237,15 +257,37 @@ def _mine_onehot(onehot: pd.DataFrame, min_support: float, min_confidence: float
         if len(consequent) != 1:
             continue
         (item,) = consequent
-        if not item.startswith(SCENE_ITEM_PREFIX):
+        # lift rounded to 12 decimals, so that an exact 1 computed as 1 + 2e-16 is 1
+        if not item.startswith(SCENE_ITEM_PREFIX) or not round(lift, 12) > min_lift:
             continue
         rule = Rule(frozenset(antecedent), item[len(SCENE_ITEM_PREFIX):], float(support),
                     min(float(confidence), 1.0), float(lift))
         if relationship is None or relationship.allows(rule.antecedent, rule.scene):
             mined.append(rule)
+    if prune_redundant:
+        mined = _prune_redundant(mined)
     log.info("mined %d scene rules from %d transactions (%d frequent itemsets)",
              len(mined), len(onehot), len(itemsets))
     return sort_rules(mined)
+
+
+#: Confidences closer than this are equal (mlxtend computes them from rounded supports).
+_CONFIDENCE_TOL = 1e-12
+
+
+def _prune_redundant(mined: list[Rule]) -> list[Rule]:
+    # A → s is redundant when some B ⊊ A has a rule B → s of confidence >= conf(A); every
+    # frequent sub-rule with a higher confidence passes the same filters, so looking
+    # only among the mined rules is enough.
+    confidence = {(r.antecedent, r.scene): r.confidence for r in mined}
+
+    def redundant(rule: Rule) -> bool:
+        items = sorted(rule.antecedent)
+        return any(confidence.get((frozenset(sub), rule.scene), -1.0)
+                   >= rule.confidence - _CONFIDENCE_TOL
+                   for k in range(1, len(items)) for sub in itertools.combinations(items, k))
+
+    return [r for r in mined if not redundant(r)]
 
 
 def sort_rules(rules: Iterable[Rule]) -> list[Rule]:

@@ -5,9 +5,10 @@ Layout of format version 1 (``docs/rules.md`` has a full example)::
     {
       "format": "hybrid-scene-rules",
       "version": 1,
-      "parameters": {"min_support": 0.05, "min_confidence": 0.5, "max_len": 3,
+      "parameters": {"min_support": 0.05, "min_confidence": 0.5, "min_lift": 1.0, "max_len": 3,
                      "presence_min_points": 50, "presence_min_fraction": 0.005,
-                     "occurrence_threshold": 0.85, "algorithm": "fpgrowth"},
+                     "occurrence_threshold": 0.85, "algorithm": "fpgrowth",
+                     "prune_redundant": true},
       "taxonomy": {"classes": ["wall", ...], "scenes": ["bedroom", ...]},
       "n_samples": {"bedroom": 20, ...},
       "occurrence": {"bedroom": {"wall": 1.0, ...}, "hospital": null, ...},
@@ -27,7 +28,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,7 +159,7 @@ def _as_list(value: object, source: str, key: str) -> list:
 
 
 def _per_scene(value: object, scenes: tuple[str, ...], source: str, key: str,
-               convert) -> list:
+               convert: Callable[[object], object]) -> list:
     if not isinstance(value, Mapping) or set(value) != set(scenes):
         got = sorted(value) if isinstance(value, Mapping) else type(value).__name__
         raise RuleFileError(f"{source}: {key!r} must map every scene of the taxonomy "

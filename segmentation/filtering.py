@@ -20,9 +20,11 @@ __all__ = ["sparse_filter", "auto_sparse_radius", "AUTO_RADIUS_FACTOR"]
 
 #: ``auto`` radius = this factor x the median distance to the ``min_neighbors``-th
 #: neighbour. On a surface the neighbour count grows with r^2, so a point is removed
-#: only where its local density is below 1 / 3^2 = 1/9 of the median density: isolated
-#: stray points go, edges (1/2 density), corners (1/4) and far, thinner scan areas stay.
-AUTO_RADIUS_FACTOR = 3.0
+#: only where its local density is below 1 / 10^2 of the median density: isolated
+#: stray points go, while edges (1/2 density), corners (1/4) and the far, grazing parts
+#: of a scan stay. Scanned rooms vary a lot in density: on the synthetic rooms a
+#: factor of 3 removes 2-8 % of (real surface) points, 10 removes under 0.1 %.
+AUTO_RADIUS_FACTOR = 10.0
 
 #: Points used to estimate the median neighbour distance (a deterministic stride sample).
 _SPACING_SAMPLE = 20000
@@ -68,7 +70,8 @@ def _sparse_mask(tree: KDTree, points: np.ndarray, min_neighbors: int,
         return np.ones(len(points), bool)
     if min_neighbors >= len(points):
         return np.zeros(len(points), bool)
-    _, idx = _query(tree, points, min_neighbors + 1, max(radius, np.finfo(np.float32).tiny))
+    # radius 0 means coincident points; keep the squared float32 bound above 0
+    _, idx = _query(tree, points, min_neighbors + 1, max(radius, 1e-15))
     return idx[:, -1] >= 0
 
 
@@ -87,7 +90,7 @@ def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
         Coordinates.
     min_neighbors : int
         The filter's neighbour count (>= 1, < n_points).
-    factor : float, default=3.0
+    factor : float, default=10.0
         Multiple of the typical neighbour distance.
 
     Returns

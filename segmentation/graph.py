@@ -4,7 +4,7 @@ per-segment statistics.
 Two segments are adjacent when some point of one lists a point of the other among its
 k nearest neighbours. Their *contact* is the number of such point pairs, each
 unordered pair ``{p, q}`` counted once (whether ``q`` is a neighbour of ``p``, ``p`` of
-``q``, or both). Because every pair is counted once, merging segments just adds
+``q``, or both; a numba pass checks the reverse row, so no point-pair dedupe is needed). Because every pair is counted once, merging segments just adds
 contacts, so the graph of the grown regions is built once and contracted through the
 merges (:func:`_contract`) instead of being rebuilt from the points.
 """
@@ -53,22 +53,37 @@ def segment_adjacency(point_segment: np.ndarray,
 
 def _adjacency(labels: np.ndarray, neighbors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # valid: int64 labels >= -1, int32 neighbour table in [-1, n)
-    lo, hi = _cross_pairs(labels, neighbors)
-    n = np.int64(len(labels))
-    pairs = np.unique(lo * n + hi)  # each unordered point pair once
-    a, b = labels[pairs // n], labels[pairs % n]
-    return _count_edges(np.minimum(a, b), np.maximum(a, b), np.ones(len(pairs), np.int64))
+    a, b = _cross_pairs(labels, neighbors)
+    if len(a) == 0:
+        return np.empty((0, 2), np.int64), np.empty(0, np.int64)
+    width = np.int64(b.max()) + 1
+    keys = np.sort(a * width + b)  # unit weights: a plain sort and run lengths suffice
+    start = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    contact = np.diff(np.r_[start, len(keys)])
+    keys = keys[start]
+    return np.stack([keys // width, keys % width], axis=1), contact.astype(np.int64)
 
 
 def _count_edges(a: np.ndarray, b: np.ndarray,
                  weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    # a < b elementwise, non-negative; sums the weights of repeated (a, b)
+    # a < b elementwise, non-negative; sums the weights of repeated (a, b). Sort-based:
+    # numpy's hash-based unique is ~50x slower on millions of keys.
     if len(a) == 0:
         return np.empty((0, 2), np.int64), np.empty(0, np.int64)
     width = np.int64(b.max()) + 1
-    keys, inverse = np.unique(a * width + b, return_inverse=True)
-    contact = np.bincount(inverse, weights=weight, minlength=len(keys)).astype(np.int64)
+    keys = a * width + b
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    start = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    contact = np.add.reduceat(weight[order], start).astype(np.int64)
+    keys = keys[start]
     return np.stack([keys // width, keys % width], axis=1), contact
+
+
+def _unique_sorted(values: np.ndarray) -> np.ndarray:
+    """Sorted distinct values (sort-based; see :func:`_count_edges`)."""
+    s = np.sort(values)
+    return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
 
 
 def _contract(edges: np.ndarray, contact: np.ndarray,
@@ -82,28 +97,40 @@ def _contract(edges: np.ndarray, contact: np.ndarray,
 
 @numba.njit(cache=True)
 def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
-    """Point pairs (lo < hi) of the k-NN table whose labels differ (both >= 0)."""
+    """Segment pairs (a < b), one per unordered k-NN point pair joining two segments.
+
+    The pair {i, q} is listed in row i, in row q, or in both; it is emitted from row i
+    when q < i does not list i back, or i < q (so exactly once). Labels < 0 are skipped.
+    """
     n, k = neighbors.shape
-    count = 0
-    for i in range(n):
-        if labels[i] < 0:
-            continue
-        for j in range(k):
-            q = neighbors[i, j]
-            if q >= 0 and labels[q] >= 0 and labels[q] != labels[i]:
-                count += 1
-    lo = np.empty(count, np.int64)
-    hi = np.empty(count, np.int64)
+    a = np.empty(16, np.int64)
+    b = np.empty(16, np.int64)
     m = 0
     for i in range(n):
-        if labels[i] < 0:
+        li = labels[i]
+        if li < 0:
             continue
         for j in range(k):
             q = neighbors[i, j]
-            if q >= 0 and labels[q] >= 0 and labels[q] != labels[i]:
-                lo[m], hi[m] = min(i, q), max(i, q)
-                m += 1
-    return lo, hi
+            if q < 0:
+                continue
+            lq = labels[q]
+            if lq < 0 or lq == li:
+                continue
+            if q < i:
+                mutual = False
+                for jj in range(k):
+                    if neighbors[q, jj] == i:
+                        mutual = True
+                        break
+                if mutual:
+                    continue
+            if m == len(a):  # grow the output buffers
+                a = np.concatenate((a, np.empty(len(a), np.int64)))
+                b = np.concatenate((b, np.empty(len(b), np.int64)))
+            a[m], b[m] = min(li, lq), max(li, lq)
+            m += 1
+    return a[:m], b[:m]
 
 
 @numba.njit(cache=True)

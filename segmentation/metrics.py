@@ -10,11 +10,12 @@ removed separately (:func:`evaluate_segmentation` does).
 * **Under-segmentation error** (Neubert & Protzel 2012, the "corrected" form):
   ``UE = 1/N sum_g sum_{s: s meets g} min(|s & g|, |s - g|)``, in [0, 1); 0 when
   every segment lies inside one label region.
-* **Boundary recall / precision** on the k-NN graph with 1-hop tolerance: a point is a
-  true boundary point when one of its k nearest neighbours has another label, a
-  predicted boundary point when one has another segment. Recall = share of true
-  boundary points with a predicted boundary point among themselves or their k-NN;
-  precision = share of predicted boundary points with a true one within the same hop.
+* **Boundary recall / precision** on the (undirected) k-NN graph with 1-hop tolerance:
+  a point is a true boundary point when a graph edge joins it to a point of another
+  label, a predicted boundary point when one joins it to another segment. Recall =
+  share of true boundary points that are, or are adjacent to, a predicted boundary
+  point; precision = share of predicted boundary points that are, or are adjacent to,
+  a true one.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 
 from segmentation._validation import check_int, check_labels, check_points
+from segmentation.graph import _unique_sorted
 from segmentation.neighbors import knn
 
 __all__ = [
@@ -46,8 +48,7 @@ def _contingency(seg: np.ndarray, lab: np.ndarray) -> np.ndarray | None:
     used = (seg >= 0) & (lab >= 0)
     if not used.any():
         return None
-    _, s = np.unique(seg[used], return_inverse=True)
-    _, g = np.unique(lab[used], return_inverse=True)
+    s, g = seg[used], lab[used]  # ids need not be compact: empty rows/columns are harmless
     return coo_matrix((np.ones(len(s), np.int64), (s, g))).tocsr()
 
 
@@ -96,8 +97,8 @@ def undersegmentation_error(point_segment: np.ndarray, labels: np.ndarray) -> fl
 
     Examples
     --------
-    >>> undersegmentation_error([0, 0, 0, 1], [2, 2, 5, 5])
-    0.25
+    >>> undersegmentation_error([0, 0, 0, 1], [2, 2, 5, 5])  # (min(2, 1) + min(1, 2)) / 4
+    0.5
     """
     return _ue(_contingency(*_checked_pair(point_segment, labels)))
 
@@ -114,7 +115,7 @@ def _ue(table: np.ndarray | None) -> float:
 
 def boundary_recall_precision(xyz: np.ndarray, point_segment: np.ndarray, labels: np.ndarray,
                               k: int = 10) -> tuple[float, float]:
-    """Boundary recall and precision on the k-NN graph with 1-hop tolerance.
+    """Boundary recall and precision on the undirected k-NN graph, 1-hop tolerance.
 
     Parameters
     ----------
@@ -154,13 +155,23 @@ def _boundary(xyz: np.ndarray, seg: np.ndarray, lab: np.ndarray, k: int) -> tupl
         )
     points, seg, lab = points[used], seg[used], lab[used]
     _, nbr = knn(points, k, include_self=False)
-    true_b = (lab[nbr] != lab[:, None]).any(axis=1)
-    pred_b = (seg[nbr] != seg[:, None]).any(axis=1)
-    near_pred = pred_b | pred_b[nbr].any(axis=1)
-    near_true = true_b | true_b[nbr].any(axis=1)
+    src = np.repeat(np.arange(len(points)), k)
+    dst = nbr.ravel().astype(np.int64)
+    true_b = _touching(src, dst, lab[src] != lab[dst], len(points))
+    pred_b = _touching(src, dst, seg[src] != seg[dst], len(points))
+    near_pred = pred_b | _touching(src, dst, pred_b[src] | pred_b[dst], len(points))
+    near_true = true_b | _touching(src, dst, true_b[src] | true_b[dst], len(points))
     recall = near_pred[true_b].mean() if true_b.any() else np.nan
     precision = near_true[pred_b].mean() if pred_b.any() else np.nan
     return float(recall), float(precision)
+
+
+def _touching(src: np.ndarray, dst: np.ndarray, on: np.ndarray, n: int) -> np.ndarray:
+    # points at either end of the graph edges (src, dst) where ``on`` holds
+    out = np.zeros(n, bool)
+    out[src[on]] = True
+    out[dst[on]] = True
+    return out
 
 
 def segment_count(point_segment: np.ndarray) -> int:
@@ -170,7 +181,7 @@ def segment_count(point_segment: np.ndarray) -> int:
 
 
 def _count(seg: np.ndarray) -> int:
-    return int(len(np.unique(seg[seg >= 0])))
+    return int(len(_unique_sorted(seg[seg >= 0])))
 
 
 def evaluate_segmentation(point_segment: np.ndarray, labels: np.ndarray,

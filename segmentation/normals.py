@@ -6,7 +6,7 @@ For point ``i`` with neighbourhood ``B_i`` (its k nearest neighbours, itself inc
 curvature (surface variation) is ``lambda0 / (lambda0 + lambda1 + lambda2)``, in
 [0, 1/3]: 0 on a plane, 1/3 for an isotropic blob.
 
-The kernel is one numba loop over points (parallel, O(n k), no (n, k, 3) gather):
+The kernel is one numba loop over points (O(n k), no (n, k, 3) gather):
 covariance in float64 on centred coordinates, eigenvalues by the closed-form
 trigonometric solution of the 3x3 symmetric problem, and the normal as the largest
 cross product of two rows of ``C - lambda0 I``. It agrees with ``numpy.linalg.eigh``
@@ -67,10 +67,10 @@ def _normals(points: np.ndarray, neighbors: np.ndarray) -> tuple[np.ndarray, np.
     return normals, curvature
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _normals_kernel(points, neighbors, normals, curvature):  # pragma: no cover - numba
     n, k = neighbors.shape
-    for i in numba.prange(n):
+    for i in range(n):
         cnt = 0
         mx = my = mz = 0.0
         for j in range(k):

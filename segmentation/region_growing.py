@@ -44,7 +44,7 @@ logger = logging.getLogger(__name__)
 #: 1 cm); the paper gives no k, curvature or region-colour threshold, so those are PCL's
 #: usual values (30 neighbours, curvature 0.05) and a small colour threshold. ``auto``
 #: keeps the paper's thresholds but derives the sparse-filter radius from the cloud
-#: (``sparse_radius=None``: 3 x the median distance to the 4th neighbour, see
+#: (``sparse_radius=None``: 10 x the median distance to the 4th neighbour, see
 #: :func:`segmentation.auto_sparse_radius`) and gates colour merging by normals.
 PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
     "paper": MappingProxyType({
@@ -95,7 +95,7 @@ class RegionGrowing:
         removed (0: keep all, as PCL does). ``paper``: 40; ``auto``: 4.
     sparse_radius : float, optional
         Radius of the sparse filter, metres. ``paper``: 0.01. None under ``auto``:
-        derived from the cloud (3 x the median distance to the ``sparse_k``-th
+        derived from the cloud (10 x the median distance to the ``sparse_k``-th
         neighbour), because the paper's 1 cm suits ~13 points/cm^2 and deletes most
         points of S3DIS-density scans.
     preset : {"auto", "paper"}, default="auto"

@@ -1,12 +1,154 @@
-"""`hybrid label` (placeholder until its issue lands; replaced by the real command)."""
+"""`hybrid label`: label point-cloud files with the hybrid pipeline."""
+
+from __future__ import annotations
 
 import argparse
+import glob
+import logging
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from tqdm import tqdm
+
+from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+from hybrid.data.io import SUPPORTED_EXTENSIONS, read_cloud
+from hybrid.errors import HybridError, InputError
+from hybrid.pipeline import PipelineConfig
+
+if TYPE_CHECKING:  # the labeler loads torch; `hybrid --help` should not
+    from hybrid.pipeline import HybridLabeler
+
+#: Point-cloud formats --format accepts (hybrid.report.outputs.CLOUD_FORMATS, which
+#: imports the plotting stack; kept equal by a test)
+CLOUD_FORMATS = ("ply", "npz", "las")
+
+logger = logging.getLogger(__name__)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("label", help="(not built yet)")
-    parser.set_defaults(func=_run)
+    parser = subparsers.add_parser(
+        "label", help="label point clouds (class per point + scene)",
+        description="Label indoor point clouds: for each input write a labeled cloud "
+        "(label, segment, class colour), a JSON report, PNG views and (with --html) an "
+        "HTML report into --out. Inputs carrying ground-truth labels get accuracy figures.")
+    parser.add_argument("inputs", nargs="+", metavar="IN",
+                        help="files, folders (their point-cloud files) or glob patterns; "
+                             f"formats {', '.join(SUPPORTED_EXTENSIONS)}")
+    parser.add_argument("--out", default="out/label", help="output folder (default out/label)")
+    parser.add_argument("--format", choices=CLOUD_FORMATS, default="ply",
+                        help="labeled cloud format (default ply)")
+    parser.add_argument("--html", action="store_true", help="also write a self-contained HTML report")
+    parser.add_argument("--no-png", action="store_true", help="skip the PNG views")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="label files in this many parallel processes (default 1)")
+    add_pipeline_options(parser)
+    parser.set_defaults(func=run)
 
 
-def _run(args: argparse.Namespace) -> int:
-    raise NotImplementedError("hybrid label is not built yet")
+def expand_inputs(patterns: list[str]) -> list[Path]:
+    """Files named, point-cloud files inside folders named, and glob matches, in order
+    and without repeats; a pattern that matches nothing is an error."""
+    found: list[Path] = []
+    for pattern in patterns:
+        path = Path(pattern)
+        if path.is_dir():
+            matches = sorted(p for p in path.iterdir()
+                             if p.is_file() and "".join(p.suffixes[-1:]).lower() in SUPPORTED_EXTENSIONS)
+        elif path.exists():
+            matches = [path]
+        else:
+            matches = [Path(p) for p in sorted(glob.glob(pattern, recursive=True))]
+        if not matches:
+            raise InputError(f"no input matches {pattern!r} (a file, a folder of "
+                             f"{'/'.join(SUPPORTED_EXTENSIONS)} files, or a glob)")
+        found += [m for m in matches if m not in found]
+    return found
+
+
+def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
+               png: bool, html: bool) -> dict:
+    """Read, label and write one input; returns its report."""
+    from hybrid.report.outputs import write_outputs
+
+    cloud = read_cloud(path)
+    result = labeler.label(cloud)
+    report = result.to_report(cloud, os.fspath(path))
+    write_outputs(out_dir, cloud, result, source=path, cloud_format=cloud_format, png=png,
+                  html=html, report=report)
+    return report
+
+
+def summary_line(path: Path, report: dict) -> str:
+    scene = report["scene"]
+    text = f"{path.name}: {report['input']['points']} points"
+    if scene:
+        text += f", scene {scene['predicted']}"
+        if scene["changed"]:
+            text += f" -> {scene['corrected']} (rules)"
+    if report["metrics"]:
+        m = report["metrics"]
+        text += f", oAcc {m['oacc']:.3f} mIoU {m['miou']:.3f}"
+    return text
+
+
+_WORKER: HybridLabeler | None = None
+
+
+def _init_worker(model: str | None, rules: str | None, config: PipelineConfig) -> None:
+    global _WORKER
+    import torch
+
+    from hybrid.pipeline import HybridLabeler
+
+    torch.set_num_threads(1)  # one core per process
+    _WORKER = HybridLabeler.from_files(model, rules, config=config)
+
+
+def _work(path: Path, out_dir: Path, cloud_format: str, png: bool, html: bool) -> dict:
+    return label_file(_WORKER, path, out_dir, cloud_format, png, html)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hybrid.pipeline import HybridLabeler
+
+    config = pipeline_config(args)
+    if args.jobs < 1:
+        raise InputError(f"--jobs must be >= 1, got {args.jobs}")
+    inputs = expand_inputs(args.inputs)
+    out_dir = Path(args.out)
+    options = (out_dir, args.format, not args.no_png, args.html)
+    failures = 0
+
+    def report_failure(path: Path, exc: Exception) -> None:
+        nonlocal failures
+        failures += 1
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"hybrid label: error: {path}: {message}", file=sys.stderr)
+
+    bar = tqdm(total=len(inputs), desc="labeling", unit="file", disable=None)
+    if args.jobs == 1 or len(inputs) == 1:
+        labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
+        for path in inputs:
+            try:
+                tqdm.write(summary_line(path, label_file(labeler, path, *options)))
+            except (HybridError, ValueError, OSError) as exc:
+                report_failure(path, exc)
+            bar.update()
+    else:
+        # load the model once up front so a bad checkpoint fails once, not per worker
+        HybridLabeler.from_files(args.model, args.rules, config=config)
+        with ProcessPoolExecutor(args.jobs, initializer=_init_worker,
+                                 initargs=(args.model, args.rules, config)) as pool:
+            futures = {pool.submit(_work, path, *options): path for path in inputs}
+            for future in as_completed(futures):
+                try:
+                    tqdm.write(summary_line(futures[future], future.result()))
+                except (HybridError, ValueError, OSError) as exc:
+                    report_failure(futures[future], exc)
+                bar.update()
+    bar.close()
+    print(f"labeled {len(inputs) - failures} of {len(inputs)} input(s) into {out_dir}")
+    return 1 if failures else 0

@@ -11,6 +11,7 @@ import argparse
 import importlib
 import logging
 import sys
+import warnings
 
 from hybrid import __version__
 from hybrid.errors import HybridError
@@ -35,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
         "segment MRF (graph cuts) + scene-element rules.",
     )
     parser.add_argument("--version", action="version", version=f"hybrid {__version__}")
+    parser.add_argument("--verbose", action="store_true", help="log what each stage does")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
     parser.add_argument("--quiet", action="store_true", help="no progress bars or info logs")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -50,9 +52,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     logging.basicConfig(
-        level=logging.DEBUG if args.debug else logging.WARNING if args.quiet else logging.INFO,
+        level=logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # numba probes an old system TBB and warns before falling back to OpenMP: noise here
+    warnings.filterwarnings("ignore", message="The TBB threading layer requires")
     if args.quiet:
         import os
 

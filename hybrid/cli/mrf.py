@@ -1,12 +1,100 @@
-"""`hybrid mrf` (placeholder until its issue lands; replaced by the real command)."""
+"""`hybrid mrf`: solve a Potts MRF saved as an .npz file and report its energies."""
+
+from __future__ import annotations
 
 import argparse
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+import mrf
+from hybrid.errors import InputError
+from hybrid.fileio import write_atomic
+
+_DESCRIPTION = """\
+Solve E(y) = sum_v unary[v, y_v] + sum_(i,j) w_ij [y_i != y_j] for a graph stored in
+GRAPH.npz with arrays
+  unary   (V, C) float   data costs (e.g. -log probabilities)
+  edges   (E, 2) int     node pairs
+and either
+  weights (E,)   float   final Potts weights (lambda already applied), or
+  normals (V, 3) float   node normals: w_ij = lam * c_ij * [|<n_i, n_j>| > eta],
+  contact (E,)   float   optional contact counts c_ij (normalised to mean 1; else 1).
+Prints the energy of the initial labeling (unary argmin), after every cycle, and the
+time. With --out, writes LABELS.npz (labels, energy, history, time, method) atomically.
+"""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("mrf", help="(not built yet)")
-    parser.set_defaults(func=_run)
+    methods = ", ".join(f"{name}: {solver.description}" for name, solver in mrf.SOLVERS.items())
+    parser = subparsers.add_parser(
+        "mrf", help="solve a Potts MRF (graph cuts) stored in an .npz file",
+        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("graph", type=Path, metavar="GRAPH.npz", help="the MRF to solve")
+    parser.add_argument("--method", choices=sorted(mrf.SOLVERS), default="expansion",
+                        help=f"solver (default: expansion). {methods}")
+    parser.add_argument("--lam", type=float, default=None,
+                        help="smoothing constant lambda when weights come from normals "
+                             "(default: 0.5, seed 001)")
+    parser.add_argument("--eta", type=float, default=None,
+                        help="normal gate threshold on |<n_i, n_j>| (default: 0.8, seed 001)")
+    parser.add_argument("--max-cycles", type=int, default=100,
+                        help="most solver cycles (default: 100)")
+    parser.add_argument("--out", type=Path, default=None, metavar="LABELS.npz",
+                        help="write the labels and energies here (default: print only)")
+    parser.set_defaults(func=run)
 
 
-def _run(args: argparse.Namespace) -> int:
-    raise NotImplementedError("hybrid mrf is not built yet")
+def load_graph(path: Path, lam: float | None = None, eta: float | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """Read ``(unary, edges, weights, how the weights were made)`` from an MRF .npz file."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
+        raise InputError(f"{path}: not a readable .npz file ({exc})") from exc
+    missing = [key for key in ("unary", "edges") if key not in arrays]
+    if missing:
+        raise InputError(f"{path} lacks array(s) {missing}; it has {sorted(arrays)} and needs "
+                         f"unary (V, C), edges (E, 2) and weights (E,) or normals (V, 3)")
+    unary, edges = arrays["unary"], arrays["edges"]
+    if "weights" in arrays:
+        if "normals" in arrays:
+            raise InputError(f"{path} has both weights and normals; keep one of them")
+        if lam is not None or eta is not None:
+            raise InputError(f"{path} stores final weights, so --lam/--eta do not apply; drop "
+                             f"them or store normals instead of weights")
+        return unary, edges, arrays["weights"], "weights from file"
+    if "normals" not in arrays:
+        raise InputError(f"{path} has neither weights (E,) nor normals (V, 3); add one")
+    lam = 0.5 if lam is None else lam
+    eta = 0.8 if eta is None else eta
+    weights = mrf.pairwise_weights(arrays["normals"], edges, lam=lam, eta=eta,
+                                   contact=arrays.get("contact"))
+    how = f"weights from normals (lam={lam:g}, eta={eta:g}" + (
+        ", contact counts)" if "contact" in arrays else ")")
+    return unary, edges, weights, how
+
+
+def run(args: argparse.Namespace) -> int:
+    unary, edges, weights, how = load_graph(args.graph, args.lam, args.eta)
+    result = mrf.solve(unary, edges, weights, method=args.method, max_cycles=args.max_cycles)
+    n_nodes, n_labels = np.shape(unary)
+    print(f"{args.graph}: {n_nodes} nodes, {len(weights)} edges, {n_labels} labels; {how}")
+    print(f"cycle 0 (initial): energy {result.history[0]:.6f}")
+    for cycle, value in enumerate(result.history[1:], start=1):
+        print(f"cycle {cycle}: energy {value:.6f}")
+    state = "converged" if result.converged else f"stopped at --max-cycles {args.max_cycles}"
+    print(f"{result.method}: final energy {result.energy:.6f} after {result.iterations} "
+          f"cycle(s) in {result.time:.3f} s ({state})")
+    if args.out is not None:
+        write_atomic(args.out, lambda tmp: _save(tmp, result))
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _save(path: Path, result: mrf.MRFResult) -> None:
+    with open(path, "wb") as handle:  # a handle, so numpy does not append ".npz"
+        np.savez(handle, labels=result.labels, energy=result.energy,
+                 history=np.asarray(result.history), time=result.time, method=result.method)

@@ -10,11 +10,18 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hybrid.errors import InputError
+
+if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and scikit-learn,
+    from hybrid.data.cloud import LabeledCloud  # hybrid.data numba
+    from hybrid.data.taxonomy import Taxonomy
+    from rules import RuleMiner
 
 log = logging.getLogger(__name__)
 
@@ -23,9 +30,10 @@ DEFAULT_RULES = Path(__file__).resolve().parent.parent / "assets" / "rules_defau
 
 # RuleMiner's defaults, spelled out so that `hybrid --help` need not import mlxtend and
 # scikit-learn; tests/rules/test_cli.py checks that they equal RuleMiner().get_params().
-MINER_DEFAULTS = {"min_support": 0.05, "min_confidence": 0.5, "presence_min_points": 50,
+MINER_DEFAULTS = {"min_support": 0.05, "min_confidence": 0.5, "min_lift": 1.0,
+                  "presence_min_points": 50,
                   "presence_min_fraction": 0.005, "occurrence_threshold": 0.85,
-                  "max_len": 3, "algorithm": "fpgrowth"}
+                  "max_len": 3, "algorithm": "fpgrowth", "prune_redundant": True}
 DEFAULT_DELTA = 0.1  # rules.DEFAULT_DELTA, checked by the same test
 
 
@@ -57,6 +65,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     mine.add_argument("--min-confidence", type=float, default=d["min_confidence"],
                       help=f"minimum confidence P(scene | antecedent) "
                       f"(default: {d['min_confidence']})")
+    mine.add_argument("--min-lift", type=float, default=d["min_lift"],
+                      help=f"keep rules with lift above it (default: {d['min_lift']})")
     mine.add_argument("--max-len", type=int, default=d["max_len"],
                       help=f"maximum elements in an antecedent (default: {d['max_len']})")
     mine.add_argument("--min-points", type=int, default=d["presence_min_points"],
@@ -70,6 +80,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       f"(default: {d['occurrence_threshold']})")
     mine.add_argument("--algorithm", choices=("fpgrowth", "apriori"), default=d["algorithm"],
                       help=f"frequent-itemset algorithm (default: {d['algorithm']})")
+    mine.add_argument("--keep-redundant", action="store_true",
+                      help="keep rules A -> s that a rule on a subset of A matches in "
+                      "confidence (pruned by default)")
     mine.add_argument("--relationship", type=Path, metavar="SAMPLE.yaml",
                       help="mine under this reviewed relationship sample instead of the "
                       "computed one (seed 000 step ii)")
@@ -100,7 +113,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     apply.add_argument("--scene-probs", required=True, metavar="P1,P2,...|REPORT.json",
                        help="scene probabilities in the rules file's scene order, as comma-"
                        "separated numbers or a JSON file: a list, a {scene: p} mapping, or an "
-                       "object with a 'scene_probs' list/mapping (top level or under 'scene')")
+                       "object with a 'scene_probs' list/mapping (top level or under 'scene'), such as a "
+                       "`hybrid label` report")
     apply.add_argument("--delta", type=float, default=DEFAULT_DELTA,
                        help=f"scene similarity threshold δ (default: {DEFAULT_DELTA})")
     apply.add_argument("--json", type=Path, metavar="OUT.json",
@@ -117,10 +131,11 @@ def _mine(args: argparse.Namespace) -> int:
     if existing and not args.overwrite:
         raise InputError(f"{', '.join(existing)} already exist(s); pass --overwrite to replace")
     miner = RuleMiner(min_support=args.min_support, min_confidence=args.min_confidence,
+                      min_lift=args.min_lift,
                       presence_min_points=args.min_points,
                       presence_min_fraction=args.min_fraction,
                       occurrence_threshold=args.occurrence_threshold, max_len=args.max_len,
-                      algorithm=args.algorithm)
+                      algorithm=args.algorithm, prune_redundant=not args.keep_redundant)
     miner.check_params()  # fail on bad parameters before reading the data
     relationship = RelationshipSample.load(args.relationship) if args.relationship else None
     dataset = S3DISDataset(args.data, split=None if args.split == "all" else args.split,
@@ -135,7 +150,7 @@ def _mine(args: argparse.Namespace) -> int:
     return 0
 
 
-def _count_elements(dataset) -> tuple[np.ndarray, np.ndarray, object]:
+def _count_elements(dataset: Sequence[LabeledCloud]) -> tuple[np.ndarray, np.ndarray, Taxonomy]:
     """Points per class per room (rooms of unknown scene skipped), scenes, taxonomy."""
     if len(dataset) == 0:
         raise InputError(f"{dataset!r} has no room to mine")
@@ -159,12 +174,12 @@ def _count_elements(dataset) -> tuple[np.ndarray, np.ndarray, object]:
     return np.stack(counts), np.asarray(scenes, dtype=np.int64), taxonomy
 
 
-def _scene_summary(miner) -> str:
+def _scene_summary(miner: RuleMiner) -> str:
     return ", ".join(f"{s} {n}" for s, n in zip(miner.scene_names_, miner.n_samples_,
                                                 strict=True) if n)
 
 
-def _load_miner(spec: str):
+def _load_miner(spec: str) -> tuple[RuleMiner, Path]:
     from rules import RuleMiner
 
     path = DEFAULT_RULES if spec == "default" else Path(spec)
@@ -256,10 +271,12 @@ def _scene_probs(spec: str, scene_names: tuple[str, ...]) -> list:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise InputError(f"{path} is not valid JSON: {exc}") from None
-    for holder in (data, data.get("scene") if isinstance(data, dict) else None):
-        if isinstance(holder, dict) and "scene_probs" in holder:
-            data = holder["scene_probs"]
-            break
+    # a `hybrid label` report holds them under scene.probabilities
+    found = [holder[key] for holder in (data, data.get("scene") if isinstance(data, dict) else None)
+             for key in ("scene_probs", "probabilities")
+             if isinstance(holder, dict) and key in holder]
+    if found:
+        data = found[0]
     if isinstance(data, dict):
         missing = [s for s in scene_names if s not in data]
         if missing:

@@ -1,12 +1,111 @@
-"""`hybrid synth` (placeholder until its issue lands; replaced by the real command)."""
+"""``hybrid synth``: write the synthetic indoor benchmark (or one room as a labeled cloud)."""
+
+from __future__ import annotations
 
 import argparse
+import json
+import time
+from collections import Counter
+from pathlib import Path
+
+from hybrid.data.taxonomy import SCENE_TYPES
+
+_EPILOG = """\
+examples:
+  hybrid synth --out data/synth --rooms 10 --seed 0
+      10 rooms per scene (60 in all) in the S3DIS layout + splits.json
+  hybrid synth --out data/synth_small --rooms 3 --points 20000 --scanners 1-2
+  hybrid synth --one office --seed 7 --out office.ply
+      a single room as a labeled PLY (label, instance vertex properties)
+
+The same seed and knobs always give byte-identical files. Element distributions per
+scene, knobs and timings: docs/synthetic.md.
+"""
+
+
+def _scanners(text: str) -> int | tuple[int, int]:
+    try:
+        if "-" in text:
+            lo, hi = text.split("-", 1)
+            return int(lo), int(hi)
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a count K or a range LO-HI, got {text!r}") from None
+
+
+def _room_size(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected W,D or W,D,H in metres (e.g. 6,4.5,2.8), got {text!r}") from None
+
+
+def _split(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected TRAIN,VAL,TEST fractions (e.g. 0.6,0.2,0.2), got {text!r}") from None
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("synth", help="(not built yet)")
+    parser = subparsers.add_parser(
+        "synth", help="generate the synthetic indoor benchmark (S3DIS layout)",
+        description="Generate synthetic rooms of the six scene types (bedroom, conference, "
+        "hospital, office, restaurant, parlor) with the 15 element classes, scanned by ray "
+        "casting, and write them in the S3DIS layout with train/val/test splits.",
+        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", required=True, type=Path,
+                        help="output folder (data set) or cloud file (with --one)")
+    parser.add_argument("--rooms", type=int, default=5, metavar="N",
+                        help="rooms per scene (default: 5)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default: 0)")
+    parser.add_argument("--points", type=int, default=200_000, metavar="P",
+                        help="points per room (default: 200000)")
+    parser.add_argument("--scanners", type=_scanners, default=(1, 3), metavar="K|LO-HI",
+                        help="scanner positions per room, a count or a range (default: 1-3)")
+    parser.add_argument("--noise", type=float, default=0.005, metavar="M",
+                        help="range noise standard deviation in metres (default: 0.005)")
+    parser.add_argument("--room-size", type=_room_size, default=None, metavar="W,D[,H]",
+                        help="force the room size in metres (default: drawn per scene)")
+    parser.add_argument("--range-falloff", type=float, default=30.0, metavar="R",
+                        help="metres at which the return probability falls to 1/e "
+                        "(default: 30)")
+    parser.add_argument("--split", type=_split, default=(0.6, 0.2, 0.2), metavar="TR,VA,TE",
+                        help="train,val,test fractions per scene (default: 0.6,0.2,0.2)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace a data set already in --out")
+    parser.add_argument("--one", choices=SCENE_TYPES, metavar="SCENE",
+                        help="write one room of SCENE to the cloud file --out (.ply, .npz, "
+                        "...) instead of a data set")
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    raise NotImplementedError("hybrid synth is not built yet")
+    from hybrid.data.synthetic import generate_room, write_benchmark
+
+    knobs = {"points": args.points, "scanners": args.scanners, "noise": args.noise,
+             "room_size": args.room_size, "range_falloff": args.range_falloff}
+    started = time.perf_counter()
+    if args.one:
+        from hybrid.data.io import write_cloud
+
+        cloud = generate_room(args.one, args.seed, **knobs)
+        write_cloud(args.out, cloud)
+        print(f"wrote {cloud.name} ({len(cloud):,} points, {time.perf_counter() - started:.1f} s)"
+              f" to {args.out}")
+        return 0
+    out = write_benchmark(args.out, args.rooms, args.seed, args.split, overwrite=args.overwrite,
+                          **knobs)
+    config = json.loads((out / "synth_config.json").read_text())
+    splits = json.loads((out / "splits.json").read_text())
+    rooms = config["rooms"]
+    elapsed = time.perf_counter() - started
+    points = sum(r["points"] for r in rooms)
+    per_scene = Counter(r["scene"] for r in rooms)
+    print(f"wrote {len(rooms)} rooms ({len(per_scene)} scenes x {args.rooms}) to {out}")
+    print("  splits: " + ", ".join(f"{name} {len(ids)}" for name, ids in splits.items()))
+    print(f"  points: {points:,} ({points // len(rooms):,} per room)")
+    print(f"  time:   {elapsed:.1f} s ({elapsed / len(rooms):.2f} s per room)")
+    return 0

@@ -1,12 +1,68 @@
-"""`hybrid train` (placeholder until its issue lands; replaced by the real command)."""
+"""`hybrid train`: train the dual-task PointNet++ (or a baseline) on rooms in the S3DIS
+layout (seed 000 §3-4; :mod:`hybrid.engine.trainer`).
+
+Multi-GPU / multi-node: launch the same command through ``torchrun``, e.g.
+``torchrun --nproc_per_node=4 -m hybrid.cli.main train --data D --out R``.
+"""
+
+from __future__ import annotations
 
 import argparse
+import logging
+import os
+from pathlib import Path
+
+log = logging.getLogger(__name__)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("train", help="(not built yet)")
+    parser = subparsers.add_parser(
+        "train", help="train the dual-task model (or a baseline) on a labelled data set",
+        description="Train on the train split of DATA (S3DIS layout with splits.json, e.g. "
+        "the synthetic benchmark of `hybrid synth`), validating every epoch on the val split. "
+        "Defaults are the paper's setup (4096 points per sample, batch 24, Adam lr 1e-3, "
+        "weight decay 1e-4, 50 epochs, single-task-optimum storage). RUN_DIR receives "
+        "config.yaml, metrics.csv/.json, best.pt, last.pt and epoch_XXXX.pt. Options are set "
+        "in a YAML/JSON file (--config) and/or as key=value overrides, e.g. epochs=10 "
+        "n_points=2048 storage=full-task model.tasks=[seg] augment.scale_low=0.9. Under "
+        "torchrun it trains with DistributedDataParallel (nccl on GPUs, gloo on CPUs).",
+    )
+    parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                        help="config overrides (TrainConfig fields; nested with dots)")
+    parser.add_argument("--data", metavar="DIR",
+                        help="data folder (S3DIS layout with splits.json); sets data_root "
+                        "(optional with --resume)")
+    parser.add_argument("--out", required=True, metavar="RUN_DIR", help="run folder")
+    parser.add_argument("--config", metavar="FILE", help="YAML/JSON config file")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the run in RUN_DIR from last.pt (its config.yaml is the "
+                        "base config; overrides such as epochs=80 apply on top)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="start again even if RUN_DIR already holds a run")
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    raise NotImplementedError("hybrid train is not built yet")
+    from hybrid.config import load_config
+    from hybrid.engine.config import TrainConfig
+    from hybrid.engine.trainer import train
+    from hybrid.errors import InputError
+
+    out = Path(args.out)
+    base = args.config
+    if base is None and args.resume and (out / "config.yaml").is_file():
+        base = out / "config.yaml"
+    overrides = list(args.overrides)
+    if args.data is not None:
+        overrides.append(f"data_root={args.data}")
+    config = load_config(TrainConfig, base, overrides)
+    if not config.data_root:
+        raise InputError("no data: pass --data DIR (a folder in the S3DIS layout with "
+                         "splits.json, e.g. made by `hybrid synth`)")
+    trainer = train(config, out, resume=args.resume, overwrite=args.overwrite)
+    if os.environ.get("RANK", "0") == "0":
+        best = ", ".join(f"{task} mIoU {value:.4f}" for task, value in trainer.best_.items()
+                         if value > 0)
+        print(f"trained {len(trainer.history_)} epochs into {out}; best validation "
+              f"{best or 'mIoU 0'}; best checkpoint: {trainer.best_path_ or 'none saved'}")
+    return 0

@@ -34,6 +34,7 @@ import laspy
 import numba
 import numpy as np
 import pandas as pd
+from lazrs import LazrsError
 from plyfile import PlyData, PlyElement, PlyParseError
 
 from hybrid.data.cloud import LabeledCloud
@@ -59,7 +60,7 @@ _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _FLOAT_DECIMALS = 6  # ascii formats: micrometres for coordinates
 # library errors that mean "this file is corrupt or truncated"
 _READ_ERRORS = (ValueError, KeyError, IndexError, EOFError, OSError, zipfile.BadZipFile,
-                PlyParseError, laspy.LaspyException)
+                PlyParseError, laspy.LaspyException, LazrsError)
 
 Fields = dict[str, np.ndarray]
 
@@ -329,6 +330,8 @@ def _storage(name: str, values: np.ndarray) -> np.ndarray:
     """A field as the fixed-width type files store (int32 for 64-bit integers)."""
     if name in _STORAGE:
         return values.astype(_STORAGE[name], copy=False)
+    if values.dtype.kind == "f" and values.dtype.itemsize < 4:
+        return values.astype(np.float32)
     if values.dtype.itemsize == 8 and values.dtype.kind in "iu":
         info = np.iinfo(np.int32)
         if values.size and (values.min() < info.min or values.max() > info.max):
@@ -383,7 +386,8 @@ def ply_vertex_fields(ply: PlyData, path: str | os.PathLike = "") -> Fields:
     if "vertex" not in ply:
         raise InputError(f"{path} has no 'vertex' element")
     vertex = ply["vertex"].data
-    columns = {name: np.asarray(vertex[name]) for name in vertex.dtype.names
+    # copies, so a memory-mapped input is released with the PlyData
+    columns = {name: np.array(vertex[name]) for name in vertex.dtype.names
                if vertex.dtype[name].kind != "O"}  # list properties are not per point
     try:
         return _join_columns(columns, _PLY_COLUMNS)
@@ -391,17 +395,74 @@ def ply_vertex_fields(ply: PlyData, path: str | os.PathLike = "") -> Fields:
         raise InputError(f"{path}: {exc}") from None
 
 
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2",
+              "int16": "i2", "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4",
+              "uint": "u4", "uint32": "u4", "float": "f4", "float32": "f4", "double": "f8",
+              "float64": "f8"}
+_PLY_NAMES = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int",
+              "u4": "uint", "f4": "float", "f8": "double"}
+
+
 def _read_ply(path: Path) -> tuple[Fields, dict]:
-    return ply_vertex_fields(PlyData.read(str(path), mmap=False), path), {}
+    with open(path, "rb") as stream:
+        head = stream.read(1 << 16)
+    ascii_vertices = _ascii_vertex_layout(head)
+    if ascii_vertices is None:  # binary (memory-mapped, copy-on-write) or complex ascii
+        return ply_vertex_fields(PlyData.read(str(path), mmap="c"), path), {}
+    offset, n, dtype = ascii_vertices
+    with open(path, "rb") as stream:
+        stream.seek(offset)
+        body = stream.read()
+    values = _read_text_table(body, len(dtype), path) if n else np.empty((0, len(dtype)))
+    if len(values) < n:
+        raise InputError(f"{path} is truncated: header says {n} vertices, found {len(values)}")
+    columns = {name: values[:n, i].astype(dtype[name]) for i, name in enumerate(dtype.names)}
+    return _join_columns(columns, _PLY_COLUMNS), {}
+
+
+def _ascii_vertex_layout(head: bytes) -> tuple[int, int, np.dtype] | None:
+    """(body offset, vertex count, dtype) of an ascii PLY whose only data is scalar vertex
+    properties; None for anything else (left to plyfile, which is slow on ascii)."""
+    end = head.find(b"end_header")
+    if not head.startswith(b"ply") or end < 0:
+        return None
+    lines = head[:end].decode("ascii", errors="replace").splitlines()
+    if not any(line.split()[:2] == ["format", "ascii"] for line in lines):
+        return None
+    elements = [line.split() for line in lines if line.startswith(("element", "property"))]
+    if len(elements) < 2 or elements[0][:2] != ["element", "vertex"]:
+        return None
+    props = []
+    for tokens in elements[1:]:
+        if tokens[0] == "element":
+            if int(tokens[2]) > 0:
+                return None
+            continue
+        if len(tokens) != 3 or tokens[1] not in _PLY_TYPES:
+            return None
+        props.append((tokens[2], _PLY_TYPES[tokens[1]]))
+    newline = head.find(b"\n", end)
+    return newline + 1, int(elements[0][2]), np.dtype(props)
 
 
 def _write_ply(tmp: Path, fields: Fields, cloud: LabeledCloud, binary: bool) -> None:
     columns = _split_columns(fields, _PLY_COLUMNS)
-    table = np.empty(len(cloud), dtype=[(k, v.dtype.newbyteorder("<")) for k, v in columns.items()])
+    if binary:
+        PlyData([PlyElement.describe(_records(columns, len(cloud)), "vertex")],
+                byte_order="<").write(str(tmp))
+        return
+    header = "\n".join(["ply", "format ascii 1.0", f"element vertex {len(cloud)}"]
+                       + [f"property {_PLY_NAMES[v.dtype.str[1:]]} {k}"
+                          for k, v in columns.items()] + ["end_header", ""])
+    tmp.write_bytes(header.encode("ascii") + _format_columns(list(columns.values())))
+
+
+def _records(columns: Fields, n: int) -> np.ndarray:
+    """Named columns as one little-endian structured array (binary PLY/PCD rows)."""
+    table = np.empty(n, dtype=[(k, v.dtype.newbyteorder("<")) for k, v in columns.items()])
     for name, values in columns.items():
         table[name] = values
-    PlyData([PlyElement.describe(table, "vertex")], text=not binary,
-            byte_order="<").write(str(tmp))
+    return table
 
 
 # --- PCD -------------------------------------------------------------------------------
@@ -495,10 +556,7 @@ def _write_pcd(tmp: Path, fields: Fields, cloud: LabeledCloud, binary: bool) -> 
         "VIEWPOINT 0 0 0 1 0 0 0", f"POINTS {n}", f"DATA {'binary' if binary else 'ascii'}", "",
     ]).encode("ascii")
     if binary:
-        table = np.empty(n, dtype=[(k, v.dtype.newbyteorder("<")) for k, v in columns.items()])
-        for name, values in columns.items():
-            table[name] = values
-        body = table.tobytes()
+        body = _records(columns, n).tobytes()
     else:
         body = _format_columns(list(columns.values()))
     tmp.write_bytes(header + body)
@@ -630,7 +688,8 @@ def _write_las(tmp: Path, fields: Fields, cloud: LabeledCloud, binary: bool) -> 
     header = laspy.LasHeader(point_format=7 if "rgb" in fields else 6, version="1.4")
     header.offsets = fields["xyz"].min(axis=0).astype(np.float64)
     header.scales = np.full(3, _LAS_SCALE)
-    standard = {"x", "y", "z", "red", "green", "blue"}
+    # extras named like a standard dimension (intensity, classification, ...) fill it
+    standard = {"x", "y", "z"} | set(header.point_format.dimension_names)
     header.add_extra_dims([laspy.ExtraBytesParams(name, type=values.dtype)
                            for name, values in columns.items() if name not in standard])
     las = laspy.LasData(header)

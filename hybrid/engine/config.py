@@ -13,7 +13,7 @@ and saved beside the checkpoints as ``config.yaml``.
 >>> from hybrid.engine.config import TrainConfig
 >>> cfg = TrainConfig(epochs=2, n_points=1024)
 >>> cfg.input_spec().num_channels
-3
+6
 """
 
 from __future__ import annotations
@@ -30,25 +30,25 @@ STORAGE_STRATEGIES: tuple[str, ...] = ("single-task", "full-task")
 LOADING_MODES: tuple[str, ...] = ("scene", "point")
 
 
-def _default_model() -> dict[str, Any]:
-    return {"type": "dual_task_pointnet2", "tasks": ["seg", "scene"]}
-
-
 @dataclass
 class TrainConfig:
     """Everything that defines a training run.
 
     Parameters
     ----------
-    model : dict, default={"type": "dual_task_pointnet2", "tasks": ["seg", "scene"]}
-        Model config for :func:`hybrid.models.registry.build_model`. ``num_classes``,
-        ``num_scenes`` and ``in_channels`` are filled in from the taxonomy and the input
-        features (giving them with other values is an error); point-based loading adds
-        ``point_scene: true``.
+    model : str or dict, default="dual_task_pointnet2"
+        A registry model type, or a full model config ``{"type": name, **kwargs}`` for
+        :func:`hybrid.models.registry.build_model` (on the command line:
+        ``'model={type: pointnet2_seg_ssg}'``; a whole value, not a section, because each
+        type has its own options). ``num_classes``, ``num_scenes`` and ``in_channels``
+        are filled in from the taxonomy and the input features (giving them with other
+        values is an error); point-based loading adds ``point_scene: true``.
     data_root : str, default=""
         Folder of rooms in the S3DIS layout (``hybrid train --data`` sets it).
     train_split, val_split : str, default="train", "val"
         Splits of ``data_root`` to train and validate on.
+    cache_dir : str, default=""
+        Folder where parsed rooms are cached as npz ("" = no cache).
     loading : {"scene", "point"}, default="scene"
         Scene-based loading (one scene label per sample, the model's ``scene_logits``)
         or point-based loading (a scene label per point, the model's
@@ -58,9 +58,10 @@ class TrainConfig:
         Points per training sample (drawn from the whole room).
     samples_per_room : int, default=1
         Samples drawn from every training room per epoch.
-    features : list of str, default=["rgb"]
+    features : list of str, default=["rgb", "room_xyz"]
         Input features after the 3 normalised coordinates: ``"rgb"`` (colour / 255) and
-        ``"room_xyz"`` (position in the room's bounding box, in [0, 1]).
+        ``"room_xyz"`` (position in the room's bounding box, in [0, 1]); the default
+        gives PointNet++'s 9-channel S3DIS input (``in_channels=6``).
     normalize : {"floor", "center"}, default="floor"
         Vertical origin: the room's lowest point or its bounding-box centre (the
         horizontal origin is always the bounding-box centre).
@@ -103,14 +104,15 @@ class TrainConfig:
         Ask torch for deterministic algorithms (warn-only) and disable cuDNN autotuning.
     """
 
-    model: dict = field(default_factory=_default_model)
+    model: Any = "dual_task_pointnet2"
     data_root: str = ""
     train_split: str = "train"
     val_split: str = "val"
+    cache_dir: str = ""
     loading: str = "scene"
     n_points: int = 4096
     samples_per_room: int = 1
-    features: list = field(default_factory=lambda: ["rgb"])
+    features: list = field(default_factory=lambda: ["rgb", "room_xyz"])
     normalize: str = "floor"
     scale: str = "unit"
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -134,9 +136,7 @@ class TrainConfig:
     deterministic: bool = True
 
     def __post_init__(self) -> None:
-        self.model = dict(self.model)
-        if "type" not in self.model:
-            raise ValueError(f"model config needs a 'type' key, got {self.model}")
+        self.model_spec()  # validates the model entry
         self.features = list(self.features)
         _choice("loading", self.loading, LOADING_MODES)
         _choice("loss", self.loss, LOSS_VARIANTS)
@@ -164,6 +164,15 @@ class TrainConfig:
                 raise ValueError(f"{name} must be one of {', '.join(WEIGHT_MODES)} or a list of "
                                  f"floats, got {value!r}")
         self.input_spec()  # validates features / normalize / scale
+
+    def model_spec(self) -> dict:
+        """``model`` as a config dict with a ``"type"`` key (a new dict)."""
+        if isinstance(self.model, str):
+            return {"type": self.model}
+        if not isinstance(self.model, dict) or "type" not in self.model:
+            raise ValueError(f"model must be a model type name or a mapping with a 'type' "
+                             f"key, got {self.model!r}")
+        return dict(self.model)
 
     def input_spec(self) -> InputSpec:
         """How rooms become network inputs (stored in checkpoints, used by inference)."""

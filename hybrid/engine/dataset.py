@@ -29,6 +29,7 @@ processes, the order of access or on resuming.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -52,7 +53,7 @@ class InputSpec:
 
     Parameters
     ----------
-    features : tuple of str, default=("rgb",)
+    features : tuple of str, default=("rgb", "room_xyz")
         Feature groups after the normalised xyz, from :data:`FEATURES`.
     normalize : {"floor", "center"}, default="floor"
         Vertical origin of :func:`normalize_xyz`.
@@ -60,7 +61,7 @@ class InputSpec:
         Scaling of :func:`normalize_xyz`.
     """
 
-    features: tuple[str, ...] = ("rgb",)
+    features: tuple[str, ...] = ("rgb", "room_xyz")
     normalize: str = "floor"
     scale: str = "unit"
 
@@ -357,17 +358,26 @@ class RoomSamples(torch.utils.data.Dataset):
         return np.bincount(scenes[scenes >= 0], minlength=self.taxonomy.num_scenes)
 
 
-def load_split(root: str, split: str) -> list[LabeledCloud]:
+def load_split(root: str | os.PathLike, split: str,
+               cache_dir: str | os.PathLike | None = None) -> list[LabeledCloud]:
     """All rooms of ``split`` under ``root`` (S3DIS layout), loaded into memory.
+
+    Parameters
+    ----------
+    root : path-like
+        Folder with ``Area_N/<room>/Annotations`` and ``splits.json``.
+    split : str
+    cache_dir : path-like, optional
+        Where parsed rooms are cached (npz), so the text is parsed once.
 
     Raises
     ------
     InputError
-        When the split has no rooms.
+        When the split has no rooms (or the folder is not an S3DIS tree).
     """
     from hybrid.data.loaders.s3dis import S3DISDataset
 
-    data = S3DISDataset(root, split=split)
+    data = S3DISDataset(root, split=split, cache_dir=cache_dir)
     rooms = [data[i] for i in range(len(data))]
     if not rooms:
         raise InputError(f"split {split!r} of {root} has no rooms; check the folder or pick "

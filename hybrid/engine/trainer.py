@@ -75,7 +75,8 @@ def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> 
     """The full model config of a run: ``config.model`` plus the sizes it implies.
 
     ``num_classes``, ``num_scenes`` and ``in_channels`` (and ``point_scene=True`` for
-    point-based loading) are added where the model's constructor takes them.
+    point-based loading) are added to ``config.model_spec()`` where the model's
+    constructor takes them.
 
     Raises
     ------
@@ -86,7 +87,8 @@ def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> 
     import hybrid.models  # noqa: F401  (registers the model zoo)
     from hybrid.models.registry import MODELS
 
-    name = config.model["type"]
+    out = config.model_spec()
+    name = out["type"]
     if name not in MODELS:
         raise InputError(f"unknown model type {name!r}; known types: {', '.join(sorted(MODELS))}")
     params = inspect.signature(MODELS[name]).parameters
@@ -98,7 +100,6 @@ def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> 
             raise InputError(f"point-based loading needs per-point scene logits, which model "
                              f"{name!r} does not have; use loading=scene or a dual-task model")
         derived["point_scene"] = True
-    out = dict(config.model)
     for key, value in derived.items():
         if key not in params and not takes_any:
             continue
@@ -224,8 +225,9 @@ class Trainer:
         if cfg.deterministic:
             torch.use_deterministic_algorithms(True, warn_only=True)
             torch.backends.cudnn.benchmark = False
-        train_rooms = self.train_rooms or load_split(cfg.data_root, cfg.train_split)
-        val_rooms = self.val_rooms or load_split(cfg.data_root, cfg.val_split)
+        cache = cfg.cache_dir or None
+        train_rooms = self.train_rooms or load_split(cfg.data_root, cfg.train_split, cache)
+        val_rooms = self.val_rooms or load_split(cfg.data_root, cfg.val_split, cache)
         spec = cfg.input_spec()
         common = {"spec": spec, "n_points": cfg.n_points, "loading": cfg.loading,
                   "samples_per_room": cfg.samples_per_room}

@@ -27,6 +27,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from hybrid.models import ops
+from hybrid.models.ops.grouped_mlp import fused_grouped_mlp
 
 __all__ = ["ClassifierHead", "FeaturePropagation", "GlobalSetAbstraction", "GroupedMLP",
            "SALevel", "SegmentationDecoder", "SetAbstraction", "SharedMLP"]
@@ -91,19 +92,22 @@ class SharedMLP(nn.Module):
         With ``pool_dim``, the last layer's normalised output is max-pooled over that
         axis before its ReLU.
         """
+        lead = h.shape[:-1]
+        rows = h.reshape(-1, h.shape[-1])  # 2-D rows: BatchNorm's fast path, no in-place on views
         last = len(self.norms) - 1
         for i, norm in enumerate(self.norms):
             if i:
-                h = self.linears[i](h)
-            shape = h.shape
-            h = norm(h.reshape(-1, shape[-1])).view(shape)
-            if i == last and pool_dim is not None:
-                h = h.max(pool_dim).values
-            if i < last or self.last_relu:
-                h = F.relu(h, inplace=True)
-            if i < last and self.dropout:
-                h = F.dropout(h, self.dropout, self.training)
-        return h
+                rows = self.linears[i](rows)
+            rows = norm(rows)
+            if i == last:
+                break
+            rows = F.relu(rows, inplace=True)
+            if self.dropout:
+                rows = F.dropout(rows, self.dropout, self.training)
+        out = rows.view(*lead, rows.shape[-1])
+        if pool_dim is not None:
+            out = out.max(pool_dim).values
+        return F.relu(out) if self.last_relu else out
 
 
 class GroupedMLP(nn.Module):
@@ -134,10 +138,12 @@ class GroupedMLP(nn.Module):
         src = xyz if feats is None else torch.cat([xyz, feats], -1)
         first = F.linear(src, weight)
         if idx is None:
-            h = first.unsqueeze(1)
-        else:
-            h = ops.group(first, idx).sub_(F.linear(centers, weight[:, :3]).unsqueeze(2))
-        return self.mlp.tail(h, pool_dim=2)
+            return self.mlp.tail(first.unsqueeze(1), pool_dim=2)
+        centre_term = F.linear(centers, weight[:, :3])
+        if len(self.mlp.norms) > 1 and ops.get_backend(first) == "cpu":
+            return F.relu(fused_grouped_mlp(first, centre_term, idx, self.mlp.linears[1:],
+                                            self.mlp.norms, self.training))
+        return self.mlp.tail(ops.group(first, idx) - centre_term.unsqueeze(2), pool_dim=2)
 
 
 def _sample(xyz: torch.Tensor, npoint: int, training: bool) -> torch.Tensor:

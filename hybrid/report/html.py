@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 from importlib import resources
 from pathlib import Path
-from string import Template
 
 import numpy as np
 
@@ -51,15 +51,17 @@ def render_html(report: dict, xyz: np.ndarray, class_rgb: np.ndarray, segment_rg
              "class_rgb": b64(class_rgb[keep].astype(np.uint8)),
              "segment_rgb": b64(segment_rgb[keep].astype(np.uint8)),
              "input_rgb": b64(input_rgb[keep].astype(np.uint8))}
-    template = Template(resources.files("hybrid.report").joinpath("template.html").read_text())
+    template = resources.files("hybrid.report").joinpath("template.html").read_text()
     name = report.get("input", {}).get("name", "cloud")
     scene = report.get("scene", {})
-    return template.substitute(
-        title=_escape(f"{name}: {scene.get('corrected', '?')}"),
-        subtitle=_escape(f"{report['input']['points']} points, mode {report['config']['mode']}"),
-        shown=len(keep), total=n,
-        report_json=_script_json(report), cloud_json=_script_json(cloud),
-    )
+    values = {
+        "title": _escape(f"{name}: {(scene or {}).get('corrected', 'no scene')}"),
+        "subtitle": _escape(f"{report['input']['points']} points, mode {report['config']['mode']}"),
+        "shown": str(len(keep)), "total": str(n),
+        "report_json": _script_json(report), "cloud_json": _script_json(cloud),
+    }
+    # {{name}} markers, not string.Template: the page's JavaScript uses ${...} itself
+    return re.sub(r"\{\{(\w+)\}\}", lambda m: values[m.group(1)], template)
 
 
 def write_html(path: str | Path, *args, **kwargs) -> Path:

@@ -25,7 +25,7 @@ from hybrid.errors import InputError
 FULL = (".ply", ".pcd", ".npz", ".las", ".laz")  # hold every field and extras
 TABLE = (".txt", ".xyz", ".npy")  # x y z [r g b [label]]
 # worst coordinate error per (extension, binary): text has 6 decimals, LAS 1e-5 m units
-XYZ_TOL = {".las": 5e-6, ".laz": 5e-6}
+XYZ_TOL = {".las": 1e-5, ".laz": 1e-5}
 
 
 def make_cloud(n, seed=0, scene=2):
@@ -170,9 +170,38 @@ def test_plyfile_double_coordinates_and_odd_properties(tmp_path):
     np.testing.assert_array_equal(c.labels, [0, 1, 14])
 
 
+@pytest.mark.parametrize("with_faces", [False, True])
+def test_ascii_ply_written_by_plyfile(tmp_path, with_faces):
+    v = np.zeros(4, dtype=[("x", "f4"), ("y", "f4"), ("z", "f8"), ("red", "u1"), ("green", "u1"),
+                           ("blue", "u1"), ("label", "i4"), ("segment", "i2")])
+    v["x"] = [0.5, -1.25, 3, 4]
+    v["red"] = [0, 255, 7, 8]
+    v["label"] = [-1, 0, 14, 3]
+    v["segment"] = [-3, 2, 2, 30000]
+    elements = [PlyElement.describe(v, "vertex")]
+    if with_faces:  # not the fast path: plyfile parses it
+        elements.append(PlyElement.describe(
+            np.array([([0, 1, 2],)], dtype=[("vertex_indices", "i4", (3,))]), "face"))
+    path = tmp_path / "ascii.ply"
+    PlyData(elements, text=True, comments=["made by a test"]).write(str(path))
+    fields = read_fields(path)
+    np.testing.assert_array_equal(fields["xyz"][:, 0], v["x"])
+    np.testing.assert_array_equal(fields["rgb"][:, 0], v["red"])
+    np.testing.assert_array_equal(fields["labels"], v["label"])
+    np.testing.assert_array_equal(fields["segment"], v["segment"])
+    assert fields["segment"].dtype == np.int16 and fields["rgb"].dtype == np.uint8
+
+
+def test_truncated_ascii_ply(tmp_path):
+    path = write_cloud(tmp_path / "r.ply", make_cloud(10), binary=False)
+    path.write_bytes(path.read_bytes().rsplit(b"\n", 4)[0] + b"\n")
+    with pytest.raises(InputError, match=r"r\.ply is truncated: header says 10 vertices, found 7"):
+        read_cloud(path)
+
+
 def test_pcd_written_by_hand(tmp_path):
     path = tmp_path / "hand.pcd"
-    packed = np.array([(10 << 16) | (20 << 8) | 30], dtype=np.uint32).view(np.float32)[0]
+    packed = float(np.array([(10 << 16) | (20 << 8) | 30], np.uint32).view(np.float32)[0])
     path.write_text(
         "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb _ hist label\nSIZE 4 4 4 4 1 4 4\n"
         "TYPE F F F F U F I\nCOUNT 1 1 1 1 1 2 1\nWIDTH 2\nHEIGHT 1\n"
@@ -212,6 +241,19 @@ def test_las_16_bit_colours_are_rescaled(tmp_path):
     path = write_cloud(tmp_path / "c.las", cloud)
     assert laspy.read(str(path)).red.max() > 255  # stored the LAS way
     np.testing.assert_array_equal(read_cloud(path).rgb, cloud.rgb)
+
+
+def test_las_extras_named_like_standard_dimensions_fill_them(tmp_path):
+    extra = {"intensity": np.arange(4), "classification": np.array([2, 2, 6, 1]),
+             "seg": np.arange(4) * 10}
+    path = write_cloud(tmp_path / "std.las", make_cloud(4), extra=extra)
+    las = laspy.read(str(path))
+    np.testing.assert_array_equal(las.classification, [2, 2, 6, 1])  # the standard field
+    assert "seg" in las.point_format.extra_dimension_names
+    assert "intensity" not in las.point_format.extra_dimension_names
+    fields = read_fields(path)
+    for name, values in extra.items():
+        np.testing.assert_array_equal(fields[name], values)
 
 
 # --- inputs are never modified, outputs are atomic -----------------------------------

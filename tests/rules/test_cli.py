@@ -83,7 +83,8 @@ def test_mine_output_and_overwrite(data_dir, tmp_path, capsys):
     assert "P(present | office) = 1.000" in sample.read_text()
     assert main(args) == 1
     assert "already exist(s); pass --overwrite" in capsys.readouterr().err
-    assert main([*args, "--overwrite"]) == 0
+    assert main([*args, "--overwrite", "--keep-redundant"]) == 0
+    assert rules.RuleMiner.from_file(out).prune_redundant is False
 
 
 def test_mine_under_an_edited_sample(data_dir, tmp_path):
@@ -99,9 +100,11 @@ def test_mine_under_an_edited_sample(data_dir, tmp_path):
 
 def test_mine_all_rooms_and_bad_parameters(data_dir, tmp_path, capsys):
     out = tmp_path / "all.json"
+    cache = tmp_path / "cache"
     assert main(["rules", "mine", "--data", str(data_dir), "--out", str(out), "--split",
-                 "all", *MINE]) == 0
+                 "all", "--cache-dir", str(cache), "--algorithm", "apriori", *MINE]) == 0
     assert rules.RuleMiner.from_file(out).n_samples_[3] == 4  # office_4 too
+    assert any(cache.rglob("*.npz"))
     assert main(["rules", "mine", "--data", str(data_dir), "--out", str(out), "--overwrite",
                  "--min-support", "0"]) == 1
     assert "min_support must be > 0" in capsys.readouterr().err

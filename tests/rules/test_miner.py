@@ -97,6 +97,7 @@ def test_get_params_round_trip():
 @pytest.mark.parametrize("params, match", [
     ({"min_support": 0}, "min_support must be > 0"),
     ({"min_confidence": 2}, "min_confidence must be a number"),
+    ({"min_lift": "1"}, "min_lift must be a finite number >= 0"),
     ({"max_len": 0}, "max_len must be an integer >= 1"),
     ({"algorithm": "eclat"}, "algorithm must be one of"),
     ({"presence_min_points": 0}, "presence_min_points must be an integer >= 1"),

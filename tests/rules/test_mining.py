@@ -56,10 +56,20 @@ def _hand_rules():
 @pytest.mark.parametrize("algorithm", ["fpgrowth", "apriori"])
 def test_hand_computed_rules(algorithm):
     mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2,
-                       algorithm=algorithm)
+                       algorithm=algorithm, prune_redundant=False)
     got, want = _as_tuples(mined), _hand_rules()
     assert [g[:2] for g in got] == [w[:2] for w in want]
     np.testing.assert_allclose([g[2:] for g in got], [w[2:] for w in want], rtol=1e-12)
+
+
+def test_redundant_rules_pruned():
+    # {board, chair} -> office has the confidence of {board} -> office (2/3), and
+    # {chair, table} -> office that of {chair} -> office (1/2): both add nothing.
+    # {chair, table} -> conference (1/2) beats {chair} (1/3) and {table} (2/5): kept.
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2)
+    assert [(tuple(sorted(r.antecedent)), r.scene) for r in mined] == [
+        (("bed",), "bedroom"), (("chair", "table"), "conference"), (("board",), "office"),
+        (("chair",), "office")]
 
 
 def test_max_len_limits_the_antecedent():
@@ -69,7 +79,8 @@ def test_max_len_limits_the_antecedent():
 
 
 def test_min_confidence_is_inclusive_and_filters():
-    strict = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.6, max_len=2)
+    strict = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.6, max_len=2,
+                        prune_redundant=False)
     assert {(tuple(sorted(r.antecedent)), r.scene) for r in strict} == {
         (("bed",), "bedroom"), (("board",), "office"), (("board", "chair"), "office")}
 
@@ -77,7 +88,7 @@ def test_min_confidence_is_inclusive_and_filters():
 def test_relationship_sample_restricts_rules():
     sample = RelationshipSample({"office": ("chair", "table"), "bedroom": ("bed",)})
     mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2,
-                       relationship=sample)
+                       relationship=sample, prune_redundant=False)
     assert [(tuple(sorted(r.antecedent)), r.scene) for r in mined] == [
         (("bed",), "bedroom"), (("chair",), "office"), (("chair", "table"), "office")]
 
@@ -89,15 +100,27 @@ def test_no_frequent_itemset_gives_no_rule(caplog):
     assert "no itemset reaches min_support=0.9" in caplog.text
 
 
+def test_min_lift_is_strict():
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, min_lift=4 / 3,
+                       prune_redundant=False)
+    assert [(tuple(sorted(r.antecedent)), r.scene) for r in mined] == [
+        (("bed",), "bedroom"), (("chair", "table"), "conference"), (("board",), "office"),
+        (("board", "chair"), "office")]
+    # an antecedent independent of the scene (lift exactly 1) is dropped by default
+    independent = [{"wall", "scene=a"}, {"wall", "scene=b"}]
+    assert mine_rules(independent, min_support=0.5) == []
+    assert len(mine_rules(independent, min_support=0.5, min_lift=0.9)) == 2
+
+
 def test_duplicate_items_in_a_transaction_count_once():
     mined = mine_rules([["bed", "bed", "scene=bedroom"], ["bed", "scene=bedroom"]],
-                       min_support=0.5, min_confidence=0.5)
+                       min_support=0.5, min_confidence=0.5, min_lift=0)
     assert _as_tuples(mined) == [(("bed",), "bedroom", 1.0, 1.0, 1.0)]
 
 
 # --- brute force -------------------------------------------------------------------------
 
-def _brute_force(transactions, min_support, min_confidence, max_len):
+def _brute_force(transactions, min_support, min_confidence, min_lift, max_len, prune):
     n = len(transactions)
     elements = sorted({i for t in transactions for i in t if not i.startswith("scene=")})
     scenes = sorted({i for t in transactions for i in t if i.startswith("scene=")})
@@ -109,23 +132,31 @@ def _brute_force(transactions, min_support, min_confidence, max_len):
             for s in scenes:
                 n_as = sum(a <= t and s in t for t in transactions)
                 n_s = sum(s in t for t in transactions)
-                if n_as and n_as / n >= min_support and n_as / n_a >= min_confidence:
-                    out[(antecedent, s[6:])] = (n_as / n, n_as / n_a, (n_as / n_a) / (n_s / n))
+                lift = (n_as / n_a) / (n_s / n) if n_as else 0.0
+                if n_as and n_as / n >= min_support and n_as / n_a >= min_confidence and (
+                        round(lift, 12) > min_lift):
+                    out[(antecedent, s[6:])] = (n_as / n, n_as / n_a, lift)
+    if prune:  # drop A -> s when a sub-rule B -> s (B a proper subset of A) is as confident
+        out = {(a, s): m for (a, s), m in out.items()
+               if not any((b, s) in out and out[(b, s)][1] >= m[1] - 1e-12
+                          for k in range(1, len(a)) for b in itertools.combinations(a, k))}
     return out
 
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 33),
        min_support=st.sampled_from([0.05, 0.1, 0.3]),
-       min_confidence=st.sampled_from([0.0, 0.4, 0.8]), max_len=st.integers(1, 3))
-def test_matches_brute_force(seed, n, min_support, min_confidence, max_len):
+       min_confidence=st.sampled_from([0.0, 0.4, 0.8]),
+       min_lift=st.sampled_from([0.0, 1.0, 1.3]), max_len=st.integers(1, 3),
+       prune=st.booleans())
+def test_matches_brute_force(seed, n, min_support, min_confidence, min_lift, max_len, prune):
     rng = np.random.default_rng(seed)
     names = ["a", "b", "c", "d", "e"]
     transactions = [{*(x for x, keep in zip(names, rng.random(5) < 0.5, strict=True) if keep),
                      scene_item(f"s{rng.integers(3)}")} for _ in range(n)]
     mined = mine_rules(transactions, min_support=min_support, min_confidence=min_confidence,
-                       max_len=max_len)
-    want = _brute_force(transactions, min_support, min_confidence, max_len)
+                       min_lift=min_lift, max_len=max_len, prune_redundant=prune)
+    want = _brute_force(transactions, min_support, min_confidence, min_lift, max_len, prune)
     got = {(tuple(sorted(r.antecedent)), r.scene): (r.support, r.confidence, r.lift)
            for r in mined}
     assert got.keys() == want.keys()
@@ -161,7 +192,8 @@ def test_mining_with_old_signature(monkeypatch):
                                       support_only=support_only)
 
     monkeypatch.setattr(mining, "association_rules", old_association_rules)
-    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2)
+    mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2,
+                       prune_redundant=False)
     assert calls == ["old"]
     np.testing.assert_allclose([t[2:] for t in _as_tuples(mined)],
                                [t[2:] for t in _hand_rules()])
@@ -222,9 +254,12 @@ def test_bad_transactions(transactions, match):
     ({"min_support": 0}, "min_support must be > 0"),
     ({"min_support": 2}, r"min_support must be a number in \[0, 1\]"),
     ({"min_confidence": -1}, r"min_confidence must be a number in \[0, 1\]"),
+    ({"min_lift": -1}, "min_lift must be a finite number >= 0"),
+    ({"min_lift": float("nan")}, "min_lift must be a finite number >= 0"),
     ({"max_len": 0}, "max_len must be an integer >= 1"),
     ({"max_len": 1.5}, "max_len must be an integer >= 1"),
     ({"algorithm": "eclat"}, "algorithm must be one of 'fpgrowth', 'apriori'"),
+    ({"prune_redundant": "yes"}, "prune_redundant must be True or False"),
 ])
 def test_bad_parameters(kwargs, match):
     with pytest.raises(ValueError, match=match):

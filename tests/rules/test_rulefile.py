@@ -46,6 +46,9 @@ def test_round_trip(miner, tmp_path):
 def test_written_atomically(miner, tmp_path, monkeypatch):
     path = miner.to_file(tmp_path / "rules.json")
     before = path.read_text()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's 0600
 
     def crash(src, dst):
         raise OSError("disk full")

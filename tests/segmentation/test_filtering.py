@@ -41,13 +41,14 @@ def test_auto_radius_is_factor_times_median_neighbour_distance():
     d = np.sort(cdist(xyz, xyz), axis=1)
     expected = AUTO_RADIUS_FACTOR * np.median(d[:, 4])
     assert auto_sparse_radius(xyz, 4) == pytest.approx(expected, rel=1e-5)
-    assert auto_sparse_radius(xyz, 4, factor=1.0) == pytest.approx(expected / 3, rel=1e-5)
+    assert auto_sparse_radius(xyz, 4, factor=1.0) == pytest.approx(
+        expected / AUTO_RADIUS_FACTOR, rel=1e-5)
 
 
 def test_auto_radius_keeps_a_surface_and_drops_strays():
     rng = np.random.default_rng(2)
     plane = np.c_[rng.random((3000, 2)), np.zeros(3000)]
-    strays = rng.random((10, 3)) + [3.0, 3.0, 3.0]
+    strays = rng.random((10, 3)) * 20 + [3.0, 3.0, 3.0]
     xyz = np.r_[plane, strays]
     keep = sparse_filter(xyz, 4, auto_sparse_radius(xyz, 4))
     assert keep[:3000].all() and not keep[3000:].any()

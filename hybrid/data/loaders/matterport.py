@@ -260,7 +260,7 @@ def _house_info(ply_path: Path, house: HouseInfo | str | os.PathLike | None) -> 
 def _read_region_mesh(path: Path) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray]:
     """Vertex fields, faces (F, 3) int64, face category (F,) and segment (F,) ids."""
     try:
-        ply = PlyData.read(str(path), mmap=False,
+        ply = PlyData.read(str(path), mmap="c",
                            known_list_len={"face": {"vertex_indices": 3}})
         fields = ply_vertex_fields(ply, path)
         if "face" not in ply:

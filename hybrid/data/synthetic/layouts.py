@@ -303,6 +303,17 @@ class RoomLayout:
                 color: tuple[float, float, float] = (128.0, 128.0, 128.0)) -> int:
         """Add a box as a new instance (for hand-made test rooms); returns its instance id.
 
+        Parameters
+        ----------
+        center, size : (float, float, float)
+            Centre and extents in metres.
+        label : str
+            Element class name (``DEFAULT_TAXONOMY.classes``).
+        yaw : float, default=0.0
+            Rotation about z, radians.
+        color : (float, float, float), default=(128, 128, 128)
+            Base colour 0-255.
+
         The box's footprint becomes an obstacle for scanner placement.
         """
         instance = self._new_instance(DEFAULT_TAXONOMY.class_index(label), label)
@@ -537,7 +548,7 @@ def _structure(room: _Room) -> None:
                                       0.0, label, instance, room.painter(name, True)(name)))
 
 
-# --- placement rules: (room, element, count, parent) -> placed objects ---------------
+# --- placement rules: (room, element, count, parent) -> list of _Placed ---------------
 
 
 def _place_opening(room: _Room, el: Element, count: int, parent: _Placed | None) -> list:
@@ -566,7 +577,7 @@ def _place_opening(room: _Room, el: Element, count: int, parent: _Placed | None)
                 room.reserve(_local_rect(pose, -w / 2, w / 2, 0.0, 0.3), z0, 0.0)
             room.openings[side].append((u - w / 2, u + w / 2, z0, z0 + h))
             room.emit(el, room.make(el, np.array([w, 0.0, h]), seed), pose)
-            out.append(None)
+            out.append(_Placed(*pose, np.array([w, 0.0, h]), None, None))
             break
     return out
 
@@ -593,7 +604,7 @@ def _place_wall_mount(room: _Room, el: Element, count: int, parent: _Placed | No
             room.reserve(strip, z0, 0.0)
             room.mounted[side].append((u - w / 2, u + w / 2, z0, z0 + h))
             room.emit(el, room.make(el, np.array([w, 0.0, h]), seed), pose)
-            out.append(None)
+            out.append(_Placed(*pose, np.array([w, 0.0, h]), None, None))
             break
     return out
 
@@ -612,7 +623,7 @@ def _place_ceiling(room: _Room, el: Element, count: int, parent: _Placed | None)
             beam_size = np.array([size[0], d if along_y else w, size[2]])
             room.emit(el, room.make(el, beam_size, seed), pose)
             room.ceiling_rects.append(_footprint(pose, beam_size))
-            out.append(None)
+            out.append(_Placed(*pose, beam_size, None, None))
         return out
     for _ in range(count):
         for _ in range(40):
@@ -629,7 +640,7 @@ def _place_ceiling(room: _Room, el: Element, count: int, parent: _Placed | None)
             room.emit(el, room.make(el, size, seed), (x, y, h, yaw))
             room.ceiling_rects.append(rect)
             room.lights.append((x, y, h - 0.1))
-            out.append(None)
+            out.append(_Placed(x, y, h, yaw, size, None, None))
             break
     return out
 
@@ -906,8 +917,10 @@ def sample_layout(scene: str | int, rng: np.random.Generator,
     --------
     >>> import numpy as np
     >>> layout = sample_layout("bedroom", np.random.default_rng(0))
-    >>> "bed" in layout.instance_names and layout.instance_names[:6]
+    >>> layout.instance_names[:6]
     ['wall', 'wall', 'wall', 'wall', 'floor', 'ceiling']
+    >>> "bed" in layout.instance_names
+    True
     """
     return _sample_layout(check_scene(scene), rng, check_room_size(room_size))
 
@@ -930,7 +943,7 @@ def _sample_layout(scene: int, rng: np.random.Generator,
             if count is not None and len(made) < count:
                 log.debug("%s: placed %d of %d %s", DEFAULT_TAXONOMY.scenes[scene], len(made),
                           count, el.name)
-            placed.setdefault(el.name, []).extend(m for m in made if m is not None)
+            placed.setdefault(el.name, []).extend(made)
     return room.finish()
 
 
@@ -972,8 +985,10 @@ def element_table(scenes: dict[str, SceneSpec] = SCENES) -> str:
             if el.parent:
                 count += f" per {el.parent}"
             dims = [f"{lo:g}-{hi:g}" if lo != hi else f"{lo:g}" for lo, hi in el.size]
-            if el.placement in ("opening", "wall_mount", "ceiling"):
+            if el.placement in ("opening", "wall_mount"):
                 dims[1] = "–"
+            elif el.kind == "beam":
+                dims[1] = "room"
             where = el.placement
             if el.elevation != (0.0, 0.0):
                 where += f", bottom at {el.elevation[0]:g}-{el.elevation[1]:g} m"

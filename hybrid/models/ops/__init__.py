@@ -44,8 +44,6 @@ True
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -55,6 +53,7 @@ import torch
 
 from hybrid.errors import InputError
 from hybrid.models.ops import cpu, dense, torch_ops
+from hybrid.models.ops._common import check_count, check_index, check_points, check_radii
 
 __all__ = [
     "BACKENDS",
@@ -106,34 +105,6 @@ def get_backend(tensor: torch.Tensor, backend: str | None = None) -> str:
     return name
 
 
-def _check_points(name: str, t: object, batch: int | None = None, width: int | None = 3,
-                  device: torch.device | None = None) -> torch.Tensor:
-    if not isinstance(t, torch.Tensor):
-        raise InputError(f"{name} must be a torch.Tensor, got {type(t).__name__}")
-    if t.dim() != 3 or (width is not None and t.shape[-1] != width):
-        want = f"(B, n, {width})" if width is not None else "(B, n, C)"
-        raise InputError(f"{name} must have shape {want}, got {tuple(t.shape)}")
-    if not t.is_floating_point():
-        raise InputError(f"{name} must be a floating-point tensor, got {t.dtype}")
-    if t.shape[1] == 0:
-        raise InputError(f"{name} has no points (shape {tuple(t.shape)})")
-    if batch is not None and t.shape[0] != batch:
-        raise InputError(f"{name} has batch size {t.shape[0]}, expected {batch} like the points")
-    if device is not None and t.device != device:
-        raise InputError(f"{name} is on {t.device} but the points are on {device}; move both "
-                         "to one device")
-    return t
-
-
-def _check_count(name: str, value: object, high: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise InputError(f"{name} must be a positive int, got {value!r}")
-    if high is not None and value > high:
-        raise InputError(f"{name}={value} exceeds the {high} points available; use "
-                         f"min({name}, n_points)")
-    return value
-
-
 def farthest_point_sample(xyz: torch.Tensor, npoint: int, start: int | str = 0,
                           generator: torch.Generator | None = None, *,
                           backend: str | None = None) -> torch.Tensor:
@@ -159,9 +130,9 @@ def farthest_point_sample(xyz: torch.Tensor, npoint: int, start: int | str = 0,
     Tensor of shape (B, npoint), int64
         On the device of ``xyz``.
     """
-    _check_points("xyz", xyz)
+    check_points("xyz", xyz)
     b, n, _ = xyz.shape
-    _check_count("npoint", npoint, n)
+    check_count("npoint", npoint, n)
     if start == "random":
         device = generator.device if generator is not None else xyz.device
         first = torch.randint(0, n, (b,), generator=generator, device=device)
@@ -192,17 +163,9 @@ def ball_query_multiscale(xyz: torch.Tensor, centers: torch.Tensor, radii: Seque
     -------
     list of Tensor of shape (B, S, nsample_i), int64
     """
-    _check_points("xyz", xyz)
-    _check_points("centers", centers, xyz.shape[0], device=xyz.device)
-    radii, nsamples = list(radii), list(nsamples)
-    if not radii or len(radii) != len(nsamples):
-        raise InputError(f"need one nsample per radius, got radii={radii} nsamples={nsamples}")
-    if not all(isinstance(r, numbers.Real) and not isinstance(r, bool) and 0 < r < math.inf
-               for r in radii):
-        raise InputError(f"radii must be positive finite numbers, got {radii}")
-    for k in nsamples:
-        _check_count("nsample", k)
-    radii = [float(r) for r in radii]
+    check_points("xyz", xyz)
+    check_points("centers", centers, xyz.shape[0], device=xyz.device)
+    radii, nsamples = check_radii(radii, nsamples)
     name = get_backend(xyz, backend)
     return [i.to(xyz.device) for i in BACKENDS[name].ball_query(xyz, centers, radii, nsamples)]
 
@@ -245,19 +208,7 @@ def group(features: torch.Tensor, idx: torch.Tensor, *, backend: str | None = No
     -------
     Tensor of shape (B, S, k, C)
     """
-    _check_points("features", features, width=None)
-    if not isinstance(idx, torch.Tensor) or idx.dtype != torch.long or idx.dim() < 2:
-        got = f"{idx.dtype} tensor of shape {tuple(idx.shape)}" if isinstance(idx, torch.Tensor) \
-            else type(idx).__name__
-        raise InputError(f"idx must be an int64 tensor of shape (B, ...), got {got}")
-    if idx.shape[0] != features.shape[0] or idx.device != features.device:
-        raise InputError(f"idx (batch {idx.shape[0]}, on {idx.device}) must match features "
-                         f"(batch {features.shape[0]}, on {features.device})")
-    if idx.numel():
-        low, high = torch.aminmax(idx)
-        if low < 0 or high >= features.shape[1]:
-            raise InputError(f"idx values must lie in [0, {features.shape[1]}), got "
-                             f"[{int(low)}, {int(high)}]")
+    check_index(features, idx)
     return BACKENDS[get_backend(features, backend)].group(features, idx)
 
 
@@ -273,9 +224,9 @@ def knn(xyz: torch.Tensor, centers: torch.Tensor, k: int, *,
         1 <= k <= N.
     backend : {"cpu", "torch", "dense"}, optional
     """
-    _check_points("xyz", xyz)
-    _check_points("centers", centers, xyz.shape[0], device=xyz.device)
-    _check_count("k", k, xyz.shape[1])
+    check_points("xyz", xyz)
+    check_points("centers", centers, xyz.shape[0], device=xyz.device)
+    check_count("k", k, xyz.shape[1])
     return BACKENDS[get_backend(xyz, backend)].knn(xyz, centers, k).to(xyz.device)
 
 
@@ -299,9 +250,9 @@ def three_nn_interpolate(xyz_dst: torch.Tensor, xyz_src: torch.Tensor, feats_src
         ``sum_j w_j f_j / sum_j w_j`` over the min(3, S) nearest sources, with
         ``w_j = 1 / (|x - x_j|^2 + 1e-8)``.
     """
-    _check_points("xyz_dst", xyz_dst)
-    _check_points("xyz_src", xyz_src, xyz_dst.shape[0], device=xyz_dst.device)
-    _check_points("feats_src", feats_src, xyz_dst.shape[0], width=None, device=xyz_dst.device)
+    check_points("xyz_dst", xyz_dst)
+    check_points("xyz_src", xyz_src, xyz_dst.shape[0], device=xyz_dst.device)
+    check_points("feats_src", feats_src, xyz_dst.shape[0], width=None, device=xyz_dst.device)
     if feats_src.shape[1] != xyz_src.shape[1]:
         raise InputError(f"feats_src has {feats_src.shape[1]} points but xyz_src has "
                          f"{xyz_src.shape[1]}; they must describe the same sources")

@@ -19,7 +19,7 @@ class TinyDual(nn.Module):
     """Per-point MLP + max pool; seg head sees point and global features (contract of
     ``dual_task_pointnet2``: dict of ``seg_logits``/``scene_logits``/``point_scene_logits``)."""
 
-    def __init__(self, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 3,
+    def __init__(self, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
                  tasks=("seg", "scene"), point_scene: bool = False, width: int = 16) -> None:
         super().__init__()
         self.config = {"type": TINY, "num_classes": num_classes, "num_scenes": num_scenes,

@@ -133,7 +133,7 @@ def test_samples_deterministic_and_epoch_dependent(rooms):
     for key in a:
         np.testing.assert_array_equal(a[key], b[key])
     assert a["room"] == 1 and a["scene"] == rooms[1].scene and a["scene"].shape == ()
-    assert a["points"].shape == (64, 6) and a["points"].dtype == np.float32
+    assert a["points"].shape == (64, 9) and a["points"].dtype == np.float32
     assert a["seg"].shape == (64,) and a["seg"].dtype == np.int64
     assert not np.array_equal(ds[2]["points"], ds[3]["points"])  # two samples of a room
     ds.set_epoch(1)
@@ -163,7 +163,7 @@ def test_point_loading_and_small_rooms():
     ds = RoomSamples([make_room(0, 4, n=5)], n_points=12, loading="point")
     item = ds[0]
     assert item["scene"].shape == (12,) and (item["scene"] == 4).all()
-    assert item["points"].shape == (12, 6)
+    assert item["points"].shape == (12, 9)
 
 
 def test_counts(rooms):

@@ -14,7 +14,7 @@ class PerPoint(nn.Module):
     """Class logits of a point depend on that point only; constant scene logits; it
     records the batches it sees."""
 
-    def __init__(self, in_channels=3, num_classes=4):
+    def __init__(self, in_channels=6, num_classes=4):
         super().__init__()
         torch.manual_seed(0)
         self.lin = nn.Linear(3 + in_channels, num_classes)
@@ -45,9 +45,9 @@ def test_every_point_predicted_directly(n, n_points, votes, batch):
                                atol=1e-6)
     chunks = -(-n // n_points)
     assert pred.num_samples == votes * chunks
-    assert all(b.shape[1:] == (n_points, 6) and len(b) <= batch for b in model.batches)
+    assert all(b.shape[1:] == (n_points, 9) and len(b) <= batch for b in model.batches)
     # every vote covers every point: each input row is seen at least `votes` times
-    seen = torch.cat(model.batches).reshape(-1, 6).numpy()
+    seen = torch.cat(model.batches).reshape(-1, 9).numpy()
     rows = room_inputs(cloud, InputSpec())
     counts = [(np.abs(seen - r).max(axis=1) == 0).sum() for r in rows]
     assert min(counts) >= votes
@@ -60,16 +60,14 @@ def test_max_points_interpolates_by_inverse_distance():
     pred = predict(model, cloud, votes=2, n_points=16, max_points=40)
     direct = torch.softmax(model.lin(torch.from_numpy(room_inputs(cloud, InputSpec()))), -1)
     direct = direct.detach().numpy()
-    hits = np.isclose(pred.point_probs, direct, atol=1e-6).all(axis=1)
-    assert hits.sum() >= 40  # the anchors
-    anchors = np.flatnonzero(hits)[:40] if hits.sum() == 40 else None
-    if anchors is not None:  # brute-force 3-NN inverse distance for the rest
-        for i in np.flatnonzero(~hits)[:20]:
-            d = np.linalg.norm(cloud.xyz[anchors] - cloud.xyz[i], axis=1)
-            nn3 = np.argsort(d)[:3]
-            w = 1 / d[nn3]
-            want = (w[:, None] * direct[anchors[nn3]]).sum(0) / w.sum()
-            np.testing.assert_allclose(pred.point_probs[i], want, atol=1e-5)
+    anchors = np.flatnonzero(np.isclose(pred.point_probs, direct, atol=1e-7).all(axis=1))
+    assert len(anchors) == 40  # predicted directly; the others are interpolated
+    rest = np.setdiff1d(np.arange(200), anchors)
+    d = np.linalg.norm(cloud.xyz[rest, None] - cloud.xyz[None, anchors], axis=2)  # brute force
+    nn3 = np.argsort(d, axis=1)[:, :3]
+    w = 1 / np.take_along_axis(d, nn3, axis=1)
+    want = (w[:, :, None] * direct[anchors[nn3]]).sum(1) / w.sum(1, keepdims=True)
+    np.testing.assert_allclose(pred.point_probs[rest], want, atol=1e-6)
     np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
     assert pred.num_samples == 2 * 3
 
@@ -103,11 +101,11 @@ def test_task_switches_and_point_scene():
 
 
 def test_uses_model_input_spec_and_restores_mode():
-    model = PerPoint(in_channels=6)
-    model.input_spec = InputSpec(features=("rgb", "room_xyz"))
+    model = PerPoint(in_channels=3)
+    model.input_spec = InputSpec(features=("rgb",))
     model.train()
     pred = predict(model, _cloud(20), n_points=8)
-    assert model.training and model.batches[0].shape[-1] == 9
+    assert model.training and model.batches[0].shape[-1] == 6
     assert isinstance(pred, Prediction)
 
 
@@ -119,9 +117,9 @@ def test_predict_errors():
         predict(model, _cloud(4), votes=0)
     with pytest.raises(InputError, match="max_points must be >= 1, got 0"):
         predict(model, _cloud(4), max_points=0)
-    with pytest.raises(InputError, match=r"the model takes 3 feature channels but input spec "
-                                         r"\('rgb', 'room_xyz'\) gives 6"):
-        predict(model, _cloud(4), input_spec=InputSpec(features=("rgb", "room_xyz")))
+    with pytest.raises(InputError, match=r"the model takes 6 feature channels but input spec "
+                                         r"\('rgb',\) gives 3"):
+        predict(model, _cloud(4), input_spec=InputSpec(features=("rgb",)))
 
 
 def test_missing_demo_model(monkeypatch, tmp_path):

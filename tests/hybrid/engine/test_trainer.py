@@ -66,7 +66,7 @@ def test_model_config_fills_sizes(tiny_config):
 
 def test_model_config_contradiction(tiny_config):
     cfg = dataclasses.replace(tiny_config, model={"type": "tiny_dual_test", "in_channels": 9})
-    with pytest.raises(InputError, match=r"model.in_channels=9 contradicts .* give 3"):
+    with pytest.raises(InputError, match=r"model.in_channels=9 contradicts .* give 6"):
         model_config_for(cfg, 15, 6)
 
 

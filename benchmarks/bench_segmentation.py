@@ -1,0 +1,104 @@
+"""Speed, memory and quality of the region-growing oversegmentation on synthetic rooms.
+
+For every size, the room is generated here (not timed), saved to a temporary file and
+segmented in a fresh subprocess, so that the peak RSS is the segmentation's own (plus
+the loaded cloud, reported separately). The subprocess first runs a tiny warm-up
+cloud, so numba's cache loading is not counted in the stage times.
+
+Prints per-stage wall time (filter, neighbors, normals, growing, merging, graph), total,
+CPU time (> wall when threads help; < wall when the machine is shared), points/s, peak
+RSS, segment count, ASA against the class labels, the share of points the sparse filter
+kept, and the share the paper's filter (40 neighbours within 1 cm) would keep.
+
+    python benchmarks/bench_segmentation.py                       # 100k, 1M, 4M
+    python benchmarks/bench_segmentation.py --sizes 20000 100000  # quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+
+
+def child(path: str, preset: str) -> None:
+    """Segment the cloud saved at ``path``; print one JSON line of figures."""
+    from segmentation import RegionGrowing, achievable_segmentation_accuracy, sparse_filter
+
+    data = np.load(path)
+    xyz, rgb, labels = data["xyz"], data["rgb"], data["labels"]
+    rng = np.random.default_rng(0)
+    RegionGrowing(preset="auto").segment(rng.random((2000, 3)), rng.integers(0, 255, (2000, 3)))
+    loaded_mb = _peak_rss_mb()
+    estimator = RegionGrowing(preset=preset)
+    cpu = time.process_time()
+    seg = estimator.segment(xyz, rgb)
+    cpu = time.process_time() - cpu
+    peak_mb = _peak_rss_mb()
+    paper_kept = float(sparse_filter(xyz, 40, 0.01).mean()) if len(xyz) <= 1_000_000 else None
+    print(json.dumps({
+        "points": len(xyz), "timings": estimator.timings_, "cpu": cpu,
+        "loaded_mb": loaded_mb, "peak_mb": peak_mb, "segments": seg.n_segments,
+        "asa": achievable_segmentation_accuracy(seg.point_segment, labels),
+        "kept": float(seg.assigned.mean()), "paper_kept": paper_kept,
+        "sparse_radius": estimator.params_["sparse_radius"],
+    }))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[100_000, 1_000_000, 4_000_000])
+    parser.add_argument("--scene", default="office", help="synthetic scene type (office)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--preset", default="auto", choices=("auto", "paper"))
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        child(args.child, args.preset)
+        return
+
+    from hybrid.data.synthetic import generate_room
+
+    stages = ("filter", "neighbors", "normals", "growing", "merging", "graph")
+    header = (f"{'points':>9} " + " ".join(f"{s:>9}" for s in stages)
+              + f" {'total s':>8} {'cpu s':>7} {'Mpts/s':>7} {'us/pt':>6} {'RSS MB':>7}"
+              f" {'cloud MB':>8} {'segments':>8} {'seg/pt %':>8} {'ASA':>7} {'kept %':>7}"
+              f" {'paper kept %':>12}")
+    print(f"scene {args.scene}, seed {args.seed}, preset {args.preset}")
+    print(header)
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in args.sizes:
+            cloud = generate_room(args.scene, args.seed, points=n)
+            path = Path(tmp) / f"room_{n}.npz"
+            np.savez(path, xyz=cloud.xyz, rgb=cloud.rgb, labels=cloud.labels)
+            del cloud
+            run = subprocess.run([sys.executable, __file__, "--child", str(path),
+                                  "--preset", args.preset],
+                                 capture_output=True, text=True, check=False)
+            if run.returncode != 0:
+                print(f"{n:>9} failed: {run.stderr.strip().splitlines()[-1]}")
+                continue
+            r = json.loads(run.stdout.strip().splitlines()[-1])
+            t = r["timings"]
+            paper = "-" if r["paper_kept"] is None else f"{100 * r['paper_kept']:.1f}"
+            print(f"{r['points']:>9} " + " ".join(f"{t[s]:>9.3f}" for s in stages)
+                  + f" {t['total']:>8.2f} {r['cpu']:>7.2f} {r['points'] / t['total'] / 1e6:>7.2f}"
+                  f" {1e6 * t['total'] / r['points']:>6.2f} {r['peak_mb']:>7.0f}"
+                  f" {r['loaded_mb']:>8.0f} {r['segments']:>8} "
+                  f"{100 * r['segments'] / r['points']:>8.3f} {r['asa']:>7.4f}"
+                  f" {100 * r['kept']:>7.2f} {paper:>12}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""Options shared by `hybrid label` and `hybrid demo`: model, rules, stages, parameters."""
+
+from __future__ import annotations
+
+import argparse
+
+from hybrid.config import load_config
+from hybrid.pipeline import MODES, PipelineConfig
+
+#: (flag, config key, type, help) for the parameters users change most.
+_SHORTCUTS = (
+    ("--lam", "mrf.lam", float, "MRF smoothing weight lambda (default 0.5)"),
+    ("--eta", "mrf.eta", float, "normal gate |<n_i,n_j>| > eta (default 0.8)"),
+    ("--votes", "inference.votes", int, "model votes per point (default 3)"),
+    ("--delta", "rules.delta", float, "rules decide when the top-2 scenes differ by < delta "
+                                      "(default 0.1)"),
+    ("--preset", "segmentation.preset", str, "region-growing preset: auto or paper"),
+    ("--device", "inference.device", str, "torch device for the model (default: cpu)"),
+)
+
+
+def add_pipeline_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("model, rules and stages")
+    group.add_argument("--model", metavar="CKPT", help="checkpoint (default: the bundled demo model)")
+    group.add_argument("--rules", metavar="RULES", help="rules file (default: the bundled rules)")
+    group.add_argument("--no-rules", action="store_true", help="keep the model's scene")
+    group.add_argument("--mode", choices=list(MODES), default=None,
+                       help="labeling: " + "; ".join(f"{k} = {v}" for k, v in MODES.items()))
+    group.add_argument("--config", metavar="FILE", help="YAML/JSON pipeline config")
+    group.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                       help="override any config value, e.g. --set mrf.edge_weights=contact "
+                            "(repeatable)")
+    for flag, key, kind, text in _SHORTCUTS:
+        group.add_argument(flag, type=kind, default=None, help=f"{text} [= --set {key}=...]")
+
+
+def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
+    """Defaults < --config file < --set overrides < shortcut flags."""
+    overrides = list(args.set)
+    if args.mode is not None:
+        overrides.append(f"mode={args.mode}")
+    if args.no_rules:
+        overrides.append("rules.enabled=false")
+    for flag, key, _, _ in _SHORTCUTS:
+        value = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if value is not None:
+            overrides.append(f"{key}={value}")
+    return load_config(PipelineConfig, args.config, overrides)

@@ -1,0 +1,36 @@
+"""Synthetic indoor benchmark: the toolkit's embedded default data set.
+
+Six scene types with the 15 element classes, laid out from per-scene element
+distributions (:mod:`.layouts`), built as triangle meshes (:mod:`.meshes`,
+:mod:`.furniture`), scanned by ray casting (:mod:`.scanner`) and written in the S3DIS
+layout with train/val/test splits (:mod:`.benchmark`). See ``docs/synthetic.md``.
+
+>>> from hybrid.data.synthetic import generate_room
+>>> generate_room("parlor", seed=0, points=2000).scene_name
+'parlor'
+"""
+
+from hybrid.data.synthetic.benchmark import (
+    RoomParams,
+    check_room_params,
+    generate_room,
+    room_seed,
+    split_rooms,
+    write_benchmark,
+)
+from hybrid.data.synthetic.layouts import (
+    SCENES,
+    Element,
+    RoomLayout,
+    SceneSpec,
+    element_table,
+    empty_room,
+    sample_layout,
+)
+from hybrid.data.synthetic.scanner import place_scanners, scan_layout
+
+__all__ = [
+    "SCENES", "Element", "RoomLayout", "RoomParams", "SceneSpec", "check_room_params",
+    "element_table", "empty_room", "generate_room", "place_scanners", "room_seed",
+    "sample_layout", "scan_layout", "split_rooms", "write_benchmark",
+]

@@ -1,0 +1,319 @@
+"""The synthetic indoor benchmark: single rooms and whole data sets in the S3DIS layout.
+
+A room is fully determined by ``(scene, seed)`` and the knobs: the layout, the scanner
+positions and the scan draw from three independent streams of
+``SeedSequence([seed, scene])``, so changing ``points`` or ``noise`` rescans the same
+furnished room from the same positions. A data set of ``rooms_per_scene`` rooms per
+scene draws room ``k`` of scene ``s`` with seed ``SeedSequence([seed, s, k])`` (recorded
+in ``synth_config.json``), so any room can be regenerated alone with
+:func:`generate_room`.
+
+Layout on disk (read back by :class:`hybrid.data.loaders.s3dis.S3DISDataset`)::
+
+    out_dir/Area_1/<scene>_<k>/<scene>_<k>.txt            every point: x y z r g b
+    out_dir/Area_1/<scene>_<k>/Annotations/<class>_<j>.txt one file per instance
+    out_dir/splits.json        {"train": ["Area_1/bedroom_1", ...], "val": [...], "test": [...]}
+    out_dir/synth_config.json  every parameter, per-room seeds and point counts
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from hybrid.data.cloud import LabeledCloud
+from hybrid.data.loaders.s3dis import write_s3dis_room
+from hybrid.data.synthetic.layouts import _sample_layout, check_room_size, check_scene
+from hybrid.data.synthetic.scanner import _scan_layout, check_scan_args, place_scanners
+from hybrid.data.taxonomy import DEFAULT_TAXONOMY
+from hybrid.errors import InputError
+from hybrid.fileio import write_json
+
+log = logging.getLogger(__name__)
+
+#: Version of the generator's output; bumped whenever the same seed gives other rooms.
+GENERATOR_VERSION = 1
+AREA = "Area_1"
+SPLITS = ("train", "val", "test")
+_SPLIT_STREAM = 2**31 - 1  # SeedSequence key of the split shuffle (distinct from scenes)
+_MAX_SCANNERS = 8
+
+
+@dataclass(frozen=True)
+class RoomParams:
+    """The knobs of one generated room (validated; see :func:`generate_room`)."""
+
+    points: int = 200_000
+    scanners: tuple[int, int] = (1, 3)
+    noise: float = 0.005
+    room_size: tuple[float, ...] | None = None
+    range_falloff: float = 30.0
+
+
+def check_room_params(**kwargs: object) -> RoomParams:
+    """Validate room knobs (the keyword arguments of :func:`generate_room`).
+
+    Raises
+    ------
+    InputError
+        On an unknown knob (the message lists the valid ones) or a bad value.
+    """
+    valid = RoomParams.__dataclass_fields__
+    unknown = sorted(set(kwargs) - set(valid))
+    if unknown:
+        raise InputError(f"unknown room parameter(s) {', '.join(unknown)}; "
+                         f"expected some of {', '.join(valid)}")
+    merged = {**asdict(RoomParams()), **kwargs}
+    points, noise, falloff = check_scan_args(merged["points"], merged["noise"],
+                                             merged["range_falloff"])
+    return RoomParams(points=points, scanners=_check_scanners(merged["scanners"]), noise=noise,
+                      room_size=check_room_size(merged["room_size"]), range_falloff=falloff)
+
+
+def _check_scanners(scanners: object) -> tuple[int, int]:
+    pair = (scanners, scanners) if isinstance(scanners, (int, np.integer)) else scanners
+    try:
+        lo, hi = (int(v) for v in pair)  # type: ignore[union-attr]
+        ok = (not isinstance(scanners, bool) and all(float(v) == int(v) for v in pair)
+              and 1 <= lo <= hi <= _MAX_SCANNERS)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"scanners must be a count or an inclusive range (lo, hi) within "
+                         f"1-{_MAX_SCANNERS}, got {scanners!r}")
+    return lo, hi
+
+
+def _check_count(value: object, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InputError(f"{what} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _check_seed(seed: object) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
+def generate_room(scene: str | int, seed: int, *, index: int = 1, points: int = 200_000,
+                  scanners: int | tuple[int, int] = (1, 3), noise: float = 0.005,
+                  room_size: tuple[float, ...] | None = None,
+                  range_falloff: float = 30.0) -> LabeledCloud:
+    """Generate and scan one synthetic room.
+
+    Parameters
+    ----------
+    scene : str or int
+        One of ``DEFAULT_TAXONOMY.scenes`` (bedroom, conference, hospital, office,
+        restaurant, parlor) or its index.
+    seed : int
+        >= 0; the same seed and knobs give the same cloud, bit for bit.
+    index : int, default=1
+        ``k`` in the cloud's name ``<scene>_<k>`` (does not change the room).
+    points : int, default=200_000
+        Number of points (exact unless the room returns fewer rays, which is logged).
+    scanners : int or (int, int), default=(1, 3)
+        Number of scanner positions, or an inclusive range to draw it from (max 8).
+    noise : float, default=0.005
+        Range noise standard deviation, metres.
+    room_size : (width, depth) or (width, depth, height), optional
+        Metres (width and depth 2.5-40, height 2.2-8); None draws from the scene's ranges.
+    range_falloff : float, default=30.0
+        Metres at which the return probability falls to 1/e (inf: no range dropout).
+
+    Returns
+    -------
+    LabeledCloud
+        ``xyz`` (N, 3) float32 metres (room corner at the origin, z up), ``rgb`` uint8,
+        ``normals`` float32, ``labels`` (class indices of ``DEFAULT_TAXONOMY``),
+        ``instances`` (0-3 walls, 4 floor, 5 ceiling, then objects), ``scene`` index,
+        ``name = "<scene>_<index>"``.
+
+    Raises
+    ------
+    InputError
+        Unknown scene (the message lists the valid ones) or a bad knob.
+
+    Examples
+    --------
+    >>> cloud = generate_room("office", seed=3, points=5000)
+    >>> cloud.name, len(cloud), cloud.scene_name
+    ('office_1', 5000, 'office')
+    """
+    scene_index, seed = check_scene(scene), _check_seed(seed)
+    index = _check_count(index, "index")
+    params = check_room_params(points=points, scanners=scanners, noise=noise,
+                               room_size=room_size, range_falloff=range_falloff)
+    return _generate(scene_index, seed, index, params)
+
+
+def _generate(scene: int, seed: int, index: int, params: RoomParams) -> LabeledCloud:
+    layout_seq, scanner_seq, scan_seq = np.random.SeedSequence([seed, scene]).spawn(3)
+    layout = _sample_layout(scene, np.random.default_rng(layout_seq), params.room_size)
+    placing = np.random.default_rng(scanner_seq)
+    count = int(placing.integers(params.scanners[0], params.scanners[1] + 1))
+    origins = place_scanners(layout, count, placing)
+    name = f"{DEFAULT_TAXONOMY.scenes[scene]}_{index}"
+    return _scan_layout(layout, origins, params.points, params.noise, params.range_falloff,
+                        np.random.default_rng(scan_seq), name)
+
+
+def room_seed(seed: int, scene: int, k: int) -> int:
+    """Seed of room ``k`` (from 1) of scene index ``scene`` in a data set with ``seed``."""
+    return int(np.random.SeedSequence([seed, scene, k]).generate_state(1)[0])
+
+
+def split_rooms(rooms: dict[str, list[str]], fractions: tuple[float, float, float],
+                rng: np.random.Generator) -> dict[str, list[str]]:
+    """Split rooms into train/val/test, stratified by scene.
+
+    Each scene's rooms are shuffled and cut by the largest-remainder rounding of
+    ``fractions``; a split with a positive fraction gets at least one room of every
+    scene that has at least as many rooms as there are positive fractions.
+
+    Parameters
+    ----------
+    rooms : dict of str to list of str
+        Room ids per scene.
+    fractions : (float, float, float)
+        Train, val, test shares (validated by the caller; they sum to 1).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    dict
+        ``{"train": [...], "val": [...], "test": [...]}``, each in the input order.
+
+    Examples
+    --------
+    >>> out = split_rooms({"a": ["a1", "a2", "a3"]}, (0.6, 0.2, 0.2), np.random.default_rng(0))
+    >>> sorted(len(v) for v in out.values())
+    [1, 1, 1]
+    """
+    share = np.asarray(fractions, float)
+    chosen: dict[str, set[str]] = {name: set() for name in SPLITS}
+    for names in rooms.values():
+        n = len(names)
+        raw = n * share
+        counts = np.floor(raw).astype(int)
+        counts[np.argsort(-(raw - counts), kind="stable")[: n - counts.sum()]] += 1
+        if n >= (share > 0).sum():
+            for i in np.flatnonzero((share > 0) & (counts == 0)):  # at most two splits
+                counts[np.argmax(counts)] -= 1
+                counts[i] += 1
+        order = rng.permutation(n)
+        bounds = np.concatenate([[0], np.cumsum(counts)])
+        for name, lo, hi in zip(SPLITS, bounds[:-1], bounds[1:], strict=True):
+            chosen[name].update(names[i] for i in order[lo:hi])
+    every = [r for names in rooms.values() for r in names]
+    return {name: [r for r in every if r in chosen[name]] for name in SPLITS}
+
+
+def _check_split(split: object) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in split)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        values = ()
+    if (len(values) != 3 or not all(np.isfinite(values)) or min(values) < 0
+            or abs(sum(values) - 1) > 1e-6 or values[0] <= 0):
+        raise InputError(f"split must be three fractions (train, val, test) >= 0 that sum to "
+                         f"1 with train > 0, e.g. (0.6, 0.2, 0.2); got {split!r}")
+    return values  # type: ignore[return-value]
+
+
+def write_benchmark(out_dir: str | os.PathLike, rooms_per_scene: int, seed: int,
+                    split: tuple[float, float, float] = (0.6, 0.2, 0.2), *,
+                    overwrite: bool = False, progress: bool = True,
+                    **room_kwargs: object) -> Path:
+    """Generate ``rooms_per_scene`` rooms of each scene and write them as an S3DIS tree.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder (created). See the module docstring for what goes in it.
+    rooms_per_scene : int
+        >= 1.
+    seed : int
+        >= 0; the same seed and knobs write byte-identical files.
+    split : (float, float, float), default=(0.6, 0.2, 0.2)
+        Train/val/test fractions per scene (see :func:`split_rooms`).
+    overwrite : bool, default=False
+        Replace an existing data set in ``out_dir`` (its rooms, as listed in its
+        ``synth_config.json``, are deleted first; nothing else is touched).
+    progress : bool, default=True
+        Show a tqdm progress bar over rooms.
+    **room_kwargs
+        Knobs of :func:`generate_room` (``points``, ``scanners``, ``noise``,
+        ``room_size``, ``range_falloff``).
+
+    Returns
+    -------
+    Path
+        ``out_dir``.
+
+    Raises
+    ------
+    InputError
+        Bad parameters, or ``out_dir`` already holds a data set and ``overwrite`` is False.
+    """
+    rooms_per_scene = _check_count(rooms_per_scene, "rooms_per_scene")
+    seed, fractions = _check_seed(seed), _check_split(split)
+    params = check_room_params(**room_kwargs)
+    out = Path(out_dir)
+    config_path = out / "synth_config.json"
+    if (config_path.exists() or (out / AREA).exists()) and not overwrite:
+        raise InputError(f"{out} already holds a data set ({config_path.name} or {AREA}/); "
+                         "pass overwrite=True (hybrid synth --overwrite) to replace it")
+    if overwrite and config_path.is_file():
+        _remove_previous(out, config_path)
+
+    started = time.perf_counter()
+    scenes = DEFAULT_TAXONOMY.scenes
+    records, by_scene = [], {name: [] for name in scenes}
+    bar = tqdm(total=len(scenes) * rooms_per_scene, desc="synth", unit="room",
+               disable=not progress or None)
+    with bar:
+        for s, scene in enumerate(scenes):
+            for k in range(1, rooms_per_scene + 1):
+                seed_k = room_seed(seed, s, k)
+                cloud = _generate(s, seed_k, k, params)
+                room_id = f"{AREA}/{cloud.name}"
+                write_s3dis_room(out / room_id, cloud)
+                records.append({"room": room_id, "scene": scene, "seed": seed_k,
+                                "points": len(cloud)})
+                by_scene[scene].append(room_id)
+                bar.update()
+    splits = split_rooms(by_scene, fractions,
+                         np.random.default_rng(np.random.SeedSequence([seed, _SPLIT_STREAM])))
+    write_json(out / "splits.json", splits)
+    write_json(config_path, {
+        "generator": "hybrid.data.synthetic", "version": GENERATOR_VERSION, "seed": seed,
+        "rooms_per_scene": rooms_per_scene, "split": list(fractions),
+        "room_params": asdict(params), "taxonomy": DEFAULT_TAXONOMY.to_dict(),
+        "rooms": records,
+    })
+    log.info("wrote %d rooms (%s points) to %s in %.1f s", len(records),
+             f"{sum(r['points'] for r in records):,}", out, time.perf_counter() - started)
+    return out
+
+
+def _remove_previous(out: Path, config_path: Path) -> None:
+    """Delete the room folders an earlier run listed in its config (and nothing else)."""
+    try:
+        rooms = [r["room"] for r in json.loads(config_path.read_text())["rooms"]]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"cannot overwrite {out}: {config_path} is not a synth config "
+                         f"({exc}); remove the folder by hand") from None
+    for room in rooms:
+        path = (out / room).resolve()
+        if path.parent == (out / AREA).resolve() and path.is_dir():
+            shutil.rmtree(path)

@@ -1,0 +1,259 @@
+"""Terrestrial-scanner simulation of a room layout with Open3D's ``RaycastingScene``.
+
+Each primitive of the layout is one triangle mesh (geometry id -> class, instance and
+colour). A scanner at about 1.5 m casts rays on a regular spherical grid (azimuth x
+elevation, elevation -60 to +90 degrees: the tripod hides the cone below it); the first
+hit is the point, so occlusion shadows come for free and the areal density falls with
+range (a fixed angular step spreads over r^2). A return is kept with probability
+``exp(-range / range_falloff) * (0.3 + 0.7 |cos incidence|)``, the range gets Gaussian
+noise, and rays are subsampled (or the grid refined) so the cloud has exactly the
+requested number of points. Colours are the primitive's base colour lit by the room's
+ceiling lights (ambient + Lambert term with distance fall-off), per-room gain and tint,
+and sensor noise.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import open3d as o3d
+
+from hybrid.data.cloud import LabeledCloud
+from hybrid.data.synthetic.layouts import RoomLayout
+from hybrid.data.synthetic.meshes import part_meshes
+from hybrid.errors import InputError
+
+log = logging.getLogger(__name__)
+
+#: Elevation range of the ray grid, degrees above the horizon.
+ELEVATION: tuple[float, float] = (-60.0, 90.0)
+_CHUNK_RAYS = 1 << 20  # rays cast per call: bounds the memory of a 4M-point room
+_MAX_PASSES = 4
+
+
+def check_scan_args(points: int, noise: float, range_falloff: float) -> tuple[int, float, float]:
+    """Validate the scanning knobs; returns them as (int, float, float)."""
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points <= 0:
+        raise InputError(f"points must be a positive integer (target points per room), "
+                         f"got {points!r}")
+    if not (isinstance(noise, (int, float, np.floating)) and np.isfinite(noise) and noise >= 0):
+        raise InputError(f"noise must be a finite range noise >= 0 in metres (e.g. 0.005), "
+                         f"got {noise!r}")
+    if not (isinstance(range_falloff, (int, float, np.floating)) and range_falloff > 0):
+        raise InputError(f"range_falloff must be > 0 metres (float('inf') keeps every "
+                         f"return), got {range_falloff!r}")
+    return int(points), float(noise), float(range_falloff)
+
+
+def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
+                   height: float = 1.5, clearance: float = 0.35) -> np.ndarray:
+    """Scanner positions on free floor, spread out (farthest-point choice).
+
+    Parameters
+    ----------
+    layout : RoomLayout
+    count : int
+        Number of scanners (>= 1).
+    rng : numpy.random.Generator
+    height : float, default=1.5
+        Mean scanner height in metres (each position jitters by ±0.1 m).
+    clearance : float, default=0.35
+        Minimum distance in metres to any obstacle rectangle.
+
+    Returns
+    -------
+    ndarray of shape (count, 3), float64, metres
+    """
+    w, d, _ = layout.size
+    cand = rng.uniform([0.15 * w, 0.15 * d], [0.85 * w, 0.85 * d], size=(512, 2))
+    obs = layout.obstacles
+    blocked = ((cand[:, None, 0] > obs[None, :, 0] - clearance)
+               & (cand[:, None, 0] < obs[None, :, 2] + clearance)
+               & (cand[:, None, 1] > obs[None, :, 1] - clearance)
+               & (cand[:, None, 1] < obs[None, :, 3] + clearance)).any(axis=1)
+    free = cand[~blocked]
+    if len(free) == 0:
+        log.warning("no free floor for a scanner in a %.1f x %.1f m room; using the centre",
+                    w, d)
+        free = np.array([[w / 2, d / 2]])
+    chosen = [free[0]]
+    for _ in range(count - 1):  # at most a few scanners
+        gap = np.min(np.linalg.norm(free[:, None] - np.asarray(chosen)[None], axis=2), axis=1)
+        chosen.append(free[int(np.argmax(gap))])
+    z = height + rng.uniform(-0.1, 0.1, count)
+    return np.column_stack([np.asarray(chosen), z])
+
+
+def _raycasting_scene(layout: RoomLayout) -> tuple[o3d.t.geometry.RaycastingScene, np.ndarray]:
+    """The scene (one geometry per part) and the part index of each geometry id."""
+    meshes = part_meshes(layout.parts)
+    scene = o3d.t.geometry.RaycastingScene()
+    gids = np.empty(len(layout.parts), dtype=np.int64)
+    for i in range(len(layout.parts)):  # one geometry per primitive
+        verts, tris = meshes.part(i)
+        gids[i] = scene.add_triangles(o3d.core.Tensor(verts), o3d.core.Tensor(tris))
+    part_of = np.full(int(gids.max()) + 1, -1, dtype=np.int64)
+    part_of[gids] = np.arange(len(gids))
+    return scene, part_of
+
+
+def _grid_directions(n_rays: int, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+    """Elevations (radians) of a spherical grid of about ``n_rays`` rays, and its number
+    of azimuth steps; equal angular steps, randomly offset."""
+    lo, hi = np.radians(ELEVATION)
+    step = np.sqrt(2 * np.pi * (hi - lo) / n_rays)
+    n_az = max(8, int(round(2 * np.pi / step)))
+    n_el = max(2, int(round((hi - lo) / step)))
+    el = lo + (np.arange(n_el) + rng.random()) * (hi - lo) / n_el
+    return el, n_az
+
+
+def _cast(scene: o3d.t.geometry.RaycastingScene, origin: np.ndarray, n_rays: int,
+          noise: float, range_falloff: float,
+          rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Kept returns of one grid: points (k,3) f32, normals (k,3) f32, geometry ids, rays cast."""
+    el, n_az = _grid_directions(n_rays, rng)
+    az = (np.arange(n_az) + rng.random()) * 2 * np.pi / n_az
+    cos_az, sin_az = np.cos(az).astype(np.float32), np.sin(az).astype(np.float32)
+    rows = max(1, _CHUNK_RAYS // n_az)
+    xyz, normals, gids = [], [], []
+    for r0 in range(0, len(el), rows):  # chunks of ~1M rays
+        e = el[r0:r0 + rows].astype(np.float32)
+        dirs = np.empty((len(e), n_az, 3), np.float32)
+        dirs[..., 0] = np.cos(e)[:, None] * cos_az
+        dirs[..., 1] = np.cos(e)[:, None] * sin_az
+        dirs[..., 2] = np.sin(e)[:, None]
+        dirs = dirs.reshape(-1, 3)
+        rays = np.concatenate([np.broadcast_to(origin.astype(np.float32), dirs.shape), dirs], 1)
+        hit = scene.cast_rays(o3d.core.Tensor(rays))
+        t = hit["t_hit"].numpy()
+        nrm = hit["primitive_normals"].numpy()
+        cos_inc = np.abs(np.einsum("ij,ij->i", nrm, dirs))
+        keep_p = np.exp(-np.where(np.isfinite(t), t, 0) / range_falloff) * (0.3 + 0.7 * cos_inc)
+        keep = np.isfinite(t) & (rng.random(len(t)) < keep_p)
+        t_k, d_k, n_k = t[keep], dirs[keep], nrm[keep]
+        if noise > 0:
+            t_k = t_k + rng.normal(0.0, noise, len(t_k)).astype(np.float32)
+        xyz.append(origin.astype(np.float32) + d_k * t_k[:, None])
+        flip = np.einsum("ij,ij->i", n_k, d_k) > 0  # face the scanner
+        n_k[flip] *= -1
+        normals.append(n_k)
+        gids.append(hit["geometry_ids"].numpy()[keep].astype(np.int64))
+    return np.concatenate(xyz), np.concatenate(normals), np.concatenate(gids), len(el) * n_az
+
+
+def _scan_one(scene: o3d.t.geometry.RaycastingScene, origin: np.ndarray, target: int,
+              noise: float, range_falloff: float, rng: np.random.Generator
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exactly ``target`` returns from one scanner (fewer only if the room cannot give them)."""
+    got: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    have, rate = 0, 0.6  # expected share of rays that return
+    for _ in range(_MAX_PASSES):  # refine with a second, offset grid when short
+        n_rays = int(np.ceil((target - have) / rate * 1.1)) + 1000
+        part = _cast(scene, origin, n_rays, noise, range_falloff, rng)
+        got.append(part[:3])
+        have += len(part[0])
+        rate = max(len(part[0]) / part[3], 1e-3)
+        if have >= target:
+            break
+    xyz, normals, gids = (np.concatenate(a) for a in zip(*got, strict=True))
+    if have < target:
+        log.warning("scanner at %s returned %d of %d points", np.round(origin, 2), have, target)
+        return xyz, normals, gids
+    pick = np.sort(rng.choice(have, target, replace=False))
+    return xyz[pick], normals[pick], gids[pick]
+
+
+def shade(layout: RoomLayout, xyz: np.ndarray, normals: np.ndarray, base: np.ndarray,
+          rng: np.random.Generator) -> np.ndarray:
+    """Colours of scanned points under the room's lighting.
+
+    Parameters
+    ----------
+    layout : RoomLayout
+        Supplies ``lights``, ``gain``, ``tint`` and ``ambient``.
+    xyz, normals : ndarray of shape (n, 3), float32
+    base : ndarray of shape (n, 3), float
+        Base colour (0-255) of the hit primitive.
+    rng : numpy.random.Generator
+        Sensor noise (sd 3 per channel).
+
+    Returns
+    -------
+    ndarray of shape (n, 3), uint8
+    """
+    direct = np.zeros(len(xyz), np.float32)
+    for light in layout.lights.astype(np.float32):  # a few lights per room
+        v = light - xyz
+        dist = np.linalg.norm(v, axis=1) + 1e-6
+        direct += np.abs(np.einsum("ij,ij->i", normals, v)) / dist / (1 + (dist / 3.5) ** 2)
+    light = layout.ambient + (1 - layout.ambient) * np.minimum(1.2, 1.5 * direct)
+    rgb = base * (light * layout.gain)[:, None] * layout.tint.astype(np.float32)
+    rgb += rng.normal(0.0, 3.0, rgb.shape).astype(np.float32)
+    return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+
+
+def scan_layout(layout: RoomLayout, origins: np.ndarray, *, points: int, noise: float = 0.005,
+                range_falloff: float = 30.0, rng: np.random.Generator | None = None,
+                name: str = "") -> LabeledCloud:
+    """Scan a layout from the given scanner positions into a labeled cloud.
+
+    Parameters
+    ----------
+    layout : RoomLayout
+    origins : array-like of shape (n_scanners, 3), metres
+        Scanner positions (inside the room).
+    points : int
+        Total number of points, split evenly between the scanners.
+    noise : float, default=0.005
+        Standard deviation of the range noise in metres.
+    range_falloff : float, default=30.0
+        Range (metres) at which the return probability has dropped to 1/e.
+    rng : numpy.random.Generator, optional
+        Ray offsets, dropout, noise and subsampling; default ``default_rng(0)``.
+    name : str, default=""
+
+    Returns
+    -------
+    LabeledCloud
+        ``xyz`` float32, ``rgb`` uint8, ``normals`` (facing the scanner), ``labels`` and
+        ``instances`` of the hit primitive, ``scene = layout.scene``.
+
+    Examples
+    --------
+    >>> from hybrid.data.synthetic.layouts import empty_room
+    >>> room = empty_room(4.0, 3.0, 2.5)
+    >>> cloud = scan_layout(room, [[2.0, 1.5, 1.5]], points=1000)
+    >>> len(cloud), sorted(set(cloud.labels.tolist()))
+    (1000, [0, 1, 2])
+    """
+    points, noise, range_falloff = check_scan_args(points, noise, range_falloff)
+    origins = np.asarray(origins, dtype=float)
+    w, d, h = layout.size
+    if origins.ndim != 2 or origins.shape[1] != 3 or len(origins) == 0:
+        raise InputError(f"origins must have shape (n_scanners, 3), got {origins.shape}")
+    inside = (origins > 0).all(1) & (origins < [w, d, h]).all(1)
+    if not inside.all():
+        raise InputError(f"scanner positions {origins[~inside].round(2).tolist()} are outside "
+                         f"the room [0, {w:g}] x [0, {d:g}] x [0, {h:g}] m")
+    rng = np.random.default_rng(0) if rng is None else rng
+    return _scan_layout(layout, origins, points, noise, range_falloff, rng, name)
+
+
+def _scan_layout(layout: RoomLayout, origins: np.ndarray, points: int, noise: float,
+                 range_falloff: float, rng: np.random.Generator, name: str) -> LabeledCloud:
+    # arguments validated by scan_layout / generate_room
+    scene, part_of = _raycasting_scene(layout)
+    shares = np.full(len(origins), points // len(origins))
+    shares[: points % len(origins)] += 1
+    scans = [_scan_one(scene, o, int(n), noise, range_falloff, rng)
+             for o, n in zip(origins, shares, strict=True) if n > 0]
+    xyz, normals, gids = (np.concatenate(a) for a in zip(*scans, strict=True))
+    part = part_of[gids]
+    labels = np.array([p.label for p in layout.parts], np.int64)[part]
+    instances = np.array([p.instance for p in layout.parts], np.int64)[part]
+    base = np.array([p.color for p in layout.parts], np.float32)[part]
+    rgb = shade(layout, xyz, normals, base, rng)
+    return LabeledCloud(xyz=xyz, rgb=rgb, normals=normals, labels=labels, instances=instances,
+                        scene=layout.scene, name=name)

@@ -1,0 +1,30 @@
+"""The hybrid labeling pipeline (SPEC.md data flow): model + region growing + segment
+MRF + scene rules, with switchable stages for the ablations.
+
+The configuration imports nothing heavy, so the command line can build its options
+without loading torch; the labeler and its result load on first use.
+"""
+
+from hybrid.pipeline.config import (
+    MODES,
+    InferenceConfig,
+    MRFConfig,
+    PipelineConfig,
+    RulesConfig,
+    SegmentationConfig,
+    VoxelConfig,
+)
+
+_LAZY = {"HybridLabeler": "labeler", "default_rules_path": "labeler",
+         "LabelingResult": "result", "MRFSummary": "result", "REPORT_SCHEMA": "result"}
+
+__all__ = ["MODES", "InferenceConfig", "MRFConfig", "PipelineConfig", "RulesConfig",
+           "SegmentationConfig", "VoxelConfig", *_LAZY]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"hybrid.pipeline.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'hybrid.pipeline' has no attribute {name!r}")

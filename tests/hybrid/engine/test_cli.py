@@ -1,0 +1,96 @@
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from hybrid.cli.main import main
+from hybrid.data.loaders.s3dis import write_s3dis_room
+
+TINY = ["model=tiny_dual_test", "n_points=64", "batch_size=4", "save_every=0"]
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    from _tiny import make_rooms
+
+    root = tmp_path_factory.mktemp("data")
+    rooms = make_rooms(3, n=150)
+    ids = []
+    for i, room in enumerate(rooms):
+        ids.append(f"Area_1/{room.scene_name}_{i + 1}")
+        write_s3dis_room(root / ids[-1], room)
+    splits = {"train": ids[0:2] + ids[3:5], "val": [ids[2], ids[5]], "test": [ids[2], ids[5]]}
+    (root / "splits.json").write_text(json.dumps(splits))
+    return root
+
+
+def test_train_resume_evaluate(tmp_path, data, capsys):
+    run = tmp_path / "run"
+    assert main(["--quiet", "train", "--data", str(data), "--out", str(run), *TINY,
+                 "epochs=1"]) == 0
+    assert "trained 1 epochs into" in capsys.readouterr().out
+    assert main(["--quiet", "train", "--out", str(run), "--resume", "epochs=2"]) == 0
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["epochs"] == 2 and saved["data_root"] == str(data) and saved["n_points"] == 64
+    history = json.loads((run / "metrics.json").read_text())["history"]
+    assert [r["epoch"] for r in history] == [1, 2]
+    capsys.readouterr()
+    report = tmp_path / "eval.json"
+    assert main(["--quiet", "evaluate", "--checkpoint", str(run / "last.pt"), "--data",
+                 str(data), "--split", "test", "--votes", "1", "--out", str(report)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("test: 2 rooms, 300 points") and "segmentation  oAcc" in out
+    assert "scene         oAcc" in out and f"report: {report}" in out
+    saved = json.loads(report.read_text())
+    assert saved["settings"]["n_points"] == 64 and saved["checkpoint_epoch"] == 2
+
+
+def test_train_from_config_file(tmp_path, data):
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(yaml.safe_dump({"model": {"type": "tiny_dual_test", "width": 8},
+                                   "n_points": 32, "epochs": 1, "batch_size": 4}))
+    assert main(["--quiet", "train", "--data", str(data), "--out", str(tmp_path / "r"),
+                 "--config", str(cfg), "storage=full-task"]) == 0
+    saved = yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())
+    assert saved["model"]["width"] == 8 and saved["storage"] == "full-task"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["train", "--out", "{tmp}/r", *TINY], "no data: pass --data DIR"),
+    (["train", "--data", "{data}", "--out", "{tmp}/r", "epoch=3"],
+     "unknown option 'epoch'; valid: model, data_root"),
+    (["train", "--data", "{data}", "--out", "{tmp}/r", "storage=best"],
+     "storage must be one of single-task, full-task"),
+    (["train", "--data", "{tmp}", "--out", "{tmp}/r", *TINY], "no rooms under"),
+    (["train", "--data", "{data}", "--out", "{tmp}/r", "--resume", *TINY],
+     "cannot resume: "),
+    (["evaluate", "--checkpoint", "{tmp}/none.pt", "--data", "{data}"], "does not exist"),
+])
+def test_errors_are_one_line(tmp_path, data, capsys, argv, message):
+    argv = [a.format(tmp=tmp_path, data=data) for a in argv]
+    assert main(["--quiet", *argv]) == 1
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_existing_run_needs_resume_or_overwrite(tmp_path, data, capsys):
+    argv = ["--quiet", "train", "--data", str(data), "--out", str(tmp_path), *TINY, "epochs=1"]
+    assert main(argv) == 0
+    assert main(argv) == 1
+    assert "already holds a run" in capsys.readouterr().err
+    assert main([*argv, "--overwrite"]) == 0
+
+
+def test_subprocess_entry_point(tmp_path):
+    exe = shutil.which("hybrid") or sys.executable
+    prefix = [exe] if exe.endswith("hybrid") else [exe, "-m", "hybrid.cli.main"]
+    done = subprocess.run([*prefix, "train", "--out", str(tmp_path)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 1
+    assert done.stderr.startswith("hybrid train: error: no data: pass --data DIR")
+    helped = subprocess.run([*prefix, "evaluate", "--help"], capture_output=True, text=True,
+                            timeout=120)
+    assert helped.returncode == 0 and "--checkpoint CKPT" in helped.stdout

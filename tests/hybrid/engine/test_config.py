@@ -1,0 +1,48 @@
+import pytest
+
+from hybrid.config import config_to_dict, load_config
+from hybrid.engine.config import TrainConfig
+from hybrid.engine.dataset import InputSpec
+from hybrid.errors import InputError
+
+
+def test_paper_defaults():
+    cfg = TrainConfig()
+    assert (cfg.n_points, cfg.batch_size, cfg.epochs) == (4096, 24, 50)
+    assert (cfg.lr, cfg.weight_decay) == (1e-3, 1e-4)
+    assert (cfg.k1, cfg.k2, cfg.loss) == (1.0, 1.0, "ce")
+    assert (cfg.storage, cfg.save_every, cfg.loading) == ("single-task", 5, "scene")
+    assert cfg.model_spec() == {"type": "dual_task_pointnet2"}
+    assert cfg.input_spec() == InputSpec(features=("rgb", "room_xyz"))
+
+
+def test_file_and_overrides(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("epochs: 7\nmodel: {type: pointnet2_seg_ssg, dropout: 0.2}\n"
+                    "augment: {scale_low: 0.9}\n")
+    cfg = load_config(TrainConfig, path, ["lr=0.01", "augment.rotate_z=false",
+                                          "features=[rgb]", "seg_weights=[1, 2]"])
+    assert cfg.epochs == 7 and cfg.lr == 0.01 and cfg.features == ["rgb"]
+    assert cfg.model_spec() == {"type": "pointnet2_seg_ssg", "dropout": 0.2}
+    assert cfg.augment.scale_low == 0.9 and cfg.augment.rotate_z is False
+    assert cfg.seg_weights == [1, 2]
+    again = load_config(TrainConfig, None, [])
+    assert config_to_dict(again) == config_to_dict(TrainConfig())
+
+
+@pytest.mark.parametrize(("override", "match"), [
+    ("loading=voxel", "loading must be one of scene, point; got 'voxel'"),
+    ("loss=mse", "loss must be one of ce, nll, ce\\+nll"),
+    ("n_points=0", "n_points must be >= 1, got 0"),
+    ("save_every=-1", "save_every must be >= 0, got -1"),
+    ("lr=0", "need lr > 0"),
+    ("k2=-0.5", r"k2 must lie in \[0, 1\]"),
+    ("seg_weights=inverse", "seg_weights must be one of none, balanced; got 'inverse'"),
+    ("scene_weights=3", "scene_weights must be one of none, balanced or a list of floats"),
+    ("features=[xyz]", "features must be distinct names from rgb, room_xyz"),
+    ("model={tasks: [seg]}", "model must be a model type name or a mapping with a 'type' key"),
+    ("augment.scale_high=0.5", "0 < low <= high"),
+])
+def test_invalid_values(override, match):
+    with pytest.raises(InputError, match=match):
+        load_config(TrainConfig, None, [override])

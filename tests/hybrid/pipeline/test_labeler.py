@@ -1,0 +1,132 @@
+"""HybridLabeler end to end on small synthetic rooms (untrained model: the assertions
+are about the pipeline's contracts, not accuracy)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import mrf
+from hybrid.data.cloud import LabeledCloud
+from hybrid.data.taxonomy import Taxonomy
+from hybrid.errors import CheckpointError, InputError
+from hybrid.pipeline import MODES, REPORT_SCHEMA, HybridLabeler, PipelineConfig
+
+from .conftest import small_config
+
+REPORT_KEYS = {"schema", "input", "scene", "classes", "model", "segments", "mrf", "timings",
+               "metrics", "config"}
+
+
+def test_all_modes_label_every_point(labeler, room):
+    results = labeler.label_modes(room, MODES)
+    assert set(results) == set(MODES)
+    for mode, result in results.items():
+        assert result.labels.shape == (len(room),)
+        assert result.labels.min() >= 0 and result.labels.max() < 15
+        assert result.config.mode == mode
+    # the argmax modes follow their definitions exactly
+    probs = results["point_argmax"].point_probs
+    np.testing.assert_array_equal(results["point_argmax"].labels, probs.argmax(1))
+    seg = results["segment_argmax"].segment_ids
+    unary = mrf.unary_from_point_probs(probs, seg, 1e-6, num_segments=seg.max() + 1)
+    expected = np.where(seg >= 0, unary.argmin(1)[seg], probs.argmax(1))
+    np.testing.assert_array_equal(results["segment_argmax"].labels, expected)
+
+
+def test_mrf_energy_not_above_segment_argmax(labeler, room):
+    results = labeler.label_modes(room, ["segment_argmax", "segment_mrf"])
+    summary = results["segment_mrf"].mrf
+    assert summary.final_energy <= summary.initial_energy + 1e-9
+    assert list(summary.history) == sorted(summary.history, reverse=True)
+    # the initial energy is the energy of the segment argmax labeling, recomputed here
+    probs = results["segment_mrf"].point_probs
+    seg = results["segment_mrf"].segment_ids
+    n = seg.max() + 1
+    unary = mrf.unary_from_point_probs(probs, seg, 1e-6, num_segments=n)
+    rg = labeler._segment(room).segmentation_
+    weights = mrf.pairwise_weights(rg.normals, rg.edges, 0.5, 0.8)
+    assert mrf.energy(unary.argmin(1), unary, rg.edges, weights) == pytest.approx(
+        summary.initial_energy)
+
+
+def test_huge_lambda_cuts_no_gated_edge(checkpoint, rules_file, room):
+    # the optimum cuts nothing (unaries are at most -ln(1e-6) per segment), and expansion is
+    # within 2x of it, so no edge that passes the normal gate may be cut
+    config = small_config()
+    config.mrf.lam = 1e6
+    labeler = HybridLabeler.from_files(checkpoint, rules_file, config=config)
+    result = labeler.label(room)
+    rg = labeler._segment(room).segmentation_
+    weights = mrf.pairwise_weights(rg.normals, rg.edges, 1e6, 0.8)
+    seg_labels = np.full(rg.n_segments, -1)
+    seg_labels[result.segment_ids[result.segment_ids >= 0]] = result.labels[result.segment_ids >= 0]
+    gated = rg.edges[weights > 0]
+    assert len(gated) > 0
+    np.testing.assert_array_equal(seg_labels[gated[:, 0]], seg_labels[gated[:, 1]])
+
+
+def test_report_schema_is_stable(labeler, room):
+    result = labeler.label(room)
+    report = json.loads(json.dumps(result.to_report(room, "room.ply")))
+    assert set(report) == REPORT_KEYS
+    assert report["schema"] == REPORT_SCHEMA
+    assert set(report["scene"]) == {"predicted", "corrected", "changed", "probabilities",
+                                    "rules_enabled", "candidates", "margin", "delta",
+                                    "explanation", "rules_fired"}
+    assert set(report["mrf"]) == {"method", "initial_energy", "final_energy", "cycles",
+                                  "nodes", "edges", "time", "history"}
+    assert set(report["metrics"]) >= {"oacc", "macc", "miou", "iou", "confusion", "class_names"}
+    assert sum(c["points"] for c in report["classes"]) == len(room)
+    confusion = np.array(report["metrics"]["confusion"])
+    assert confusion.sum() == (room.labels >= 0).sum()
+    assert report["metrics"]["oacc"] == pytest.approx(np.trace(confusion) / confusion.sum())
+    assert abs(sum(report["scene"]["probabilities"].values()) - 1) < 1e-4
+    assert report["config"]["mrf"]["lam"] == 0.5 and report["config"]["mrf"]["eta"] == 0.8
+    assert {"inference", "segmentation", "labeling", "rules", "total"} <= set(report["timings"])
+
+
+def test_rules_off_keeps_model_scene(checkpoint, rules_file, room):
+    config = small_config()
+    config.rules.enabled = False
+    result = HybridLabeler.from_files(checkpoint, rules_file, config=config).label(room)
+    assert result.correction is None
+    assert result.scene == result.model_scene
+    assert result.to_report(room)["scene"]["rules_enabled"] is False
+
+
+def test_no_colours_warns_and_still_labels(labeler, room):
+    grey = replace(room, rgb=None)
+    with pytest.warns(UserWarning, match="no colours"):
+        result = labeler.label(grey)
+    assert result.labels.shape == (len(room),)
+
+
+def test_too_small_cloud_is_rejected(labeler):
+    tiny = LabeledCloud(np.random.default_rng(0).random((5, 3)), rgb=np.zeros((5, 3)))
+    with pytest.raises(InputError, match="needs at least"):
+        labeler.label(tiny)
+
+
+def test_rules_with_another_taxonomy_are_refused(checkpoint, tmp_path):
+    import rules
+
+    other = Taxonomy(classes=("a", "b"), scenes=("x", "y"), colors=((0, 0, 0), (1, 1, 1)))
+    miner = rules.RuleMiner(min_support=0.1).fit([[5, 0], [0, 5]], [0, 1], other.classes,
+                                                 other.scenes)
+    path = miner.to_file(tmp_path / "other.json")
+    with pytest.raises(CheckpointError, match="taxonomy does not match"):
+        HybridLabeler.from_files(checkpoint, path, config=small_config())
+
+
+def test_unknown_mode_is_rejected():
+    with pytest.raises(ValueError, match="unknown mode 'bogus'"):
+        PipelineConfig(mode="bogus")
+
+
+def test_missing_checkpoint(tmp_path):
+    with pytest.raises(CheckpointError, match="does not exist"):
+        HybridLabeler.from_files(tmp_path / "nope.pt")

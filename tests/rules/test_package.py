@@ -1,0 +1,55 @@
+"""Package-level checks: the docstring examples run, `rules` stays independent of torch
+and of `hybrid`, the documented example file and the shipped default file are valid."""
+
+import doctest
+import importlib
+import json
+import pkgutil
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import rules
+from hybrid.cli.rules import DEFAULT_RULES
+from hybrid.data import DEFAULT_TAXONOMY
+from rules import RuleFile, RuleMiner
+
+MODULES = sorted(m.name for m in pkgutil.iter_modules(rules.__path__, "rules."))
+
+
+@pytest.mark.parametrize("name", ["rules", *MODULES])
+def test_docstring_examples(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0
+
+
+def test_no_torch_no_hybrid():
+    code = ("import sys, rules, rules.miner; "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'hybrid')); "
+            "print(','.join(bad))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.strip() == ""
+
+
+def test_public_names_exist():
+    assert all(hasattr(rules, name) for name in rules.__all__)
+
+
+def test_docs_example_file_is_valid():
+    docs = (Path(__file__).parents[2] / "docs" / "rules.md").read_text()
+    example = re.search(r"```json\n(.*?)```", docs, re.S).group(1)
+    contents = RuleFile.from_dict(json.loads(example), "docs/rules.md")
+    assert [str(r) for r in contents.rules] == ["{bed} → bedroom", "{board} → office",
+                                                "{chair} → office"]
+
+
+def test_shipped_default_rules():
+    miner = RuleMiner.from_file(DEFAULT_RULES)
+    assert miner.element_names_ == DEFAULT_TAXONOMY.classes
+    assert miner.scene_names_ == DEFAULT_TAXONOMY.scenes
+    assert miner.n_samples_.min() > 0
+    assert {"office", "parlor"} <= {r.scene for r in miner.rules_}
