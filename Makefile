@@ -13,6 +13,7 @@ demo: install
 	$(BIN)/hybrid demo --out out/demo
 
 test: install
+	bash scripts/install_chromium.sh
 	$(BIN)/ruff check hybrid segmentation mrf rules tests benchmarks
 	$(BIN)/python -m pytest -n 2 --durations=15 tests
 

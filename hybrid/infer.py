@@ -143,25 +143,25 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     model = model.to(device)
     inputs = room_inputs(cloud, spec)
     n_total = len(inputs)
+    anchors = None  # every point
     if max_points is not None and n_total > max_points:
         pick = np.random.default_rng([seed, 0]).choice(n_total, size=max_points, replace=False)
         anchors = np.sort(pick)
-    else:
-        anchors = np.arange(n_total)
-    chunks = np.concatenate([_partition(len(anchors), n_points, np.random.default_rng([seed, v + 1]))
-                             for v in range(votes)])
+        inputs = inputs[anchors]
+    chunks = np.concatenate([_partition(len(inputs), n_points, np.random.default_rng([seed, v]))
+                             for v in range(1, votes + 1)])
     was_training = model.training
     model.eval()
     try:
-        point_sum, scene_sum = _run(model, inputs[anchors], chunks, batch_size,
-                                    torch.device(device))
+        point_sum, scene_sum = _run(model, inputs, chunks, batch_size, torch.device(device))
     finally:
         model.train(was_training)
     point_probs = None
     if point_sum is not None:
-        counts = np.bincount(chunks.ravel(), minlength=len(anchors)).astype(np.float32)
-        anchor_probs = point_sum / counts[:, None]
-        point_probs = _spread(anchor_probs, anchors, cloud.xyz)
+        counts = np.bincount(chunks.ravel(), minlength=len(inputs)).astype(np.float32)
+        point_probs = point_sum / counts[:, None]
+        if anchors is not None:
+            point_probs = _spread(point_probs, anchors, cloud.xyz)
     scene_probs = None if scene_sum is None else (scene_sum / len(chunks)).astype(np.float32)
     taxonomy = getattr(model, "taxonomy", None) or cloud.taxonomy
     logger.debug("predicted %d points with %d samples", n_total, len(chunks))
@@ -182,15 +182,16 @@ def _run(model: torch.nn.Module, inputs: np.ndarray, chunks: np.ndarray, batch_s
          device: torch.device) -> tuple[np.ndarray | None, np.ndarray | None]:
     # per-anchor sums of class probabilities (M, C) and the sum of scene probabilities (S,)
     point_sum = scene_sum = None
-    source = torch.from_numpy(inputs)
+    source = torch.from_numpy(inputs).to(device)  # moved once; batches are gathered there
+    all_idx = torch.from_numpy(chunks).to(device)
     for start in range(0, len(chunks), batch_size):
-        idx = torch.from_numpy(chunks[start:start + batch_size])
-        out = model(source[idx].to(device, non_blocking=True))
+        idx = all_idx[start:start + batch_size]
+        out = model(source[idx])
         if "seg_logits" in out:
             probs = out["seg_logits"].float().softmax(-1)
             if point_sum is None:
                 point_sum = torch.zeros(len(inputs), probs.shape[-1], device=device)
-            point_sum.index_add_(0, idx.to(device).reshape(-1), probs.reshape(-1, probs.shape[-1]))
+            point_sum.index_add_(0, idx.reshape(-1), probs.reshape(-1, probs.shape[-1]))
         scene = scene_probabilities(out)
         if scene is not None:
             total = scene.float().sum(dim=0)
@@ -201,13 +202,12 @@ def _run(model: torch.nn.Module, inputs: np.ndarray, chunks: np.ndarray, batch_s
 
 def _spread(anchor_probs: np.ndarray, anchors: np.ndarray, xyz: np.ndarray) -> np.ndarray:
     # anchors keep their own probabilities; other points: 3-NN inverse-distance weights
-    if len(anchors) == len(xyz):
-        return anchor_probs.astype(np.float32)
     out = np.empty((len(xyz), anchor_probs.shape[1]), dtype=np.float32)
     out[anchors] = anchor_probs
     rest = np.setdiff1d(np.arange(len(xyz)), anchors, assume_unique=True)
     k = min(3, len(anchors))
-    dist, nn = cKDTree(xyz[anchors]).query(xyz[rest], k=k)
+    tree = cKDTree(xyz[anchors], balanced_tree=False, compact_nodes=False)  # faster build
+    dist, nn = tree.query(xyz[rest], k=k, workers=-1)
     dist, nn = dist.reshape(len(rest), k), nn.reshape(len(rest), k)
     weights = 1.0 / np.maximum(dist, 1e-8)
     weights /= weights.sum(axis=1, keepdims=True)

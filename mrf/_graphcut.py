@@ -7,7 +7,7 @@ All functions here are private: the arrays they receive were validated by
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Sequence
 
 import maxflow
 import numpy as np
@@ -53,10 +53,10 @@ def binary_cut(cost0: np.ndarray, cost1: np.ndarray, i: np.ndarray, j: np.ndarra
     return x, cut, constant
 
 
-def run_cycles(labels: np.ndarray, current: float, pairs: Callable[[], Iterable[tuple]],
+def run_cycles(labels: np.ndarray, current: float, pairs: Sequence[tuple[int, int | None]],
                move: MoveFn, max_cycles: int, callback: Callable[[Move], None] | None
                ) -> tuple[np.ndarray, list[float], bool]:
-    """Apply ``move`` to every (alpha, beta) of ``pairs()`` per cycle until none improves.
+    """Apply ``move`` to every (alpha, beta) of ``pairs`` per cycle until none improves.
 
     A proposal is accepted only when ``cut + constant`` is below the current energy by
     more than a relative ``1e-9`` (rounding in the float max-flow must not cause
@@ -70,7 +70,7 @@ def run_cycles(labels: np.ndarray, current: float, pairs: Callable[[], Iterable[
     failed_at: dict[tuple, int] = {}  # move -> version at which it last failed
     for cycle in range(max_cycles):
         improved = False
-        for alpha, beta in pairs():
+        for alpha, beta in pairs:
             if failed_at.get((alpha, beta)) == version:
                 continue  # same labeling as when this move last failed: it fails again
             proposal, cut, constant = move(labels, alpha, beta)

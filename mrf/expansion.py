@@ -75,5 +75,5 @@ def expansion_cycles(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray,
                      ) -> tuple[np.ndarray, list[float], bool]:
     """Expansion cycles over labels ``0..C-1`` until no expansion lowers the energy."""
     n_labels = unary.shape[1]
-    return run_cycles(labels, current, lambda: ((alpha, None) for alpha in range(n_labels)),
+    return run_cycles(labels, current, [(alpha, None) for alpha in range(n_labels)],
                       ExpansionMoves(unary, edges, weights), max_cycles, callback)

@@ -48,6 +48,6 @@ def swap_cycles(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray,
                 ) -> tuple[np.ndarray, list[float], bool]:
     """Swap cycles over all label pairs ``alpha < beta`` until no swap lowers the energy."""
     pairs = list(combinations(range(unary.shape[1]), 2))
-    return run_cycles(labels, current, lambda: pairs,
+    return run_cycles(labels, current, pairs,
                       lambda y, alpha, beta: swap_move(unary, edges, weights, y, alpha, beta),
                       max_cycles, callback)

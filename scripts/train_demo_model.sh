@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Train the bundled demo model: the dual-task PointNet++ on the synthetic benchmark.
 #
-#   bash scripts/train_demo_model.sh            # the real run (about 40 min on 2 CPU cores)
+#   bash scripts/train_demo_model.sh            # the real run (30-40 min on 2 CPU cores)
 #   DEMO_EPOCHS=1 DEMO_ROOMS=1 DEMO_POINTS=3000 DEMO_N_POINTS=256 DEMO_BATCH=4 \
 #     DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets bash scripts/train_demo_model.sh
 #                                               # a smoke test of the whole chain
@@ -12,21 +12,26 @@
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
 #
 # Why these defaults (the paper trains 4096 points x batch 24 x 50 epochs on a GPU): on a
-# 2-core CPU one dual-task step at 4096 points costs seconds, so the demo keeps the whole-
-# scene sampling but halves the sample (2048 points), uses batch 8 and 2 samples per room
-# per epoch, and 20 rooms per scene of 20k points (72 training rooms); 40 epochs then take
-# roughly half an hour. The paper's storage strategy (single-task optimum) picks best.pt.
-# Every knob is an environment variable; DEMO_EXTRA adds `hybrid train` key=value options.
+# 2-core CPU one dual-task step costs seconds, so the demo keeps whole-scene sampling but
+# halves the sample (2048 points), uses batch 8, 2 samples per room per epoch and 20 rooms
+# per scene of 20k points (72 training rooms, 18 steps per epoch), and 30 epochs with the
+# learning rate halved every 10 (lr_step=10, lr_gamma=0.5) instead of 50 at a constant
+# rate. At 2-3 s per 8 x 2048 step on two free cores that is 25-35 min of training plus
+# about 3 min to generate and evaluate; scale DEMO_EPOCHS to the machine (the time per
+# epoch is in $DEMO_OUT/run/metrics.csv). The paper's storage strategy (single-task
+# optimum) picks best.pt. Every knob is an environment variable; DEMO_EXTRA adds
+# `hybrid train` key=value options (e.g. DEMO_EXTRA="storage=full-task").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 ROOMS=${DEMO_ROOMS:-20}
 POINTS=${DEMO_POINTS:-20000}
-EPOCHS=${DEMO_EPOCHS:-40}
+EPOCHS=${DEMO_EPOCHS:-30}
 N_POINTS=${DEMO_N_POINTS:-2048}
 BATCH=${DEMO_BATCH:-8}
 SAMPLES=${DEMO_SAMPLES_PER_ROOM:-2}
 SEED=${DEMO_SEED:-0}
+LR_STEP=${DEMO_LR_STEP:-10}
 VOTES=${DEMO_VOTES:-3}
 EXTRA=${DEMO_EXTRA:-}
 OUT=${DEMO_OUT:-out/demo_model}
@@ -43,6 +48,7 @@ SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$DATA" --rooms "$ROOMS" --points 
 TRAIN_CMD=("${BIN}hybrid" train --data "$DATA" --out "$RUN" --overwrite
            "model=dual_task_pointnet2" "epochs=$EPOCHS" "n_points=$N_POINTS"
            "batch_size=$BATCH" "samples_per_room=$SAMPLES" "seed=$SEED" "device=auto"
+           "lr_step=$LR_STEP" "lr_gamma=0.5"
            "cache_dir=$OUT/cache" $EXTRA)
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$DATA" --split test
           --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache"
@@ -92,6 +98,9 @@ write_json(assets / "demo_model.json", {
     "test": {**scores, "seg_iou": report.get("seg", {}).get("iou"),
              "rooms": len(report["rooms"]), "points": report["points"],
              "votes": report["settings"]["votes"]},
+    "targets": {"seg_miou": 0.70, "scene_oacc": 0.80,
+                "met": bool(scores.get("seg", {}).get("miou", 0) >= 0.70
+                            and scores.get("scene", {}).get("oacc", 0) >= 0.80)},
     "validation_best": ckpt.extra.get("best"),
     "best_epoch": ckpt.epoch,
     "seed": int(os.environ["DEMO_SEED_USED"]),

@@ -1,7 +1,8 @@
 """Sparse-point filter (step 1 of seed 001's Algorithm 1) and its density-aware radius.
 
 A point is *sparse* when fewer than ``min_neighbors`` other points lie within
-``radius`` of it. The paper removes points with fewer than 40 neighbours within 1 cm,
+``radius`` of it, i.e. when its ``min_neighbors``-th nearest other point is farther
+than ``radius``. The paper removes points with fewer than 40 neighbours within 1 cm,
 which suits dense RGB-D fusion (~13 points/cm^2: a full 1 cm disc holds ~41 points),
 but deletes most points of an S3DIS-like scan (~1 point/cm^2). The density-aware
 radius of :func:`auto_sparse_radius` removes only points whose local density is far
@@ -11,10 +12,9 @@ below the cloud's typical density, whatever the sampling.
 from __future__ import annotations
 
 import numpy as np
-from pykdtree.kdtree import KDTree
 
 from segmentation._validation import check_float, check_int, check_points
-from segmentation.neighbors import _query
+from segmentation.neighbors import _INCLUSIVE, _build_tree, _knn_table
 
 __all__ = ["sparse_filter", "auto_sparse_radius", "AUTO_RADIUS_FACTOR"]
 
@@ -25,9 +25,6 @@ __all__ = ["sparse_filter", "auto_sparse_radius", "AUTO_RADIUS_FACTOR"]
 #: of a scan stay. Scanned rooms vary a lot in density: on the synthetic rooms a
 #: factor of 3 removes 2-8 % of (real surface) points, 10 removes under 0.1 %.
 AUTO_RADIUS_FACTOR = 10.0
-
-#: Points used to estimate the median neighbour distance (a deterministic stride sample).
-_SPACING_SAMPLE = 20000
 
 
 def sparse_filter(xyz: np.ndarray, min_neighbors: int, radius: float) -> np.ndarray:
@@ -58,21 +55,11 @@ def sparse_filter(xyz: np.ndarray, min_neighbors: int, radius: float) -> np.ndar
     points = check_points(xyz)
     min_neighbors = check_int(min_neighbors, "min_neighbors", 0)
     radius = check_float(radius, "radius", 0.0)
-    pts32 = points.astype(np.float32)
-    return _sparse_mask(KDTree(pts32), pts32, min_neighbors, radius)
-
-
-def _sparse_mask(tree: KDTree, points: np.ndarray, min_neighbors: int,
-                 radius: float) -> np.ndarray:
-    # valid: tree built on ``points`` (float32); the (min_neighbors+1)-th neighbour
-    # (self included) within radius  <=>  at least min_neighbors others within radius
     if min_neighbors == 0:
         return np.ones(len(points), bool)
     if min_neighbors >= len(points):
         return np.zeros(len(points), bool)
-    # radius 0 means coincident points; keep the squared float32 bound above 0
-    _, idx = _query(tree, points, min_neighbors + 1, max(radius, 1e-15))
-    return idx[:, -1] >= 0
+    return _within(_neighbor_distance(points, min_neighbors), radius)
 
 
 def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
@@ -80,9 +67,8 @@ def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
     """Density-aware radius for :func:`sparse_filter`.
 
     ``radius = factor * median_i d_i``, where ``d_i`` is the distance from point ``i``
-    to its ``min_neighbors``-th nearest other point (median over a deterministic sample
-    of up to 20 000 points). Points whose local density is below ``1 / factor**2`` of
-    the median density are then removed.
+    to its ``min_neighbors``-th nearest other point. Points whose local density is
+    below ``1 / factor**2`` of the median density are then removed.
 
     Parameters
     ----------
@@ -96,7 +82,7 @@ def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
     Returns
     -------
     float
-        The radius, in the units of ``xyz`` (0.0 when all sampled points coincide).
+        The radius, in the units of ``xyz`` (0.0 when most points coincide).
     """
     points = check_points(xyz)
     min_neighbors = check_int(min_neighbors, "min_neighbors", 1)
@@ -106,12 +92,20 @@ def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
             f"the cloud has {len(points)}; lower it"
         )
     factor = check_float(factor, "factor", 0.0)
+    return _auto_radius(_neighbor_distance(points, min_neighbors), factor)
+
+
+def _neighbor_distance(points: np.ndarray, min_neighbors: int) -> np.ndarray:
+    # distance of every point to its min_neighbors-th nearest other point
     pts32 = points.astype(np.float32)
-    return _auto_radius(KDTree(pts32), pts32, min_neighbors, factor)
+    return _knn_table(pts32, min_neighbors + 1, _build_tree(pts32), dist_column=min_neighbors)[0]
 
 
-def _auto_radius(tree: KDTree, points: np.ndarray, min_neighbors: int, factor: float) -> float:
-    # valid: tree built on ``points``; 1 <= min_neighbors < len(points)
-    sample = points[:: max(1, len(points) // _SPACING_SAMPLE)]
-    dist, _ = _query(tree, sample, min_neighbors + 1, None)
-    return factor * float(np.median(dist[:, -1]))
+def _auto_radius(kth: np.ndarray, factor: float) -> float:
+    # kth: the min_neighbors-th neighbour distance of every point
+    return factor * float(np.median(kth))
+
+
+def _within(kth: np.ndarray, radius: float) -> np.ndarray:
+    # kept: the min_neighbors-th other point lies within radius (inclusive)
+    return kth <= radius * _INCLUSIVE

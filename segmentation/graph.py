@@ -35,7 +35,7 @@ def segment_adjacency(point_segment: np.ndarray,
     edges : ndarray of shape (n_edges, 2), int64
         Unique pairs ``i < j`` of adjacent segment ids, sorted lexicographically.
     contact : ndarray of shape (n_edges,), int64
-        Unordered k-NN point pairs joining the two segments.
+        k-NN links between the two segments, either direction (mutual pairs twice).
 
     Examples
     --------
@@ -43,8 +43,8 @@ def segment_adjacency(point_segment: np.ndarray,
     >>> seg = np.array([0, 0, 1, 1])
     >>> nbr = np.array([[1], [2], [1], [2]])
     >>> e, c = segment_adjacency(seg, nbr)
-    >>> e.tolist(), c.tolist()
-    ([[0, 1]], [1])
+    >>> e.tolist(), c.tolist()  # links 1 -> 2 and 2 -> 1
+    ([[0, 1]], [2])
     """
     labels = check_labels(point_segment, len(np.asarray(point_segment)), "point_segment")
     table = check_neighbors(neighbors, len(labels))
@@ -97,40 +97,31 @@ def _contract(edges: np.ndarray, contact: np.ndarray,
 
 @numba.njit(cache=True)
 def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
-    """Segment pairs (a < b), one per unordered k-NN point pair joining two segments.
+    """Segment pairs (a < b), one per k-NN link i -> q joining two segments.
 
-    The pair {i, q} is listed in row i, in row q, or in both; it is emitted from row i
-    when q < i does not list i back, or i < q (so exactly once). Labels < 0 are skipped.
+    Labels < 0 are skipped. Two passes (count, then fill) keep memory to the output.
     """
     n, k = neighbors.shape
-    a = np.empty(16, np.int64)
-    b = np.empty(16, np.int64)
+    count = 0
+    for i in range(n):
+        li = labels[i]
+        if li >= 0:
+            for j in range(k):
+                q = neighbors[i, j]
+                if q >= 0 and labels[q] >= 0 and labels[q] != li:
+                    count += 1
+    a = np.empty(count, np.int64)
+    b = np.empty(count, np.int64)
     m = 0
     for i in range(n):
         li = labels[i]
-        if li < 0:
-            continue
-        for j in range(k):
-            q = neighbors[i, j]
-            if q < 0:
-                continue
-            lq = labels[q]
-            if lq < 0 or lq == li:
-                continue
-            if q < i:
-                mutual = False
-                for jj in range(k):
-                    if neighbors[q, jj] == i:
-                        mutual = True
-                        break
-                if mutual:
-                    continue
-            if m == len(a):  # grow the output buffers
-                a = np.concatenate((a, np.empty(len(a), np.int64)))
-                b = np.concatenate((b, np.empty(len(b), np.int64)))
-            a[m], b[m] = min(li, lq), max(li, lq)
-            m += 1
-    return a[:m], b[:m]
+        if li >= 0:
+            for j in range(k):
+                q = neighbors[i, j]
+                if q >= 0 and labels[q] >= 0 and labels[q] != li:
+                    a[m], b[m] = min(li, labels[q]), max(li, labels[q])
+                    m += 1
+    return a, b
 
 
 @numba.njit(cache=True)
@@ -153,14 +144,14 @@ def _first_seen_ids(labels, n_segments):  # pragma: no cover - numba
 
 def _segment_statistics(labels: np.ndarray, n_segments: int, xyz: np.ndarray,
                         normals: np.ndarray, colors: np.ndarray | None,
-                        curvature: np.ndarray) -> tuple[np.ndarray, ...]:
+                        order: np.ndarray) -> tuple[np.ndarray, ...]:
     """Sizes (V,), centroids (V, 3), unit mean normals (V, 3), mean colours (V, 3) or None.
 
-    Assumes validated input with every id in [0, n_segments) used (-1 ignored). Normals
-    are sign-aligned to the normal of the segment's minimum-curvature point (its seed)
-    before averaging; a mean that cancels to zero falls back to that seed normal.
+    Assumes validated input with every id in [0, n_segments) used (-1 ignored);
+    ``order`` is the points by increasing curvature. Normals are sign-aligned to the
+    normal of the segment's minimum-curvature point (its seed) before averaging; a mean
+    that cancels to zero falls back to that seed normal.
     """
-    order = np.argsort(curvature, kind="stable")
     palette = colors if colors is not None else np.zeros((1, 3), np.float32)
     sizes, xyz_sum, normal_sum, color_sum, reference = _segment_sums(
         labels, n_segments, xyz, normals, palette, colors is not None, order)

@@ -26,14 +26,16 @@ __all__: list[str] = []
 
 def _grow(neighbors: np.ndarray, normals: np.ndarray, colors: np.ndarray | None,
           curvature: np.ndarray, theta_deg: float, color_threshold: float,
-          curvature_threshold: float) -> tuple[np.ndarray, int]:
+          curvature_threshold: float, order: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Region id of every point, and the number of regions.
 
     Assumes validated input: ``neighbors`` int32 (n, k) with entries in [-1, n),
     unit float32 ``normals`` (n, 3), float32 0-255 ``colors`` (n, 3) or None,
-    float32 ``curvature`` (n,).
+    float32 ``curvature`` (n,); ``order`` is ``np.argsort(curvature, kind="stable")``
+    when the caller has it already.
     """
-    order = np.argsort(curvature, kind="stable")
+    if order is None:
+        order = np.argsort(curvature, kind="stable")
     cos_theta = float(np.cos(np.deg2rad(theta_deg)))
     use_color = colors is not None
     palette = colors if use_color else np.zeros((1, 3), np.float32)

@@ -8,11 +8,12 @@
 2. *Small-region merging*: every region with fewer than ``min_size`` points is merged
    into its closest neighbouring region. Every neighbour touches it, so "closest" is
    read in appearance: the neighbour with the nearest mean colour when colours are
-   used, then the one sharing the most k-NN point pairs (largest contact), then the
-   lower id. Small regions are mostly strips along creases, where k-NN normals tilt;
-   their colour tells which side they came from, their contact does not. Rounds
-   repeat on the contracted graph until every region has at least ``min_size``
-   points or no neighbour at all (an isolated island).
+   used, else with the most similar orientation (mean of ``n n^T``, sign-free); then
+   the one sharing the most k-NN point pairs (largest contact), then the lower id.
+   Small regions are mostly strips along creases, where k-NN normals tilt; their
+   colour and their (still mostly one-sided) normals tell which side they came from,
+   their contact does not. Rounds repeat on the contracted graph until every region
+   has at least ``min_size`` points or no neighbour at all (an isolated island).
 
 Both work on the graph only (O(edges) per round, vectorised with numpy and
 ``scipy.sparse.csgraph``); the points are relabelled once at the end.
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import logging
 
+import numba
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -47,22 +49,43 @@ def _merge_by_color(edges: np.ndarray, colors: np.ndarray, threshold: float,
     Assumes validated input: edges (E, 2) of region ids < len(colors), mean colours
     (V, 3), unit mean normals (V, 3) when ``cos_theta`` is given.
     """
-    diff = np.linalg.norm(colors[edges[:, 0]] - colors[edges[:, 1]], axis=1)
-    similar = diff < threshold
-    if cos_theta is not None:
-        dot = np.abs(np.einsum("ij,ij->i", normals[edges[:, 0]], normals[edges[:, 1]]))
-        similar &= dot > cos_theta
+    gate = cos_theta is not None
+    similar = _similar(edges, colors, float(threshold) ** 2,
+                       normals if gate else colors, gate, cos_theta if gate else 0.0)
     return _components(len(colors), edges[similar, 0], edges[similar, 1])
 
 
+@numba.njit(cache=True)
+def _similar(edges, colors, threshold2, normals, gate, cos_theta):  # pragma: no cover
+    """Edges whose mean colours differ by less than the threshold (and, with ``gate``,
+    whose mean normals are within the angle, sign ignored)."""
+    out = np.empty(len(edges), np.bool_)
+    for e in range(len(edges)):
+        a, b = edges[e, 0], edges[e, 1]
+        d2 = 0.0
+        for c in range(3):
+            d2 += (colors[a, c] - colors[b, c]) ** 2
+        ok = d2 < threshold2
+        if ok and gate:
+            dot = 0.0
+            for c in range(3):
+                dot += normals[a, c] * normals[b, c]
+            ok = abs(dot) > cos_theta
+        out[e] = ok
+    return out
+
+
 def _merge_small(edges: np.ndarray, contact: np.ndarray, sizes: np.ndarray, min_size: int,
-                 color_sums: np.ndarray | None = None
+                 feature_sums: np.ndarray, euclidean: bool
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mapping region -> merged region after small-region merging, and the
     contracted graph (edges, contact).
 
-    Assumes validated input: edges (E, 2) with i < j, contact (E,) > 0, sizes (V,) > 0,
-    and, to pick neighbours by colour, per-region colour sums (V, 3).
+    ``feature_sums`` (V, d) are per-region sums of the appearance features: colours
+    (``euclidean=True``: distance = Euclidean distance of the means), or the orientation
+    tensors of :func:`_orientation_features` (``euclidean=False``: distance =
+    1 - <mean_a, mean_b>). Assumes validated input: edges (E, 2) with i < j,
+    contact (E,) > 0, sizes (V,) > 0.
     """
     mapping = np.arange(len(sizes), dtype=np.int64)
     rounds = 0
@@ -76,23 +99,35 @@ def _merge_small(edges: np.ndarray, contact: np.ndarray, sizes: np.ndarray, min_
         if not pick.any():
             break
         src, dst, weight = src[pick], dst[pick], weight[pick]
-        if color_sums is None:
-            distance = np.zeros(len(src))
-        else:
-            mean = color_sums / sizes[:, None]
+        mean = feature_sums / sizes[:, None]
+        if euclidean:
             distance = np.linalg.norm(mean[src] - mean[dst], axis=1)
-        # per source: closest colour, then largest contact, then lowest id
+        else:
+            distance = 1.0 - np.einsum("ij,ij->i", mean[src], mean[dst])
+        # per source: closest appearance, then largest contact, then lowest id
         order = np.lexsort((dst, -weight, distance, src))
         first = np.ones(len(order), bool)
         first[1:] = src[order[1:]] != src[order[:-1]]
         best = order[first]
         step = _components(len(sizes), src[best], dst[best])
         sizes = np.bincount(step, weights=sizes).astype(np.int64)
-        if color_sums is not None:
-            color_sums = np.stack([np.bincount(step, weights=color_sums[:, c])
-                                   for c in range(3)], axis=1)
+        feature_sums = np.stack([np.bincount(step, weights=feature_sums[:, c])
+                                 for c in range(feature_sums.shape[1])], axis=1)
         edges, contact = _contract(edges, contact, step)
         mapping = step[mapping]
         rounds += 1
     logger.debug("small-region merging: %d rounds, %d regions", rounds, len(sizes))
     return mapping, edges, contact
+
+
+def _orientation_features(normals: np.ndarray) -> np.ndarray:
+    """Sign-free orientation features of unit normals, shape (n, 6).
+
+    The entries of ``n n^T`` as ``[xx, yy, zz, r xy, r xz, r yz]`` with ``r = sqrt(2)``,
+    so that the dot product of two rows is the Frobenius product of the tensors,
+    ``<n_a, n_b>^2``; means of rows (regions) compare the same way, and sums add up
+    under merging like colours do.
+    """
+    x, y, z = normals[:, 0].astype(np.float64), normals[:, 1], normals[:, 2]
+    r = np.sqrt(2.0)
+    return np.stack([x * x, y * y, z * z, r * x * y, r * x * z, r * y * z], axis=1)

@@ -1,11 +1,14 @@
-"""Neighbourhoods: k nearest neighbours (optionally within a radius) and spatial ordering.
+"""Neighbourhoods: exact k nearest neighbours, and spatial ordering.
 
-The KD-tree is pykdtree's (float32, OpenMP-parallel queries, uint32 indices). Queries
-run in chunks so that a 4-million-point cloud never holds more than one chunk of
-float64/uint32 scratch beyond the int32 result. Sorting a cloud along a Morton
-(Z-order) curve first makes the tree queries, the covariance gather and the region
-growing cache-friendly, which roughly halves the neighbour-search time on scans whose
-points arrive in scanner order.
+The KD-tree is pykdtree's (float32, OpenMP-parallel queries, uint32 indices); queries
+run in chunks so that a 4-million-point cloud holds one chunk of scratch beyond the
+int32 result. Sorting a cloud along a Morton (Z-order) curve first
+(:func:`spatial_order`) makes the queries, the covariance gather and the region growing
+cache-friendly: on scanner-ordered points it roughly halves the query time.
+
+(A uniform-grid k-NN in numba was tried and dropped: scanned rooms vary ~50x in
+density between near and far surfaces, so any one cell size is wrong somewhere, and it
+was slower than the tree.)
 """
 
 from __future__ import annotations
@@ -21,13 +24,15 @@ __all__ = ["knn", "spatial_order"]
 
 logger = logging.getLogger(__name__)
 
-#: Points per query chunk: bounds scratch memory to chunk * k * 8 bytes.
+#: Points per KD-tree query chunk: bounds scratch memory to chunk * k * 8 bytes.
 CHUNK_SIZE = 1 << 18
 
-#: Radii are widened by this relative amount so that "within r" is inclusive despite
-#: pykdtree's strict test on float32 squared distances.
-_INCLUSIVE = 1.0 + 2.0**-20
+#: KD-tree leaf size (pykdtree's default is 16; 32 queries ~7 % faster here).
+LEAF_SIZE = 32
 
+#: Radii are widened by this relative amount so that "within r" is inclusive despite
+#: float32 rounding and pykdtree's strict test.
+_INCLUSIVE = 1.0 + 2.0**-20
 
 def knn(xyz: np.ndarray, k: int, *, radius: float | None = None,
         include_self: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -43,8 +48,8 @@ def knn(xyz: np.ndarray, k: int, *, radius: float | None = None,
         Only neighbours within this distance (inclusive); the others are reported
         as index -1 and distance inf. Default: no limit.
     include_self : bool, default=True
-        Whether each point counts as its own first neighbour (PCL's convention for
-        normal estimation). With coincident points "self" is one of the copies.
+        Whether each point is its own first neighbour (PCL's convention for normal
+        estimation); it is, in column 0, even among coincident points.
 
     Returns
     -------
@@ -78,20 +83,66 @@ def knn(xyz: np.ndarray, k: int, *, radius: float | None = None,
         if not (np.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a positive finite distance, got {radius}")
     pts32 = points.astype(np.float32)
-    dist, idx = _query(KDTree(pts32), pts32, k + extra, radius)
-    return dist[:, extra:], idx[:, extra:]
+    dist, idx = _knn_table(pts32, k + extra, _build_tree(pts32))
+    dist, idx = dist[:, extra:], idx[:, extra:]
+    if radius is not None:
+        far = dist > radius * _INCLUSIVE
+        dist[far], idx[far] = np.inf, -1
+    return dist, idx
 
 
-def _query(tree: KDTree, queries: np.ndarray, k: int,
-           radius: float | None) -> tuple[np.ndarray, np.ndarray]:
-    # valid inputs: float32 (m, 3) queries, 1 <= k <= tree size
+def _build_tree(points: np.ndarray) -> KDTree:
+    """KD-tree on float32 (n, 3) points."""
+    return KDTree(points, leafsize=LEAF_SIZE)
+
+
+def _knn_table(points: np.ndarray, k: int, tree: KDTree,
+               dist_column: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Exact k-NN (self in column 0) of float32 ``points``; ``tree`` is built on them.
+
+    Returns distances (n, k) float32 -- or only column ``dist_column``, shape (n,) --
+    and int32 indices (n, k). Assumes valid input with 1 <= k <= n.
+    """
+    n = len(points)
+    dist = np.empty((n, k) if dist_column is None else n, np.float32)
+    idx = np.empty((n, k), np.int32)
+    for start in range(0, n, CHUNK_SIZE):
+        rows = np.arange(start, min(start + CHUNK_SIZE, n))
+        d, i = _query(tree, points[rows], k)
+        _self_first(i, d, rows)
+        idx[rows] = i
+        dist[rows] = d if dist_column is None else d[:, dist_column]
+    return dist, idx
+
+
+def _self_first(idx: np.ndarray, dist: np.ndarray, rows: np.ndarray) -> None:
+    # put each point itself in column 0: among coincident copies it may come later, or,
+    # with more than k copies, not at all (then it replaces the copy in column 0)
+    bad = np.flatnonzero(idx[:, 0] != rows)
+    if len(bad) == 0:
+        return
+    hit = idx[bad] == rows[bad, None]
+    where = np.where(hit.any(axis=1), hit.argmax(axis=1), 0)
+    idx[bad, where] = idx[bad, 0]
+    idx[bad, 0] = rows[bad]
+    dist[bad, where] = dist[bad, 0]
+    dist[bad, 0] = 0.0
+
+
+def _query(tree: KDTree, queries: np.ndarray, k: int, radius: float | None = None,
+           mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """KD-tree k-NN of float32 ``queries`` in chunks; -1 / inf beyond ``radius``.
+
+    ``mask`` (n_tree,) bool marks tree points that must not be returned. Assumes valid
+    input with 1 <= k <= number of unmasked tree points.
+    """
     m = len(queries)
     dist = np.empty((m, k), np.float32)
     idx = np.empty((m, k), np.int32)
     bound = None if radius is None else radius * _INCLUSIVE
     for start in range(0, m, CHUNK_SIZE):
         stop = min(start + CHUNK_SIZE, m)
-        d, i = tree.query(queries[start:stop], k=k, distance_upper_bound=bound)
+        d, i = tree.query(queries[start:stop], k=k, distance_upper_bound=bound, mask=mask)
         d = d.reshape(stop - start, k)
         i = i.reshape(stop - start, k).astype(np.int32)
         i[~np.isfinite(d)] = -1

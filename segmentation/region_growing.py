@@ -2,8 +2,8 @@
 
 Stages (each timed in ``timings_``):
 
-``filter``     Morton sort, KD-tree, sparse-point filter (density-aware radius for ``auto``)
-``neighbors``  k nearest neighbours of every kept point (one table used by every stage)
+``neighbors``  Morton sort, KD-tree, one k-NN table (wide enough for the sparse filter)
+``filter``     sparse-point filter (density-aware radius for ``auto``), table of kept points
 ``normals``    covariance normals and curvature (skipped normals when given; curvature kept)
 ``growing``    curvature-ordered seeded region growing
 ``merging``    region adjacency graph, colour merging, small-region merging
@@ -28,11 +28,17 @@ from segmentation._validation import (
     check_normals,
     check_points,
 )
-from segmentation.filtering import AUTO_RADIUS_FACTOR, _auto_radius, _sparse_mask
+from segmentation.filtering import AUTO_RADIUS_FACTOR, _auto_radius, _within
 from segmentation.graph import _adjacency, _contract, _first_seen_ids, _segment_statistics
 from segmentation.growing import _grow
-from segmentation.merging import _merge_by_color, _merge_small
-from segmentation.neighbors import _morton_order, _query
+from segmentation.merging import _merge_by_color, _merge_small, _orientation_features
+from segmentation.neighbors import (
+    _build_tree,
+    _knn_table,
+    _morton_order,
+    _query,
+    _self_first,
+)
 from segmentation.normals import _normals
 from segmentation.segmentation import Segmentation
 
@@ -53,7 +59,7 @@ PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
         "sparse_k": 40, "sparse_radius": 0.01,
     }),
     "auto": MappingProxyType({
-        "k": 30, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
+        "k": 15, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
         "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": 15.0,
         "sparse_k": 4, "sparse_radius": None,
     }),
@@ -110,7 +116,7 @@ class RegionGrowing:
     params_ : dict
         Parameters used (preset resolved; ``sparse_radius`` as derived).
     timings_ : dict of str to float
-        Seconds per stage (filter, neighbors, normals, growing, merging, graph) and total.
+        Seconds per stage (neighbors, filter, normals, growing, merging, graph) and total.
     normals_ : ndarray of shape (n_points, 3), float32
         Point normals used (NaN for filtered-out points).
     curvature_ : ndarray of shape (n_points,), float32
@@ -224,26 +230,29 @@ class RegionGrowing:
             clock = now
             logger.info("%s: %s (%.2f s)", stage, detail, timings[stage])
 
-        # filter: work in Morton order on float32 coordinates from here on
+        # neighbours: Morton order and float32 coordinates from here on; one k-NN table,
+        # wide enough for the sparse filter's count too
         order = _morton_order(points)
         pts = points[order].astype(np.float32)
-        tree = KDTree(pts)
-        if params["sparse_k"] > 0 and params["sparse_radius"] is None:
-            params["sparse_radius"] = (_auto_radius(tree, pts, params["sparse_k"],
-                                                    AUTO_RADIUS_FACTOR)
-                                       if params["sparse_k"] < n else 0.0)
-        keep = _sparse_mask(tree, pts, params["sparse_k"], params["sparse_radius"] or 0.0)
+        sparse_k = params["sparse_k"]
+        width = max(k, sparse_k + 1) if sparse_k else k
+        if width > n:
+            raise ValueError(self._too_few_message(n, 0 if sparse_k >= n else n, params))
+        tree = _build_tree(pts)
+        # column sparse_k of the distances is the filter's; 0 (self, unused) without filter
+        kth, table = _knn_table(pts, width, tree, dist_column=sparse_k)
+        lap("neighbors", f"{width}-NN of {n} points")
+
+        if sparse_k and params["sparse_radius"] is None:
+            params["sparse_radius"] = _auto_radius(kth, AUTO_RADIUS_FACTOR)
+        keep = _within(kth, params["sparse_radius"]) if sparse_k else np.ones(n, bool)
         kept = order[keep]
         if len(kept) < k:
             raise ValueError(self._too_few_message(n, len(kept), params))
-        if len(kept) < n:
-            pts = pts[keep]
-            tree = KDTree(pts)
+        neighbors = self._kept_neighbors(table, keep, k, tree, pts)
+        pts = pts[keep]
+        del tree, table, kth
         lap("filter", f"kept {len(kept)} of {n} points")
-
-        _, neighbors = _query(tree, pts, k, None)
-        del tree
-        lap("neighbors", f"{k}-NN of {len(kept)} points")
 
         point_normals, curvature = _normals(pts, neighbors)
         if given_normals is not None:
@@ -251,17 +260,18 @@ class RegionGrowing:
         lap("normals", "covariance normals and curvature")
 
         kept_colors = None if colors is None else colors[kept]
+        by_curvature = np.argsort(curvature, kind="stable")
         labels, n_regions = _grow(neighbors, point_normals,
                                   kept_colors if self.use_color else None, curvature,
                                   params["theta_deg"], params["color_threshold"],
-                                  params["curvature_threshold"])
+                                  params["curvature_threshold"], by_curvature)
         lap("growing", f"{n_regions} regions")
 
         edges, contact = _adjacency(labels, neighbors)
         mapping = np.arange(n_regions, dtype=np.int64)
         grown_colors = kept_colors if self.use_color else None
         sizes, _, region_normals, region_colors = _segment_statistics(
-            labels, n_regions, pts, point_normals, grown_colors, curvature)
+            labels, n_regions, pts, point_normals, grown_colors, by_curvature)
         if grown_colors is not None and params["merge_color_threshold"] > 0:
             gate = params["merge_theta_deg"]
             mapping = _merge_by_color(edges, region_colors, params["merge_color_threshold"],
@@ -270,12 +280,13 @@ class RegionGrowing:
             edges, contact = _contract(edges, contact, mapping)
         n_colour = int(mapping.max()) + 1
         if params["min_size"] > 1:
-            color_sums = None if grown_colors is None else np.stack(
-                [np.bincount(mapping, weights=region_colors[:, c] * sizes, minlength=n_colour)
-                 for c in range(3)], axis=1)
+            point_features = (kept_colors if grown_colors is not None
+                              else _orientation_features(point_normals))
+            feature_sums = np.stack([np.bincount(mapping[labels], weights=f, minlength=n_colour)
+                                     for f in point_features.T], axis=1)
             step, edges, contact = _merge_small(
                 edges, contact, np.bincount(mapping, weights=sizes).astype(np.int64),
-                params["min_size"], color_sums)
+                params["min_size"], feature_sums, euclidean=grown_colors is not None)
             mapping = step[mapping]
         lap("merging", f"{n_regions} -> {n_colour} (colour) -> {int(mapping.max()) + 1} regions")
 
@@ -287,7 +298,7 @@ class RegionGrowing:
         renumber[point_segment[kept]] = canonical[kept]
         edges, contact = _contract(edges, contact, renumber)
         sizes, centroids, seg_normals, seg_colors = _segment_statistics(
-            canonical[kept], n_segments, points[kept], point_normals, kept_colors, curvature)
+            canonical[kept], n_segments, points[kept], point_normals, kept_colors, by_curvature)
         self.segmentation_ = Segmentation(
             point_segment=canonical, sizes=sizes, centroids=centroids, normals=seg_normals,
             colors=seg_colors, edges=edges, contact=contact)
@@ -307,14 +318,36 @@ class RegionGrowing:
         return self.fit(xyz, rgb, normals).segmentation_
 
     @staticmethod
+    def _kept_neighbors(table: np.ndarray, keep: np.ndarray, k: int, tree: KDTree,
+                        pts: np.ndarray) -> np.ndarray:
+        """k-NN among the kept points, renumbered to them, from the table of all points.
+
+        Rows whose first k neighbours were all kept are already right; the others are
+        asked again of the KD-tree with the removed points masked out.
+        """
+        if keep.all():
+            return np.ascontiguousarray(table[:, :k])
+        removed = ~keep
+        renumber = (np.cumsum(keep) - 1).astype(np.int32)
+        rows = np.flatnonzero(keep & removed[table[:, :k]].any(axis=1))
+        neighbors = table[keep, :k]
+        if len(rows):
+            dist, fixed = _query(tree, pts[rows], k, mask=removed)
+            _self_first(fixed, dist, rows)
+            neighbors[renumber[rows]] = fixed
+        return renumber[neighbors]
+
+    @staticmethod
     def _too_few_message(n: int, n_kept: int, params: Mapping[str, Any]) -> str:
         if n_kept == n:
             return (f"k={params['k']} neighbours requested but the cloud has only {n} points; "
                     "lower k")
+        radius = params["sparse_radius"]
+        within = "the auto radius" if radius is None else f"{radius:g}"
         return (f"only {n_kept} of {n} points survive the sparse filter (points with fewer "
-                f"than sparse_k={params['sparse_k']} neighbours within "
-                f"{params['sparse_radius']:g} are removed), fewer than k={params['k']}; "
-                "use preset='auto', lower sparse_k or raise sparse_radius")
+                f"than sparse_k={params['sparse_k']} neighbours within {within} are "
+                f"removed), fewer than k={params['k']}; use preset='auto', lower sparse_k "
+                "or raise sparse_radius")
 
 
 def region_growing(xyz: np.ndarray, rgb: np.ndarray | None = None,

@@ -34,7 +34,8 @@ class Segmentation:
     edges : ndarray of shape (n_edges, 2), int64
         Adjacent segment pairs ``i < j``, unique, sorted lexicographically.
     contact : ndarray of shape (n_edges,), int64
-        Number of k-NN point pairs joining the two segments (each unordered pair once).
+        Number of k-NN links ``p -> q`` (``q`` among the k nearest of ``p``) between the
+        two segments, in either direction (a mutual pair counts twice).
     """
 
     point_segment: np.ndarray

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import argparse
 import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from hybrid.errors import InputError
-
-log = logging.getLogger(__name__)
 
 #: Colour of points outside every segment (removed by the sparse filter).
 UNASSIGNED_COLOR = (0, 0, 0)
@@ -88,6 +89,36 @@ def segment_colors(point_segment: np.ndarray) -> np.ndarray:
     return rgb
 
 
+class _StageBar(logging.Handler):
+    """Advance a progress bar on every stage record of the region-growing logger."""
+
+    def __init__(self, bar: tqdm) -> None:
+        super().__init__(logging.INFO)
+        self.bar = bar
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.bar.set_postfix_str(record.getMessage().split(":")[0])
+        self.bar.update()
+
+
+@contextmanager
+def _stage_progress(bar: tqdm) -> Iterator[None]:
+    # RegionGrowing logs one INFO record per stage; show them as bar steps, and print
+    # them as log lines only when --verbose asked for INFO logs
+    logger = logging.getLogger("segmentation.region_growing")
+    saved = logger.level, logger.propagate
+    handler = _StageBar(bar)
+    logger.addHandler(handler)
+    if logging.getLogger().getEffectiveLevel() > logging.INFO:
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.level, logger.propagate = saved
+
+
 def _run(args: argparse.Namespace) -> int:
     from hybrid.data.cloud import LabeledCloud
     from hybrid.data.io import read_cloud, write_cloud
@@ -97,21 +128,27 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out} exists; pass --overwrite to replace it")
     if args.out.resolve() == args.input.resolve():
         raise InputError(f"--out {args.out} is the input file; inputs are never modified")
-    log.info("reading %s", args.input)
-    cloud = read_cloud(args.input)
-    if not args.no_color and cloud.rgb is None:
-        raise InputError(f"{args.input} has no colours; pass --no-color to grow on normals only")
-    if args.file_normals and cloud.normals is None:
-        raise InputError(f"{args.input} has no normals; drop --file-normals to estimate them")
     names = ("k", "theta_deg", "color_threshold", "curvature_threshold", "min_size",
              "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius")
     estimator = RegionGrowing(preset=args.preset, use_color=not args.no_color,
                               **{name: getattr(args, name) for name in names})
-    estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.file_normals else None)
-    seg = estimator.segmentation_
-
-    out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name)
-    write_cloud(args.out, out, extra={"segment": seg.point_segment})
+    with tqdm(total=8, desc=f"segment {args.input.name}", unit="stage", disable=None) as bar:
+        bar.set_postfix_str("read")
+        cloud = read_cloud(args.input)
+        bar.update()
+        if not args.no_color and cloud.rgb is None:
+            raise InputError(f"{args.input} has no colours; pass --no-color to grow on "
+                             "normals only")
+        if args.file_normals and cloud.normals is None:
+            raise InputError(f"{args.input} has no normals; drop --file-normals to "
+                             "estimate them")
+        with _stage_progress(bar):
+            estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.file_normals else None)
+        seg = estimator.segmentation_
+        bar.set_postfix_str("write")
+        out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name)
+        write_cloud(args.out, out, extra={"segment": seg.point_segment})
+        bar.update()
 
     removed = int((~seg.assigned).sum())
     params = estimator.params_

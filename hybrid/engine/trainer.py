@@ -2,8 +2,8 @@
 
 One epoch: every training sample once (shuffled by ``(seed, epoch)``, split over DDP
 ranks), Adam steps, the optional step decay, then validation on fixed samples of the
-validation rooms (one sample of ``n_points`` per room per ``samples_per_room``, identical
-every epoch; point-level scores on the sampled points, scene scores per sample). For
+validation rooms (one sample of ``n_points`` per room, identical every epoch; point-level
+scores on the sampled points, scene scores per sample). For
 scores on every point of whole rooms use :func:`hybrid.engine.evaluate.evaluate`.
 
 Files in the run folder (written by rank 0, each atomically):
@@ -223,20 +223,12 @@ class Trainer:
         cfg = self.config
         last = self.out_dir / "last.pt"
         if cfg.deterministic:
+            if ctx.device.type == "cuda":  # cuBLAS needs it for reproducible matmuls
+                os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
             torch.use_deterministic_algorithms(True, warn_only=True)
             torch.backends.cudnn.benchmark = False
-        cache = cfg.cache_dir or None
-        train_rooms = self.train_rooms or load_split(cfg.data_root, cfg.train_split, cache)
-        val_rooms = self.val_rooms or load_split(cfg.data_root, cfg.val_split, cache)
-        spec = cfg.input_spec()
-        common = {"spec": spec, "n_points": cfg.n_points, "loading": cfg.loading,
-                  "samples_per_room": cfg.samples_per_room}
-        train_ds = RoomSamples(train_rooms, augment=cfg.augment if cfg.augment.enabled else None,
-                               seed=cfg.seed, **common)
-        val_ds = RoomSamples(val_rooms, seed=cfg.val_seed, fixed=True, **common)
-        taxonomy = train_ds.taxonomy
-        if not val_ds.taxonomy.same_labels(taxonomy):
-            raise InputError("training and validation rooms use different taxonomies")
+        train_ds, val_ds = self._datasets()
+        taxonomy, spec = train_ds.taxonomy, train_ds.spec
         model_config = model_config_for(cfg, taxonomy.num_classes, taxonomy.num_scenes)
 
         from hybrid.models.registry import build_model
@@ -256,26 +248,14 @@ class Trainer:
         np.random.seed(int(seed_state[1]))  # noqa: NPY002  (for libraries using the global)
         random.seed(int(seed_state[1]))
 
-        history: list[dict] = []
-        best = {t: 0.0 for t in TASKS}
-        start = 0
+        start, history, best = 0, [], {t: 0.0 for t in TASKS}
         if resume:
-            ckpt = load_checkpoint(last, map_location=ctx.device,
-                                   model_config=model.config, taxonomy=taxonomy)
-            model.load_state_dict(ckpt.model_state)
-            optimizer.load_state_dict(ckpt.optimizer_state)
-            if scheduler is not None and ckpt.scheduler_state is not None:
-                scheduler.load_state_dict(ckpt.scheduler_state)
-            states = ckpt.rng_state or []
-            if len(states) == ctx.world_size:
-                set_rng_state(states[ctx.rank])
-            else:
-                logger.warning("resuming with %d processes instead of %d: random streams are "
-                               "reseeded, so the run is not bit-identical", ctx.world_size,
-                               len(states))
-            start, history, best = ckpt.epoch, ckpt.extra["history"], ckpt.extra["best"]
-            logger.info("resuming %s after epoch %d", self.out_dir, start)
+            start, history, best = self._restore(model, optimizer, scheduler, taxonomy, ctx)
         if ctx.is_main:
+            if not resume:  # --overwrite: no stale checkpoints or metrics of the old run
+                for old in [*self.out_dir.glob("epoch_*.pt"), *(
+                        self.out_dir / n for n in ("best.pt", "metrics.csv", "metrics.json"))]:
+                    old.unlink(missing_ok=True)
             save_config(cfg, self.out_dir / "config.yaml")
 
         ddp_model = D.wrap_model(model, ctx)
@@ -325,6 +305,44 @@ class Trainer:
             D.barrier(ctx)
             logger.info("epoch %d/%d: %s", epoch + 1, cfg.epochs, _summary(row))
         self.model_, self.history_, self.best_ = model, history, best
+
+    def _datasets(self) -> tuple[RoomSamples, RoomSamples]:
+        # training samples (augmented, new every epoch) and fixed validation samples
+        cfg = self.config
+        if (self.train_rooms is None or self.val_rooms is None) and not cfg.data_root:
+            raise InputError("no data: set data_root (hybrid train --data DIR) or pass "
+                             "train_rooms and val_rooms")
+        cache = cfg.cache_dir or None
+        train_rooms = (load_split(cfg.data_root, cfg.train_split, cache)
+                       if self.train_rooms is None else self.train_rooms)
+        val_rooms = (load_split(cfg.data_root, cfg.val_split, cache)
+                     if self.val_rooms is None else self.val_rooms)
+        common = {"spec": cfg.input_spec(), "n_points": cfg.n_points, "loading": cfg.loading}
+        train_ds = RoomSamples(train_rooms, augment=cfg.augment if cfg.augment.enabled else None,
+                               seed=cfg.seed, samples_per_room=cfg.samples_per_room, **common)
+        val_ds = RoomSamples(val_rooms, seed=cfg.val_seed, fixed=True, **common)
+        if not val_ds.taxonomy.same_labels(train_ds.taxonomy):
+            raise InputError("training and validation rooms use different taxonomies")
+        return train_ds, val_ds
+
+    def _restore(self, model, optimizer, scheduler, taxonomy,
+                 ctx: D.DistContext) -> tuple[int, list, dict]:
+        # load last.pt into the model, optimizer, scheduler and random generators
+        ckpt = load_checkpoint(self.out_dir / "last.pt", map_location=ctx.device,
+                               model_config=model.config, taxonomy=taxonomy)
+        model.load_state_dict(ckpt.model_state)
+        optimizer.load_state_dict(ckpt.optimizer_state)
+        if scheduler is not None and ckpt.scheduler_state is not None:
+            scheduler.load_state_dict(ckpt.scheduler_state)
+        states = ckpt.rng_state or []
+        if len(states) == ctx.world_size:
+            set_rng_state(states[ctx.rank])
+        else:
+            logger.warning("resuming with %d processes instead of %d: random streams are "
+                           "reseeded, so the run is not bit-identical", ctx.world_size,
+                           len(states))
+        logger.info("resuming %s after epoch %d", self.out_dir, ckpt.epoch)
+        return ckpt.epoch, ckpt.extra["history"], ckpt.extra["best"]
 
     def _train_epoch(self, model: torch.nn.Module, loader: DataLoader,
                      optimizer: torch.optim.Optimizer, loss_fn: DualTaskLoss,

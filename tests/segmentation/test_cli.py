@@ -28,7 +28,7 @@ def test_segment_writes_ids_colours_and_reports(room_file, tmp_path, capsys):
     ids = fields["segment"]
     n_seg = len(np.unique(ids[ids >= 0]))
     assert f"8000 points -> {n_seg} segments" in text
-    assert "ASA 1.0000" in text and "timings: filter" in text and "total" in text
+    assert "ASA 1.0000" in text and "timings: neighbors" in text and "total" in text
     assert "labels" not in fields  # class-less output
     np.testing.assert_array_equal(fields["rgb"], segment_colors(ids))
     assert room_file.read_bytes() == before  # the input is untouched
@@ -74,7 +74,8 @@ def test_segment_colours_are_fixed_per_id():
 
 def test_segment_via_subprocess(room_file, tmp_path):
     out = tmp_path / "sub.npz"
-    run = subprocess.run([sys.executable, "-m", "hybrid.cli.main", "segment", str(room_file),
+    run = subprocess.run([sys.executable, "-m", "hybrid.cli.main", "--verbose", "segment",
+                          str(room_file),
                           "--out", str(out), "--min-size", "50"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr

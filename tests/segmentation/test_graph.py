@@ -9,14 +9,11 @@ from segmentation.graph import _contract
 
 def brute_force_adjacency(seg, nbr):
     pairs = {}
-    point_pairs = set()
     for i, row in enumerate(nbr):
         for q in row:
             if q >= 0 and seg[i] >= 0 and seg[q] >= 0 and seg[i] != seg[q]:
-                point_pairs.add((min(i, q), max(i, q)))
-    for p, q in point_pairs:
-        key = (min(seg[p], seg[q]), max(seg[p], seg[q]))
-        pairs[key] = pairs.get(key, 0) + 1
+                key = (min(seg[i], seg[q]), max(seg[i], seg[q]))
+                pairs[key] = pairs.get(key, 0) + 1
     keys = sorted(pairs)
     return np.array(keys, dtype=np.int64).reshape(-1, 2), np.array([pairs[k] for k in keys])
 
@@ -36,11 +33,11 @@ def test_adjacency_matches_brute_force(n, n_seg, k, seed):
     assert (edges[:, 0] < edges[:, 1]).all()
 
 
-def test_mutual_neighbours_count_once_and_far_segments_are_not_adjacent():
+def test_links_count_per_direction_and_far_segments_are_not_adjacent():
     seg = np.array([0, 1, 2])
-    nbr = np.array([[1], [0], [1]])  # 0<->1 mutual, 2->1
+    nbr = np.array([[1], [0], [1]])  # 0<->1 mutual (two links), 2->1
     edges, contact = segment_adjacency(seg, nbr)
-    assert edges.tolist() == [[0, 1], [1, 2]] and contact.tolist() == [1, 1]
+    assert edges.tolist() == [[0, 1], [1, 2]] and contact.tolist() == [2, 1]
     edges, contact = segment_adjacency(np.array([0, 0, 1, 1]), np.array([[1], [0], [3], [2]]))
     assert len(edges) == 0 and len(contact) == 0
 

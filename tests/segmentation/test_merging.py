@@ -4,7 +4,7 @@ from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from segmentation.merging import _merge_by_color, _merge_small
+from segmentation.merging import _merge_by_color, _merge_small, _orientation_features
 
 
 def test_colour_merging_is_transitive_and_optionally_gated_by_normals():
@@ -25,16 +25,30 @@ def test_small_region_goes_to_closest_colour_then_largest_contact():
     contact = np.array([9, 1])
     sizes = np.array([50, 3, 40])
     means = np.array([[0, 0, 0], [100, 0, 0], [30, 0, 0]], float)
-    sums = means * sizes[:, None]
-    mapping, e, c = _merge_small(edges, contact, sizes, 30, sums)
+    mapping, e, c = _merge_small(edges, contact, sizes, 30, means * sizes[:, None], True)
     assert mapping.tolist() == [0, 1, 1] and e.tolist() == [[0, 1]] and c.tolist() == [9]
-    mapping, _, _ = _merge_small(edges, contact, sizes, 30)  # no colours: contact decides
+    # equal colours: the larger contact decides
+    same = np.zeros((3, 3))
+    mapping, _, _ = _merge_small(edges, contact, sizes, 30, same, True)
     assert mapping.tolist() == [0, 0, 1]
+
+
+def test_without_colours_the_closest_orientation_wins():
+    # region 1's normal is 30 deg from region 2's (sign flipped) and 60 deg from region 0's
+    edges = np.array([[0, 1], [1, 2]])
+    contact = np.array([9, 1])
+    sizes = np.array([50, 3, 40])
+    a = np.deg2rad([0.0, 60.0, 90.0])
+    normals = np.c_[np.cos(a), np.sin(a), np.zeros(3)] * [[1], [1], [-1]]
+    features = _orientation_features(normals)
+    np.testing.assert_allclose(features @ features.T, (normals @ normals.T) ** 2, atol=1e-12)
+    mapping, _, _ = _merge_small(edges, contact, sizes, 30, features * sizes[:, None], False)
+    assert mapping.tolist() == [0, 1, 1]
 
 
 def test_isolated_small_region_stays():
     mapping, e, c = _merge_small(np.empty((0, 2), np.int64), np.empty(0, np.int64),
-                                 np.array([5, 100]), 30)
+                                 np.array([5, 100]), 30, np.zeros((2, 3)), True)
     assert mapping.tolist() == [0, 1] and len(e) == 0
 
 
@@ -48,8 +62,13 @@ def test_after_merging_no_small_region_has_a_neighbour(n, density, q, seed, with
     edges = np.stack([a[pick], b[pick]], axis=1)
     contact = rng.integers(1, 10, len(edges))
     sizes = rng.integers(1, 40, n)
-    sums = rng.random((n, 3)) * 255 * sizes[:, None] if with_colour else None
-    mapping, e, c = _merge_small(edges, contact, sizes, q, sums)
+    if with_colour:
+        sums = rng.random((n, 3)) * 255 * sizes[:, None]
+    else:
+        normals = rng.normal(size=(n, 3))
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        sums = _orientation_features(normals) * sizes[:, None]
+    mapping, e, c = _merge_small(edges, contact, sizes, q, sums, with_colour)
     merged_sizes = np.bincount(mapping, weights=sizes)
     has_neighbour = np.zeros(len(merged_sizes), bool)
     has_neighbour[e.ravel()] = True

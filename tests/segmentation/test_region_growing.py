@@ -150,7 +150,7 @@ def test_given_normals_are_used():
 def test_timings_params_and_presets():
     xyz = perpendicular_planes()
     est = RegionGrowing(use_color=False, theta_deg=10.0).fit(xyz)
-    assert list(est.timings_) == ["filter", "neighbors", "normals", "growing", "merging",
+    assert list(est.timings_) == ["neighbors", "filter", "normals", "growing", "merging",
                                   "graph", "total"]
     assert est.timings_["total"] == pytest.approx(sum(list(est.timings_.values())[:-1]))
     assert est.params_["theta_deg"] == 10.0 and est.params_["k"] == PRESETS["auto"]["k"]
@@ -186,7 +186,7 @@ def test_bad_input_raises_clear_errors():
         est.fit(bad, np.zeros_like(bad))
     with pytest.raises(ValueError, match=r"rgb is None but use_color=True.*use_color=False"):
         est.fit(xyz)
-    with pytest.raises(ValueError, match="k=30 neighbours requested but the cloud has only 10"):
+    with pytest.raises(ValueError, match="k=15 neighbours requested but the cloud has only 10"):
         RegionGrowing(use_color=False, sparse_k=0).fit(xyz[:10])
     with pytest.raises(ValueError, match=r"only 0 of 800 points survive the sparse filter.*"
                                          r"preset='auto'"):

@@ -291,7 +291,7 @@ class _FusedGroupedMLP(torch.autograd.Function):
             for g0, g1 in spans:
                 z = np.empty((( g1 - g0) * k, weight.shape[1]), dtype)
                 if li == 1:
-                    _gather_norm_relu(pn, qn, sn[g0:g1], a, b, z)
+                    _gather_norm_relu(pn, qn[g0:g1], sn[g0:g1], a, b, z)
                 else:
                     _norm_relu(stored[-1][g0 * k:g1 * k].numpy(), a, b, z)
                 chunk = out[g0 * k:g1 * k]
@@ -363,14 +363,14 @@ class _FusedGroupedMLP(torch.autograd.Function):
                 if li > 1:
                     _norm_relu(x_prev[r0:r1], a, b, z)
                 else:
-                    _gather_norm_relu(pn, qn, sn[g0:g1], a, b, z)
+                    _gather_norm_relu(pn, qn[g0:g1], sn[g0:g1], a, b, z)
                 dx_t = torch.from_numpy(dx)
                 dweight.addmm_(dx_t.t(), torch.from_numpy(z))
                 dz = torch.mm(dx_t, weight).numpy()
                 if li > 1:
                     _relu_grad_sums(dz, x_prev[r0:r1], a, b, dy_prev[r0:r1], sums)
                 else:
-                    _gather_relu_grad_sums(dz, pn, qn, sn[g0:g1], a, b, dy_prev[r0:r1], sums)
+                    _gather_relu_grad_sums(dz, pn, qn[g0:g1], sn[g0:g1], a, b, dy_prev[r0:r1], sums)
             dweights[li - 1] = dweight
             dy = dy_prev
             cur = coefs(li - 1, sums)
@@ -394,7 +394,7 @@ def _predict(p: torch.Tensor, q: torch.Tensor, src: torch.Tensor, layers: _Layer
     arg = np.empty(pooled.shape, np.int32)
     for g0, g1 in _spans(n_groups, k, layers.chunk_rows):
         z = np.empty(((g1 - g0) * k, pn.shape[1]), dtype)
-        _gather_norm_relu(pn, qn, sn[g0:g1], *affines[0], z)
+        _gather_norm_relu(pn, qn[g0:g1], sn[g0:g1], *affines[0], z)
         for li, weight in enumerate(weights, start=1):
             x = torch.mm(torch.from_numpy(z), weight.detach().t()).numpy()
             if li < len(weights):

@@ -51,9 +51,12 @@ class TinyDual(nn.Module):
         return out
 
 
-def register() -> None:
-    if TINY not in MODELS:
-        register_model(TINY)(TinyDual)
+def register() -> bool:
+    """Add the tiny model to the registry; True when this call added it."""
+    if TINY in MODELS:
+        return False
+    register_model(TINY)(TinyDual)
+    return True
 
 
 def make_room(seed: int, scene: int, n: int = 300, name: str = "") -> LabeledCloud:

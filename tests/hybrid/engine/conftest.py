@@ -6,7 +6,17 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 import _tiny  # noqa: E402
 
-_tiny.register()
+
+@pytest.fixture(autouse=True)
+def _tiny_model():
+    # registered only while a test of this folder runs, so registry-wide tests elsewhere
+    # never see it
+    from hybrid.models.registry import MODELS
+
+    added = _tiny.register()
+    yield
+    if added:
+        MODELS.pop(_tiny.TINY)
 
 
 @pytest.fixture(scope="session")

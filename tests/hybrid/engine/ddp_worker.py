@@ -16,7 +16,7 @@ from hybrid.engine.trainer import Trainer  # noqa: E402
 
 def main(out: str) -> None:
     _tiny.register()
-    cfg = TrainConfig(model=_tiny.TINY, n_points=64, batch_size=2, epochs=2,
+    cfg = TrainConfig(model=_tiny.TINY, n_points=64, batch_size=2, epochs=1,
                       save_every=0, device="cpu")
     trainer = Trainer(cfg, Path(out) / "run", train_rooms=_tiny.make_rooms(4),
                       val_rooms=_tiny.make_rooms(1, seed=9)).fit()

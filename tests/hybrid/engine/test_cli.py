@@ -76,12 +76,32 @@ def test_errors_are_one_line(tmp_path, data, capsys, argv, message):
     assert message in err and err.count("\n") == 1
 
 
+def test_empty_split(data, tmp_path):
+    from hybrid.engine.dataset import load_split
+    from hybrid.errors import InputError
+
+    root = tmp_path / "d"
+    shutil.copytree(data, root)
+    (root / "splits.json").write_text('{"train": ["Area_1/bedroom_1"], "val": []}')
+    assert len(load_split(root, "train")) == 1
+    with pytest.raises(InputError, match="split 'val' of .* has no rooms"):
+        load_split(root, "val")
+
+
 def test_existing_run_needs_resume_or_overwrite(tmp_path, data, capsys):
     argv = ["--quiet", "train", "--data", str(data), "--out", str(tmp_path), *TINY, "epochs=1"]
     assert main(argv) == 0
     assert main(argv) == 1
     assert "already holds a run" in capsys.readouterr().err
     assert main([*argv, "--overwrite"]) == 0
+
+
+def test_help(capsys):
+    for command, flag in (("train", "--resume"), ("evaluate", "--checkpoint CKPT")):
+        with pytest.raises(SystemExit) as exc:
+            main([command, "--help"])
+        assert exc.value.code == 0
+        assert flag in capsys.readouterr().out
 
 
 def test_subprocess_entry_point(tmp_path):
@@ -91,6 +111,3 @@ def test_subprocess_entry_point(tmp_path):
                           text=True, timeout=120)
     assert done.returncode == 1
     assert done.stderr.startswith("hybrid train: error: no data: pass --data DIR")
-    helped = subprocess.run([*prefix, "evaluate", "--help"], capture_output=True, text=True,
-                            timeout=120)
-    assert helped.returncode == 0 and "--checkpoint CKPT" in helped.stdout

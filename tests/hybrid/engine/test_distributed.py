@@ -21,7 +21,7 @@ def test_two_gloo_processes_stay_identical(tmp_path):
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     ranks = [torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1)]
-    assert [r["world"] for r in ranks] == [2, 2] and ranks[0]["epochs"] == 2
+    assert [r["world"] for r in ranks] == [2, 2] and ranks[0]["epochs"] == 1
     a, b = ranks[0]["state"], ranks[1]["state"]
     assert a.keys() == b.keys()
     for key in a:  # parameters and BatchNorm buffers

@@ -86,6 +86,7 @@ def test_evaluate_errors():
 
 def test_evaluate_checkpoint(tmp_path):
     from _tiny import TINY, TinyDual
+
     from hybrid.data.loaders.s3dis import write_s3dis_room
     from hybrid.data.taxonomy import DEFAULT_TAXONOMY, Taxonomy
 

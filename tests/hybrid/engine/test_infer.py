@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from torch import nn
 
 from hybrid.data.cloud import LabeledCloud
@@ -53,6 +55,18 @@ def test_every_point_predicted_directly(n, n_points, votes, batch):
     assert min(counts) >= votes
     assert pred.labels.tolist() == pred.point_probs.argmax(1).tolist() and pred.scene == 2
     assert pred.scene_name == cloud.taxonomy.scenes[2]
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(1, 90), n_points=st.integers(1, 40), votes=st.integers(1, 3),
+       max_points=st.one_of(st.none(), st.integers(1, 60)))
+def test_probabilities_for_every_point(n, n_points, votes, max_points):
+    pred = predict(PerPoint(), _cloud(n, seed=n), votes=votes, n_points=n_points,
+                   batch_size=4, max_points=max_points)
+    assert pred.point_probs.shape == (n, 4) and np.isfinite(pred.point_probs).all()
+    np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
+    anchors = n if max_points is None else min(n, max_points)
+    assert pred.num_samples == votes * -(-anchors // n_points)
 
 
 def test_max_points_interpolates_by_inverse_distance():

@@ -178,8 +178,18 @@ def test_refuses_existing_run(tmp_path, tiny_config, rooms, val_rooms):
     train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
     with pytest.raises(InputError, match="already holds a run .*--resume"):
         train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    (tmp_path / "epoch_0099.pt").write_bytes(b"stale")
+    (tmp_path / "notes.txt").write_text("mine")
     trainer = train(cfg, tmp_path, overwrite=True, train_rooms=rooms, val_rooms=val_rooms)
     assert len(trainer.history_) == 1
+    assert not (tmp_path / "epoch_0099.pt").exists() and (tmp_path / "notes.txt").exists()
+
+
+def test_no_data(tmp_path, tiny_config, rooms):
+    with pytest.raises(InputError, match="no data: set data_root .* or pass train_rooms"):
+        train(tiny_config, tmp_path, train_rooms=rooms)
+    with pytest.raises(InputError, match="no rooms to sample from"):
+        train(tiny_config, tmp_path, train_rooms=rooms, val_rooms=[])
 
 
 def test_resume_without_run(tmp_path, tiny_config, rooms, val_rooms):

@@ -1,0 +1,189 @@
+"""PointNet++ layers: the exact rewrites against the port's computation, and the fused CPU
+kernel against the plain modules (values, gradients, BatchNorm running statistics)."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from hybrid.errors import InputError
+from hybrid.models import ops
+from hybrid.models.ops.grouped_mlp import fused_grouped_mlp
+from hybrid.models.pointnet2_layers import (
+    ClassifierHead,
+    FeaturePropagation,
+    GlobalSetAbstraction,
+    GroupedMLP,
+    SegmentationDecoder,
+    SetAbstraction,
+    SharedMLP,
+)
+
+
+def rand(*shape, seed=0, dtype=torch.float64):
+    return torch.rand(*shape, generator=torch.Generator().manual_seed(seed), dtype=dtype)
+
+
+def port_grouped_mlp(mlp: SharedMLP, xyz, feats, centers, idx):
+    """The public port's order: gather [x_j - c; f_j], then every layer, ReLU, then max."""
+    grouped = torch.cat([ops.group(xyz, idx) - centers.unsqueeze(2), ops.group(feats, idx)], -1)
+    h = grouped
+    for lin, norm in zip(mlp.linears, mlp.norms, strict=True):
+        h = F.relu(norm(lin(h).reshape(-1, lin.out_features)).view(*h.shape[:-1], -1))
+    return h.max(2).values
+
+
+@pytest.mark.parametrize("backend", ["cpu", "torch"])
+def test_grouped_mlp_equals_the_ports_computation(backend):
+    torch.manual_seed(0)
+    layer = GroupedMLP(4, (6, 5, 7)).double()
+    ref = copy.deepcopy(layer)
+    xyz, feats = rand(2, 33, 3), rand(2, 33, 4, seed=1)
+    centers = xyz[:, :9]
+    idx = ops.ball_query(xyz, centers, 0.4, 12)
+    with ops.use_backend(backend):
+        got = layer(xyz, feats, centers, idx)
+    expected = port_grouped_mlp(ref.mlp, xyz, feats, centers, idx)
+    torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-10)
+    for a, b in zip(layer.buffers(), ref.buffers(), strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
+def fused_and_plain(widths, b, n, s, k, chunk_rows, dtype, training=True, seed=0):
+    torch.manual_seed(seed)
+    layer = GroupedMLP(2, widths).to(dtype)
+    for norm in layer.mlp.norms:  # non-trivial affine parameters and running statistics
+        norm.weight.data.uniform_(0.5, 1.5)
+        norm.bias.data.uniform_(-0.3, 0.3)
+        norm.running_mean.uniform_(-0.1, 0.1)
+        norm.running_var.uniform_(0.5, 2.0)
+    plain = copy.deepcopy(layer)
+    layer.train(training)
+    plain.train(training)
+    xyz = rand(b, n, 3, seed=seed + 1, dtype=dtype)
+    feats = rand(b, n, 2, seed=seed + 2, dtype=dtype).requires_grad_()
+    centers = xyz[:, :s]
+    idx = ops.ball_query(xyz, centers, 0.35, k)
+    weight = layer.mlp.linears[0].weight
+    first = F.linear(torch.cat([xyz, feats], -1), weight)
+    pooled = F.relu(fused_grouped_mlp(first, F.linear(centers, weight[:, :3]), idx,
+                                      layer.mlp.linears[1:], layer.mlp.norms, training,
+                                      chunk_rows=chunk_rows))
+    with ops.use_backend("torch"):
+        expected = plain(xyz, feats, centers, idx)
+    return layer, plain, feats, pooled, expected
+
+
+@pytest.mark.parametrize(("widths", "b", "n", "s", "k", "chunk_rows"), [
+    ((4, 3), 2, 31, 7, 5, 8),        # chunks smaller than a ball: one ball per chunk
+    ((5, 6, 4), 3, 33, 11, 9, 40),   # several balls per chunk, ragged last chunk
+    ((3, 4, 5, 2), 1, 2, 2, 6, 10**6),  # nsample > N, one chunk
+])
+def test_fused_kernel_matches_plain_modules(widths, b, n, s, k, chunk_rows):
+    layer, plain, feats, got, expected = fused_and_plain(widths, b, n, s, k, chunk_rows,
+                                                         torch.float64)
+    torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-10)
+    grad_out = torch.randn_like(got)
+    ours = torch.autograd.grad(got, [feats, *layer.parameters()], grad_out)
+    theirs = torch.autograd.grad(expected, [feats, *plain.parameters()], grad_out)
+    for a, e in zip(ours, theirs, strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
+    for a, e in zip(layer.buffers(), plain.buffers(), strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-10, atol=1e-12)
+
+
+def test_fused_kernel_float32_and_eval_mode():
+    layer, plain, feats, got, expected = fused_and_plain((8, 8, 16), 2, 64, 16, 12, 50,
+                                                         torch.float32)
+    torch.testing.assert_close(got, expected, rtol=1e-4, atol=1e-4)
+    grads = torch.autograd.grad(got.sum(), [feats, *layer.parameters()])
+    refs = torch.autograd.grad(expected.sum(), [feats, *plain.parameters()])
+    for a, e in zip(grads, refs, strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-3, atol=1e-3 * float(e.abs().max()))
+    for training, grad in ((False, True), (False, False)):
+        with torch.set_grad_enabled(grad):
+            _, _, _, got, expected = fused_and_plain((5, 7), 2, 31, 9, 6, 20, torch.float32,
+                                                     training=training)
+        torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_fused_kernel_errors():
+    layer = GroupedMLP(0, (4, 4))
+    first = torch.zeros(1, 5, 4)
+    idx = torch.zeros(1, 1, 1, dtype=torch.long)
+    with pytest.raises(ValueError, match="need L >= 2 layers: 0 Linear layers"):
+        fused_grouped_mlp(first, torch.zeros(1, 1, 4), idx, [], layer.mlp.norms[:1], True)
+    with pytest.raises(ValueError, match="more than 1 value per channel when training, got 1"):
+        fused_grouped_mlp(first, torch.zeros(1, 1, 4), idx, layer.mlp.linears[1:],
+                          layer.mlp.norms, True)
+    with pytest.raises(InputError, match=r"idx values must lie in \[0, 5\), got \[7, 7\]"):
+        fused_grouped_mlp(first, torch.zeros(1, 1, 4), idx + 7, layer.mlp.linears[1:],
+                          layer.mlp.norms, False)
+
+
+@pytest.mark.parametrize("n", [1, 2, 31, 33])
+def test_set_abstraction_shapes_and_backend_agreement(n):
+    torch.manual_seed(0)
+    sa = SetAbstraction(16, (0.2, 0.5), (4, 8), ((4, 8), (4, 4, 6)), in_channels=2).double()
+    plain = copy.deepcopy(sa).eval()
+    sa.eval()
+    xyz, feats = rand(2, n, 3), rand(2, n, 2, seed=1)
+    centers, out = sa(xyz, feats)
+    s = min(16, n)
+    assert centers.shape == (2, s, 3) and out.shape == (2, s, sa.out_channels) == (2, s, 14)
+    with ops.use_backend("torch"):
+        centers2, out2 = plain(xyz, feats)
+    torch.testing.assert_close(centers, centers2)
+    torch.testing.assert_close(out, out2)
+
+
+def test_global_set_abstraction_pools_every_point():
+    torch.manual_seed(0)
+    sa = GlobalSetAbstraction(2, (4, 5)).double().eval()
+    xyz, feats = rand(3, 10, 3), rand(3, 10, 2, seed=1)
+    out = sa(xyz, feats)
+    h = F.relu(sa.pointnet.mlp.norms[0](F.linear(torch.cat([xyz, feats], -1),
+                                                 sa.pointnet.mlp.linears[0].weight)
+                                        .view(-1, 4))).view(3, 10, 4)
+    h = sa.pointnet.mlp.norms[1](sa.pointnet.mlp.linears[1](h).view(-1, 5)).view(3, 10, 5)
+    torch.testing.assert_close(out, F.relu(h.max(1).values))
+    # permuting the points does not change a global feature
+    torch.testing.assert_close(sa(xyz[:, [3, 1, 4, 0, 5, 9, 2, 6, 8, 7]],
+                                  feats[:, [3, 1, 4, 0, 5, 9, 2, 6, 8, 7]]), out)
+
+
+def test_global_feature_as_bias_equals_concatenation():
+    torch.manual_seed(0)
+    mlp = SharedMLP(3, (4, 2), global_channels=5).double().eval()
+    x, g = rand(2, 7, 3), rand(2, 5, seed=1)
+    joined = torch.cat([x, g.unsqueeze(1).expand(-1, 7, -1)], -1)
+    weight = torch.cat([mlp.linears[0].weight, mlp.global_linear.weight], 1)
+    h = F.relu(mlp.norms[0](F.linear(joined, weight).view(-1, 4))).view(2, 7, 4)
+    expected = F.relu(mlp.norms[1](mlp.linears[1](h).view(-1, 2))).view(2, 7, 2)
+    torch.testing.assert_close(mlp(x, g), expected)
+    torch.testing.assert_close(mlp(x), mlp(x, torch.zeros(2, 5, dtype=torch.float64)))
+
+
+def test_feature_propagation_and_decoder():
+    torch.manual_seed(0)
+    fp = FeaturePropagation(2 + 4, (8,)).double().eval()
+    dst, src = rand(2, 33, 3), rand(2, 1, 3, seed=1)
+    out = fp(dst, src, rand(2, 33, 2, seed=2), rand(2, 1, 4, seed=3))
+    assert out.shape == (2, 33, 8)
+    decoder = SegmentationDecoder([2, 4, 6], [(5,), (3, 3)]).double().eval()
+    levels = [(rand(2, 20, 3), None), (rand(2, 8, 3, seed=1), rand(2, 8, 4, seed=2)),
+              (rand(2, 2, 3, seed=3), rand(2, 2, 6, seed=4))]
+    assert decoder(levels).shape == (2, 20, 3) and decoder.out_channels == 3
+    with pytest.raises(ValueError, match="need one FP layer per level above the input: 3 levels"):
+        SegmentationDecoder([2, 4, 6], [(5,)])
+
+
+def test_classifier_head_hidden_then_classify():
+    torch.manual_seed(0)
+    head = ClassifierHead(6, (5, 4), 3, dropout=0.5).eval()
+    x = torch.rand(4, 6)
+    torch.testing.assert_close(head(x), head.classify(head.hidden(x)))
+    assert head.hidden(x).shape == (4, 4) and head(x).shape == (4, 3)

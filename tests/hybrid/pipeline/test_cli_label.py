@@ -1,0 +1,140 @@
+"""`hybrid label` and `hybrid demo` from the command line: outputs parse, bad inputs end
+in one line with a non-zero exit and no partial outputs, batches go on past failures."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from hybrid.cli import label as label_cli
+from hybrid.cli.main import main
+from hybrid.data.io import read_fields
+from hybrid.report import outputs
+
+
+def run_label(capsys, *args):
+    code = main(["label", *map(str, args), "--set", "inference.votes=1",
+                 "--set", "inference.n_points=1024"])
+    return code, capsys.readouterr()
+
+
+def test_label_writes_every_output(capsys, tmp_path, room, room_file, checkpoint, rules_file):
+    out = tmp_path / "out"
+    code, cap = run_label(capsys, room_file, "--out", out, "--model", checkpoint,
+                          "--rules", rules_file, "--html")
+    assert code == 0, cap.err
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["office_3.labeled.ply", "office_3.report.json", "office_3.config.yaml",
+                            "office_3.html", "office_3.top.class.png", "office_3.top.segment.png",
+                            "office_3.perspective.class.png", "office_3.perspective.segment.png"])
+    fields = read_fields(out / "office_3.labeled.ply")
+    np.testing.assert_allclose(fields["xyz"], room.xyz)
+    report = json.loads((out / "office_3.report.json").read_text())
+    np.testing.assert_array_equal(np.bincount(fields["labels"], minlength=15),
+                                  [c["points"] for c in report["classes"]])
+    assert fields["segment"].max() + 1 == report["segments"]["count"]
+    # class colours follow the taxonomy
+    from hybrid.data.taxonomy import DEFAULT_TAXONOMY
+    np.testing.assert_array_equal(fields["rgb"], DEFAULT_TAXONOMY.color_table()[fields["labels"]])
+    config = yaml.safe_load((out / "office_3.config.yaml").read_text())
+    assert config["mrf"]["lam"] == 0.5 and config["inference"]["votes"] == 1
+    assert f"office_3.ply: {len(room)} points" in cap.out
+
+
+def test_parameters_reach_the_config(capsys, tmp_path, room_file, checkpoint, rules_file):
+    out = tmp_path / "out"
+    code, cap = run_label(capsys, room_file, "--out", out, "--model", checkpoint, "--rules",
+                          rules_file, "--lam", "0.7", "--mode", "voxel_mrf", "--no-png",
+                          "--format", "npz")
+    assert code == 0, cap.err
+    report = json.loads((out / "office_3.report.json").read_text())
+    assert report["config"]["mode"] == "voxel_mrf" and report["config"]["mrf"]["lam"] == 0.7
+    assert (out / "office_3.labeled.npz").is_file()
+    assert not list(out.glob("*.png"))
+
+
+@pytest.mark.parametrize("content, expected", [
+    (None, "does not exist|no input matches"),
+    (b"ply\nformat ascii 1.0\nelement vertex 10\nproperty float x\nend_header\n1\n", "office_3"),
+    (b"\x00\x01garbage", "office_3"),
+])
+def test_bad_input_is_one_line(capsys, tmp_path, checkpoint, rules_file, content, expected):
+    bad = tmp_path / "office_3.ply"
+    if content is not None:
+        bad.write_bytes(content)
+    out = tmp_path / "out"
+    code, cap = run_label(capsys, bad, "--out", out, "--model", checkpoint, "--rules", rules_file)
+    assert code == 1
+    errors = [line for line in cap.err.splitlines() if "error" in line]
+    assert len(errors) == 1 and "Traceback" not in cap.err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_nan_cloud_is_refused_without_outputs(capsys, tmp_path, checkpoint, rules_file):
+    path = tmp_path / "nan.npy"
+    xyz = np.random.default_rng(0).random((100, 3))
+    xyz[3, 1] = np.nan
+    np.save(path, xyz)
+    out = tmp_path / "out"
+    code, cap = run_label(capsys, path, "--out", out, "--model", checkpoint, "--rules", rules_file)
+    assert code == 1 and "NaN" in cap.err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_batch_goes_on_past_a_bad_file(capsys, tmp_path, room_file, checkpoint, rules_file):
+    (tmp_path / "broken.ply").write_bytes(b"not a ply")
+    out = tmp_path / "out"
+    code, cap = run_label(capsys, tmp_path, "--out", out, "--model", checkpoint,
+                          "--rules", rules_file, "--no-png")
+    assert code == 1
+    assert "broken.ply" in cap.err
+    assert (out / "office_3.report.json").is_file()
+    assert not list(out.glob("broken*"))
+    assert "labeled 1 of 2" in cap.out
+
+
+def test_mismatched_checkpoint_is_one_line(capsys, tmp_path, room_file, rules_file):
+    bogus = tmp_path / "model.pt"
+    bogus.write_bytes(b"this is no checkpoint")
+    code, cap = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", bogus,
+                          "--rules", rules_file)
+    assert code == 1
+    assert cap.err.count("\n") == 1 and "model.pt" in cap.err
+
+
+def test_impossible_parameter(capsys, room_file, checkpoint, tmp_path):
+    code, cap = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", checkpoint,
+                          "--set", "rules.delta=3")
+    assert code == 1 and "rules.delta must lie in [0, 1]" in cap.err
+    code, cap = run_label(capsys, room_file, "--model", checkpoint, "--set", "mrf.bogus=1")
+    assert code == 1 and "unknown option 'bogus'" in cap.err
+
+
+def test_jobs_label_files_in_parallel(capsys, tmp_path, room, checkpoint, rules_file):
+    from dataclasses import replace
+
+    from hybrid.data.io import write_cloud
+
+    for i in range(2):
+        write_cloud(tmp_path / f"room{i}.ply", replace(room, name=f"room{i}"))
+    out = tmp_path / "out"
+    code, cap = run_label(capsys, tmp_path / "room*.ply", "--out", out, "--model", checkpoint,
+                          "--rules", rules_file, "--no-png", "--jobs", "2")
+    assert code == 0, cap.err
+    reports = [json.loads((out / f"room{i}.report.json").read_text()) for i in range(2)]
+    assert reports[0]["classes"] == reports[1]["classes"]  # same cloud, same labels
+
+
+def test_cli_formats_match_writer():
+    assert label_cli.CLOUD_FORMATS == outputs.CLOUD_FORMATS
+
+
+def test_label_help_runs_as_a_program():
+    done = subprocess.run([sys.executable, "-m", "hybrid.cli.main", "label", "--help"],
+                          capture_output=True, text=True, check=True)
+    assert "--jobs" in done.stdout and "--html" in done.stdout and "segment_mrf" in done.stdout
