@@ -21,10 +21,7 @@ lint: install
 	$(BIN)/ruff check hybrid segmentation mrf rules tests benchmarks
 
 bench: install
-	$(BIN)/python benchmarks/bench_segmentation.py
-	$(BIN)/python benchmarks/bench_mrf.py
-	$(BIN)/python benchmarks/bench_model.py
-	$(BIN)/python benchmarks/bench_pipeline.py
+	for script in benchmarks/bench_*.py; do $(BIN)/python $$script || exit 1; done
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -5,10 +5,11 @@ segmented in a fresh subprocess, so that the peak RSS is the segmentation's own 
 the loaded cloud, reported separately). The subprocess first runs a tiny warm-up
 cloud, so numba's cache loading is not counted in the stage times.
 
-Prints per-stage wall time (filter, neighbors, normals, growing, merging, graph), total,
-CPU time (> wall when threads help; < wall when the machine is shared), points/s, peak
-RSS, segment count, ASA against the class labels, the share of points the sparse filter
-kept, and the share the paper's filter (40 neighbours within 1 cm) would keep.
+Prints, for the fastest of ``--repeat`` runs, per-stage wall time (neighbors, filter,
+normals, growing, merging, graph), total, CPU time (> wall when threads help; < wall
+when the machine is shared), points/s, peak RSS, segment count, ASA against the class
+labels, the share of points the sparse filter kept, and the share the paper's filter
+(40 neighbours within 1 cm) would keep.
 
     python benchmarks/bench_segmentation.py                       # 100k, 1M, 4M
     python benchmarks/bench_segmentation.py --sizes 20000 100000  # quick
@@ -32,8 +33,9 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
 
 
-def child(path: str, preset: str) -> None:
-    """Segment the cloud saved at ``path``; print one JSON line of figures."""
+def child(path: str, preset: str, repeat: int) -> None:
+    """Segment the cloud saved at ``path`` ``repeat`` times; print one JSON line with the
+    figures of the fastest run (the machine may be shared: the minimum is the steadiest)."""
     from segmentation import RegionGrowing, achievable_segmentation_accuracy, sparse_filter
 
     data = np.load(path)
@@ -41,10 +43,16 @@ def child(path: str, preset: str) -> None:
     rng = np.random.default_rng(0)
     RegionGrowing(preset="auto").segment(rng.random((2000, 3)), rng.integers(0, 255, (2000, 3)))
     loaded_mb = _peak_rss_mb()
-    estimator = RegionGrowing(preset=preset)
-    cpu = time.process_time()
-    seg = estimator.segment(xyz, rgb)
-    cpu = time.process_time() - cpu
+    best = None
+    for _ in range(repeat):
+        estimator = RegionGrowing(preset=preset)
+        cpu = time.process_time()
+        seg = estimator.segment(xyz, rgb)
+        cpu = time.process_time() - cpu
+        if best is None or estimator.timings_["total"] < best[0].timings_["total"]:
+            best = estimator, cpu
+    estimator, cpu = best
+    seg = estimator.segmentation_
     peak_mb = _peak_rss_mb()
     paper_kept = float(sparse_filter(xyz, 40, 0.01).mean()) if len(xyz) <= 1_000_000 else None
     print(json.dumps({
@@ -62,20 +70,23 @@ def main() -> None:
     parser.add_argument("--scene", default="office", help="synthetic scene type (office)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--preset", default="auto", choices=("auto", "paper"))
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs per size; the fastest is reported (default 3)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child(args.child, args.preset)
+        child(args.child, args.preset, args.repeat)
         return
 
     from hybrid.data.synthetic import generate_room
 
-    stages = ("filter", "neighbors", "normals", "growing", "merging", "graph")
+    stages = ("neighbors", "filter", "normals", "growing", "merging", "graph")
     header = (f"{'points':>9} " + " ".join(f"{s:>9}" for s in stages)
               + f" {'total s':>8} {'cpu s':>7} {'Mpts/s':>7} {'us/pt':>6} {'RSS MB':>7}"
               f" {'cloud MB':>8} {'segments':>8} {'seg/pt %':>8} {'ASA':>7} {'kept %':>7}"
               f" {'paper kept %':>12}")
-    print(f"scene {args.scene}, seed {args.seed}, preset {args.preset}")
+    print(f"scene {args.scene}, seed {args.seed}, preset {args.preset}, "
+          f"fastest of {args.repeat} runs per size")
     print(header)
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
@@ -84,7 +95,7 @@ def main() -> None:
             np.savez(path, xyz=cloud.xyz, rgb=cloud.rgb, labels=cloud.labels)
             del cloud
             run = subprocess.run([sys.executable, __file__, "--child", str(path),
-                                  "--preset", args.preset],
+                                  "--preset", args.preset, "--repeat", str(args.repeat)],
                                  capture_output=True, text=True, check=False)
             if run.returncode != 0:
                 print(f"{n:>9} failed: {run.stderr.strip().splitlines()[-1]}")

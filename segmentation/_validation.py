@@ -152,15 +152,16 @@ def check_normals(normals: object, n_points: int) -> np.ndarray:
     return np.ascontiguousarray(arr / length[:, None], dtype=np.float32)
 
 
-def check_labels(labels: object, n_points: int, name: str = "labels") -> np.ndarray:
+def check_labels(labels: object, n_points: int | None = None,
+                 name: str = "labels") -> np.ndarray:
     """Validate per-point integer ids (-1 = none, e.g. unlabelled or unassigned).
 
     Parameters
     ----------
     labels : array-like of shape (n_points,)
         Integer ids >= -1 (integral floats are accepted).
-    n_points : int
-        Number of points.
+    n_points : int, optional
+        Required length; any length when None.
     name : str, default="labels"
         Name used in error messages.
 
@@ -174,8 +175,10 @@ def check_labels(labels: object, n_points: int, name: str = "labels") -> np.ndar
         Wrong shape, non-integral values or ids below -1.
     """
     arr = _as_numeric(labels, name)
-    if arr.shape != (n_points,):
-        raise ValueError(f"{name} must have shape ({n_points},), one id per point, got {arr.shape}")
+    if arr.ndim != 1 or (n_points is not None and len(arr) != n_points):
+        expected = "n_points" if n_points is None else n_points
+        raise ValueError(f"{name} must have shape ({expected},), one id per point, "
+                         f"got {arr.shape}")
     if np.issubdtype(arr.dtype, np.floating) and (
         not np.isfinite(arr).all() or (arr != np.round(arr)).any()
     ):

@@ -2,11 +2,11 @@
 per-segment statistics.
 
 Two segments are adjacent when some point of one lists a point of the other among its
-k nearest neighbours. Their *contact* is the number of such point pairs, each
-unordered pair ``{p, q}`` counted once (whether ``q`` is a neighbour of ``p``, ``p`` of
-``q``, or both; a numba pass checks the reverse row, so no point-pair dedupe is needed). Because every pair is counted once, merging segments just adds
-contacts, so the graph of the grown regions is built once and contracted through the
-merges (:func:`_contract`) instead of being rebuilt from the points.
+k nearest neighbours. Their *contact* is the number of such k-NN links ``p -> q``
+(``q`` among the k nearest of ``p``) between them, in either direction: a mutual pair
+counts twice. Links are counted once each, so merging segments just adds contacts,
+and the graph of the grown regions is built once and contracted through the merges
+(:func:`_contract`) instead of being rebuilt from the points.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def segment_adjacency(point_segment: np.ndarray,
     >>> e.tolist(), c.tolist()  # links 1 -> 2 and 2 -> 1
     ([[0, 1]], [2])
     """
-    labels = check_labels(point_segment, len(np.asarray(point_segment)), "point_segment")
+    labels = check_labels(point_segment, name="point_segment")
     table = check_neighbors(neighbors, len(labels))
     return _adjacency(labels, table)
 
@@ -57,47 +57,57 @@ def _adjacency(labels: np.ndarray, neighbors: np.ndarray) -> tuple[np.ndarray, n
     if len(a) == 0:
         return np.empty((0, 2), np.int64), np.empty(0, np.int64)
     width = np.int64(b.max()) + 1
-    keys = np.sort(a * width + b)  # unit weights: a plain sort and run lengths suffice
+    keys = a.astype(np.int64) * width + b
+    del a, b
+    keys.sort()  # unit weights: run lengths are the contacts, no argsort needed
     start = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
     contact = np.diff(np.r_[start, len(keys)])
     keys = keys[start]
     return np.stack([keys // width, keys % width], axis=1), contact.astype(np.int64)
 
 
-def _count_edges(a: np.ndarray, b: np.ndarray,
-                 weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    # a < b elementwise, non-negative; sums the weights of repeated (a, b). Sort-based:
-    # numpy's hash-based unique is ~50x slower on millions of keys.
-    if len(a) == 0:
+def _contract(edges: np.ndarray, contact: np.ndarray,
+              mapping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # mapping: old segment id -> new id; edges inside a new segment disappear
+    width = np.int64(mapping.max()) + 1 if len(mapping) else np.int64(1)
+    keys, weight = _mapped_keys(edges, contact, mapping, width)
+    if len(keys) == 0:
         return np.empty((0, 2), np.int64), np.empty(0, np.int64)
-    width = np.int64(b.max()) + 1
-    keys = a * width + b
-    order = np.argsort(keys, kind="stable")
+    # sort-based: numba counting-sort assembly was 3x slower (scattered writes), and
+    # numpy's hash-based unique ~50x slower on millions of keys
+    order = np.argsort(keys)  # any order within equal keys: their weights are summed
     keys = keys[order]
     start = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    contact = np.add.reduceat(weight[order], start).astype(np.int64)
+    summed = np.add.reduceat(weight[order], start).astype(np.int64)
     keys = keys[start]
-    return np.stack([keys // width, keys % width], axis=1), contact
+    return np.stack([keys // width, keys % width], axis=1), summed
+
+
+@numba.njit(cache=True)
+def _mapped_keys(edges, contact, mapping, width):  # pragma: no cover - numba
+    """``lo * width + hi`` and the contact of every edge whose mapped ends differ."""
+    keys = np.empty(len(edges), np.int64)
+    weight = np.empty(len(edges), np.int64)
+    m = 0
+    for e in range(len(edges)):
+        a, b = mapping[edges[e, 0]], mapping[edges[e, 1]]
+        if a != b:
+            keys[m] = min(a, b) * width + max(a, b)
+            weight[m] = contact[e]
+            m += 1
+    return keys[:m], weight[:m]
 
 
 def _unique_sorted(values: np.ndarray) -> np.ndarray:
-    """Sorted distinct values (sort-based; see :func:`_count_edges`)."""
+    """Sorted distinct values (numpy's hash-based ``unique`` is ~50x slower on
+    millions of integers)."""
     s = np.sort(values)
     return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
 
 
-def _contract(edges: np.ndarray, contact: np.ndarray,
-              mapping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    # mapping: old segment id -> new id; edges inside a new segment disappear
-    a, b = mapping[edges[:, 0]], mapping[edges[:, 1]]
-    keep = a != b
-    a, b = a[keep], b[keep]
-    return _count_edges(np.minimum(a, b), np.maximum(a, b), contact[keep])
-
-
 @numba.njit(cache=True)
 def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
-    """Segment pairs (a < b), one per k-NN link i -> q joining two segments.
+    """Segment pairs (a < b), int32, one per k-NN link i -> q joining two segments.
 
     Labels < 0 are skipped. Two passes (count, then fill) keep memory to the output.
     """
@@ -110,8 +120,8 @@ def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
                 q = neighbors[i, j]
                 if q >= 0 and labels[q] >= 0 and labels[q] != li:
                     count += 1
-    a = np.empty(count, np.int64)
-    b = np.empty(count, np.int64)
+    a = np.empty(count, np.int32)
+    b = np.empty(count, np.int32)
     m = 0
     for i in range(n):
         li = labels[i]

@@ -9,14 +9,15 @@
    into its closest neighbouring region. Every neighbour touches it, so "closest" is
    read in appearance: the neighbour with the nearest mean colour when colours are
    used, else with the most similar orientation (mean of ``n n^T``, sign-free); then
-   the one sharing the most k-NN point pairs (largest contact), then the lower id.
+   the one sharing the most k-NN links (largest contact), then the lower id.
    Small regions are mostly strips along creases, where k-NN normals tilt; their
    colour and their (still mostly one-sided) normals tell which side they came from,
    their contact does not. Rounds repeat on the contracted graph until every region
    has at least ``min_size`` points or no neighbour at all (an isolated island).
 
-Both work on the graph only (O(edges) per round, vectorised with numpy and
-``scipy.sparse.csgraph``); the points are relabelled once at the end.
+Both work on the graph only: per round a numba pass picks the neighbours, a numba
+union-find joins them and the graph is contracted (one sort of the edge keys); the
+points are relabelled once at the end.
 """
 
 from __future__ import annotations
@@ -25,8 +26,6 @@ import logging
 
 import numba
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from segmentation.graph import _contract
 
@@ -37,8 +36,37 @@ logger = logging.getLogger(__name__)
 
 def _components(n_nodes: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     # node -> component id (ids ordered by their lowest node) for the edges a-b
-    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n_nodes, n_nodes))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
+    return _union_find(n_nodes, np.asarray(a, np.int64), np.asarray(b, np.int64))
+
+
+@numba.njit(cache=True)
+def _union_find(n_nodes, a, b):  # pragma: no cover - numba
+    """Connected components; roots are the lowest node, ids follow the roots' order."""
+    parent = np.arange(n_nodes)
+    for e in range(len(a)):
+        x, y = a[e], b[e]
+        while parent[x] != x:  # find with path halving
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        while parent[y] != y:
+            parent[y] = parent[parent[y]]
+            y = parent[y]
+        if x < y:
+            parent[y] = x
+        elif y < x:
+            parent[x] = y
+    out = np.empty(n_nodes, np.int64)
+    for v in range(n_nodes):  # parents have lower ids: one pass resolves the roots
+        out[v] = v if parent[v] == v else out[parent[v]]
+    ids = np.full(n_nodes, -1, np.int64)
+    nxt = 0
+    for v in range(n_nodes):
+        r = out[v]
+        if ids[r] < 0:
+            ids[r] = nxt
+            nxt += 1
+        out[v] = ids[r]
+    return out
 
 
 def _merge_by_color(edges: np.ndarray, colors: np.ndarray, threshold: float,
@@ -91,25 +119,11 @@ def _merge_small(edges: np.ndarray, contact: np.ndarray, sizes: np.ndarray, min_
     rounds = 0
     while True:
         small = sizes < min_size
-        # every edge in both directions: (small region, neighbour, contact)
-        src = np.concatenate([edges[:, 0], edges[:, 1]])
-        dst = np.concatenate([edges[:, 1], edges[:, 0]])
-        weight = np.concatenate([contact, contact])
-        pick = small[src]
-        if not pick.any():
+        source, target = _closest_neighbors(edges, contact, small, feature_sums / sizes[:, None],
+                                            euclidean)
+        if len(source) == 0:
             break
-        src, dst, weight = src[pick], dst[pick], weight[pick]
-        mean = feature_sums / sizes[:, None]
-        if euclidean:
-            distance = np.linalg.norm(mean[src] - mean[dst], axis=1)
-        else:
-            distance = 1.0 - np.einsum("ij,ij->i", mean[src], mean[dst])
-        # per source: closest appearance, then largest contact, then lowest id
-        order = np.lexsort((dst, -weight, distance, src))
-        first = np.ones(len(order), bool)
-        first[1:] = src[order[1:]] != src[order[:-1]]
-        best = order[first]
-        step = _components(len(sizes), src[best], dst[best])
+        step = _components(len(sizes), source, target)
         sizes = np.bincount(step, weights=sizes).astype(np.int64)
         feature_sums = np.stack([np.bincount(step, weights=feature_sums[:, c])
                                  for c in range(feature_sums.shape[1])], axis=1)
@@ -118,6 +132,39 @@ def _merge_small(edges: np.ndarray, contact: np.ndarray, sizes: np.ndarray, min_
         rounds += 1
     logger.debug("small-region merging: %d rounds, %d regions", rounds, len(sizes))
     return mapping, edges, contact
+
+
+@numba.njit(cache=True)
+def _closest_neighbors(edges, contact, small, mean, euclidean):  # pragma: no cover
+    """For every small region with a neighbour: (region, its closest neighbour).
+
+    Closest = smallest appearance distance, then largest contact, then lowest id; one
+    pass over the edges in both directions, no sort.
+    """
+    n = len(small)
+    best = np.full(n, -1, np.int64)
+    best_d = np.empty(n)
+    best_w = np.empty(n, np.int64)
+    d_feat = mean.shape[1]
+    for e in range(len(edges)):
+        for side in range(2):
+            src, dst = edges[e, side], edges[e, 1 - side]
+            if not small[src]:
+                continue
+            acc = 0.0
+            for c in range(d_feat):
+                if euclidean:
+                    acc += (mean[src, c] - mean[dst, c]) ** 2
+                else:
+                    acc += mean[src, c] * mean[dst, c]
+            dist = np.sqrt(acc) if euclidean else 1.0 - acc
+            w = contact[e]
+            b = best[src]
+            if (b < 0 or dist < best_d[src] or (dist == best_d[src] and (
+                    w > best_w[src] or (w == best_w[src] and dst < b)))):
+                best[src], best_d[src], best_w[src] = dst, dist, w
+    source = np.flatnonzero(best >= 0)
+    return source, best[source]
 
 
 def _orientation_features(normals: np.ndarray) -> np.ndarray:

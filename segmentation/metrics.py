@@ -37,8 +37,7 @@ __all__ = [
 
 
 def _checked_pair(point_segment: object, labels: object) -> tuple[np.ndarray, np.ndarray]:
-    seg = np.asarray(point_segment)
-    seg = check_labels(seg, len(seg) if seg.ndim else -1, "point_segment")
+    seg = check_labels(point_segment, name="point_segment")
     lab = check_labels(labels, len(seg), "labels")
     return seg, lab
 
@@ -176,8 +175,7 @@ def _touching(src: np.ndarray, dst: np.ndarray, on: np.ndarray, n: int) -> np.nd
 
 def segment_count(point_segment: np.ndarray) -> int:
     """Number of distinct segments (ids >= 0)."""
-    seg = np.asarray(point_segment)
-    return _count(check_labels(seg, len(seg) if seg.ndim else -1, "point_segment"))
+    return _count(check_labels(point_segment, name="point_segment"))
 
 
 def _count(seg: np.ndarray) -> int:

@@ -6,9 +6,10 @@ int32 result. Sorting a cloud along a Morton (Z-order) curve first
 (:func:`spatial_order`) makes the queries, the covariance gather and the region growing
 cache-friendly: on scanner-ordered points it roughly halves the query time.
 
-(A uniform-grid k-NN in numba was tried and dropped: scanned rooms vary ~50x in
-density between near and far surfaces, so any one cell size is wrong somewhere, and it
-was slower than the tree.)
+(Two alternatives were tried and dropped, both slower than one tree on Morton-ordered
+points: a uniform-grid k-NN in numba -- scanned rooms vary ~50x in density between
+near and far surfaces, so any one cell size is wrong somewhere -- and per-tile trees
+with halos, whose margins the sparse far surfaces make wide.)
 """
 
 from __future__ import annotations
@@ -101,17 +102,18 @@ def _knn_table(points: np.ndarray, k: int, tree: KDTree,
     """Exact k-NN (self in column 0) of float32 ``points``; ``tree`` is built on them.
 
     Returns distances (n, k) float32 -- or only column ``dist_column``, shape (n,) --
-    and int32 indices (n, k). Assumes valid input with 1 <= k <= n.
+    and int32 indices (n, k). Assumes valid input with 1 <= k <= n; fastest when the
+    points are in Morton order (:func:`_morton_order`).
     """
     n = len(points)
     dist = np.empty((n, k) if dist_column is None else n, np.float32)
     idx = np.empty((n, k), np.int32)
     for start in range(0, n, CHUNK_SIZE):
-        rows = np.arange(start, min(start + CHUNK_SIZE, n))
-        d, i = _query(tree, points[rows], k)
-        _self_first(i, d, rows)
-        idx[rows] = i
-        dist[rows] = d if dist_column is None else d[:, dist_column]
+        stop = min(start + CHUNK_SIZE, n)
+        d, i = _query(tree, points[start:stop], k)
+        _self_first(i, d, np.arange(start, stop))
+        idx[start:stop] = i
+        dist[start:stop] = d if dist_column is None else d[:, dist_column]
     return dist, idx
 
 

@@ -10,7 +10,9 @@ The kernel is one numba loop over points (O(n k), no (n, k, 3) gather):
 covariance in float64 on centred coordinates, eigenvalues by the closed-form
 trigonometric solution of the 3x3 symmetric problem, and the normal as the largest
 cross product of two rows of ``C - lambda0 I``. It agrees with ``numpy.linalg.eigh``
-to ~1e-6 on normals (tested) and is ~20x faster than a batched ``eigh``.
+to ~1e-6 on normals (tested) and is over ten times faster than gathering
+(n, k, 3) neighbourhoods for ``einsum`` + batched ``eigh`` (0.08 s vs 1.0 s of CPU for
+200k points, k=15).
 """
 
 from __future__ import annotations

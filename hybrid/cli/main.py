@@ -20,6 +20,7 @@ from hybrid.errors import HybridError
 COMMANDS: tuple[str, ...] = (
     "demo",
     "label",
+    "ablate",
     "synth",
     "segment",
     "mrf",

@@ -22,6 +22,26 @@ from hybrid.errors import InputError
 #: Colour of points outside every segment (removed by the sparse filter).
 UNASSIGNED_COLOR = (0, 0, 0)
 
+#: (auto, paper) value of every parameter, spelled out so that `hybrid --help` need not
+#: import numba; tests/segmentation/test_cli.py checks them against segmentation.PRESETS.
+PRESET_VALUES = {
+    "k": (15, 30), "theta_deg": (7.0, 7.0), "color_threshold": (30.0, 30.0),
+    "curvature_threshold": (0.05, 0.05), "min_size": (30, 30),
+    "merge_color_threshold": (10.0, 10.0), "merge_theta_deg": (15.0, None),
+    "sparse_k": (4, 40), "sparse_radius": (None, 0.01),
+}
+
+
+def _shown(name: str, value: float | None) -> str:
+    if value is None:
+        return "from the point spacing" if name == "sparse_radius" else "off"
+    return f"{value:g}"
+
+
+def _default(name: str) -> str:
+    auto, paper = (_shown(name, value) for value in PRESET_VALUES[name])
+    return auto if auto == paper else f"auto: {auto}, paper: {paper}"
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -39,26 +59,31 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="output cloud; the format follows the extension (e.g. .ply)")
     parser.add_argument("--preset", choices=("auto", "paper"), default="auto",
                         help="source of unset parameters (default: auto)")
-    parser.add_argument("--k", type=int, help="neighbours per point, itself included (30)")
+    parser.add_argument("--k", type=int,
+                        help=f"neighbours per point, itself included ({_default('k')})")
     parser.add_argument("--theta", type=float, dest="theta_deg", metavar="DEG",
-                        help="normal-angle threshold in degrees, sign ignored (7)")
+                        help="normal-angle threshold in degrees, sign ignored "
+                        f"({_default('theta_deg')})")
     parser.add_argument("--color-threshold", type=float, metavar="D",
-                        help="RGB 0-255 distance to the current seed (30)")
+                        help="RGB 0-255 distance to the current seed "
+                        f"({_default('color_threshold')})")
     parser.add_argument("--curvature-threshold", type=float, metavar="C",
-                        help="joined points below this curvature become seeds (0.05)")
+                        help="joined points below this curvature become seeds "
+                        f"({_default('curvature_threshold')})")
     parser.add_argument("--min-size", type=int, metavar="Q",
-                        help="smaller regions merge into their closest neighbour (30)")
+                        help="smaller regions merge into their closest neighbour "
+                        f"({_default('min_size')})")
     parser.add_argument("--merge-color-threshold", type=float, metavar="D",
-                        help="adjacent regions with closer mean colours merge (10)")
+                        help="adjacent regions with closer mean colours merge "
+                        f"({_default('merge_color_threshold')})")
     parser.add_argument("--merge-theta", type=float, dest="merge_theta_deg", metavar="DEG",
                         help="colour merging also needs mean normals within DEG "
-                        "(auto: 15; paper: off)")
+                        f"({_default('merge_theta_deg')})")
     parser.add_argument("--sparse-k", type=int, metavar="N",
                         help="remove points with fewer neighbours within --sparse-radius "
-                        "(auto: 4, paper: 40; 0 keeps all)")
+                        f"({_default('sparse_k')}; 0 keeps all)")
     parser.add_argument("--sparse-radius", type=float, metavar="R",
-                        help="sparse-filter radius in metres (auto: from the point spacing; "
-                        "paper: 0.01)")
+                        help=f"sparse-filter radius in metres ({_default('sparse_radius')})")
     parser.add_argument("--no-color", action="store_true",
                         help="grow on normals only (needed when IN has no colours)")
     parser.add_argument("--file-normals", action="store_true",
@@ -128,10 +153,8 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out} exists; pass --overwrite to replace it")
     if args.out.resolve() == args.input.resolve():
         raise InputError(f"--out {args.out} is the input file; inputs are never modified")
-    names = ("k", "theta_deg", "color_threshold", "curvature_threshold", "min_size",
-             "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius")
     estimator = RegionGrowing(preset=args.preset, use_color=not args.no_color,
-                              **{name: getattr(args, name) for name in names})
+                              **{name: getattr(args, name) for name in PRESET_VALUES})
     with tqdm(total=8, desc=f"segment {args.input.name}", unit="stage", disable=None) as bar:
         bar.set_postfix_str("read")
         cloud = read_cloud(args.input)

@@ -151,8 +151,8 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
                                             strict=True))
         if pred.point_probs is not None:
             labelled = room.labels >= 0
-            entry["seg_oacc"] = float((pred.labels[labelled] == room.labels[labelled]).mean()) \
-                if labelled.any() else float("nan")
+            hits = pred.labels[labelled] == room.labels[labelled]
+            entry["seg_oacc"] = float(hits.mean()) if hits.size else None
         per_room.append(entry)
     report = {}
     for task, scores in acc.scores(taxonomy.classes, taxonomy.scenes).items():

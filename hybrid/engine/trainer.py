@@ -301,9 +301,9 @@ class Trainer:
                                     epoch=epoch + 1, metrics=row, extra=extra, **ckpt_kw)
                 write_json(self.out_dir / "metrics.json", extra)
                 write_atomic(self.out_dir / "metrics.csv",
-                             lambda p: p.write_text(_csv(history)))  # noqa: B023
+                             lambda p: p.write_text(_csv(history)))
+                logger.info("epoch %d/%d: %s", epoch + 1, cfg.epochs, _summary(row))
             D.barrier(ctx)
-            logger.info("epoch %d/%d: %s", epoch + 1, cfg.epochs, _summary(row))
         self.model_, self.history_, self.best_ = model, history, best
 
     def _datasets(self) -> tuple[RoomSamples, RoomSamples]:

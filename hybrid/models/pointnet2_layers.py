@@ -14,7 +14,10 @@ cost on CPU without changing the function computed:
   (``W [f; g] = W_f f + W_g g``), computed once per cloud.
 
 Neighbour search and gathering go through :mod:`hybrid.models.ops` (backend chosen by
-device or ``ops.use_backend``).
+device or ``ops.use_backend``). Under the ``cpu`` backend a ball MLP of two or more
+layers runs as one fused kernel (:mod:`hybrid.models.ops.grouped_mlp`) that keeps a
+fraction of the activations; the ``torch`` and ``dense`` backends (and CUDA) run the
+plain modules below, which compute the same function.
 """
 
 from __future__ import annotations
@@ -140,7 +143,8 @@ class GroupedMLP(nn.Module):
         if idx is None:
             return self.mlp.tail(first.unsqueeze(1), pool_dim=2)
         centre_term = F.linear(centers, weight[:, :3])
-        if len(self.mlp.norms) > 1 and ops.get_backend(first) == "cpu":
+        if (len(self.mlp.norms) > 1 and first.dtype in (torch.float32, torch.float64)
+                and ops.get_backend(first) == "cpu"):
             return F.relu(fused_grouped_mlp(first, centre_term, idx, self.mlp.linears[1:],
                                             self.mlp.norms, self.training))
         return self.mlp.tail(ops.group(first, idx) - centre_term.unsqueeze(2), pool_dim=2)

@@ -140,7 +140,11 @@ class HybridLabeler:
             raise InputError(f"cloud {cloud.name!r} uses another taxonomy than the model "
                              f"({len(cloud.taxonomy.classes)} vs {len(self.taxonomy.classes)} "
                              "classes)")
-        min_points = max(self.config.segmentation.k or 30, 8)
+        seg = self.config.segmentation
+        if seg.preset not in segmentation.PRESETS:
+            raise InputError(f"unknown segmentation preset {seg.preset!r}; choose one of "
+                             f"{', '.join(segmentation.PRESETS)}")
+        min_points = (seg.k or segmentation.PRESETS[seg.preset]["k"]) + 1
         if len(cloud) < min_points:
             raise InputError(f"cloud {cloud.name!r} has {len(cloud)} points; the pipeline "
                              f"needs at least {min_points} (the region-growing neighbourhood)")

@@ -6,9 +6,10 @@ import pytest
 from seg_scenes import make_room
 
 from hybrid.cli.main import main
-from hybrid.cli.segment import UNASSIGNED_COLOR, segment_colors
+from hybrid.cli.segment import PRESET_VALUES, UNASSIGNED_COLOR, segment_colors
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.io import read_fields, write_cloud
+from segmentation import PRESETS
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +62,14 @@ def test_paper_preset_on_a_sparse_room_fails_with_advice(room_file, tmp_path, ca
     err = capsys.readouterr().err
     assert "survive the sparse filter" in err and "preset='auto'" in err
     assert not (tmp_path / "p.ply").exists()
+
+
+def test_help_defaults_match_the_presets(capsys):
+    assert PRESET_VALUES == {name: (PRESETS["auto"][name], PRESETS["paper"][name])
+                             for name in PRESETS["auto"]}
+    with pytest.raises(SystemExit):
+        main(["segment", "--help"])
+    assert "(auto: 15, paper: 30)" in " ".join(capsys.readouterr().out.split())
 
 
 def test_segment_colours_are_fixed_per_id():

@@ -94,7 +94,7 @@ def test_evaluate_segmentation_summary():
 def test_metric_errors():
     with pytest.raises(ValueError, match=r"labels must have shape \(3,\), one id per point"):
         achievable_segmentation_accuracy([0, 1, 2], [0, 1])
-    with pytest.raises(ValueError, match=r"point_segment must have shape"):
+    with pytest.raises(ValueError, match=r"point_segment must have shape \(n_points,\), one id"):
         segment_count(np.zeros((2, 2), int))
     with pytest.raises(ValueError, match="xyz has 2 rows but point_segment has 3"):
         boundary_recall_precision(np.zeros((2, 3)), [0, 1, 2], [0, 1, 2])

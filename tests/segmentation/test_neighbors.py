@@ -81,3 +81,12 @@ def test_spatial_order_is_a_stable_permutation():
     xyz = np.array([[1.0, 1, 1], [0, 0, 0], [1, 1, 1], [0, 0, 0]])
     assert spatial_order(xyz).tolist() == [1, 3, 0, 2]
     assert spatial_order(np.ones((3, 3))).tolist() == [0, 1, 2]  # zero extent
+
+
+def test_self_comes_first_among_coincident_points():
+    xyz = np.r_[np.zeros((6, 3)), np.eye(3)]
+    _, idx = knn(xyz, 4)
+    np.testing.assert_array_equal(idx[:, 0], np.arange(9))
+    _, idx = knn(xyz, 3, include_self=False)
+    assert not (idx == np.arange(9)[:, None]).any()
+    assert set(idx[0]) <= {1, 2, 3, 4, 5}  # other copies, at distance 0

@@ -191,6 +191,10 @@ def test_bad_input_raises_clear_errors():
     with pytest.raises(ValueError, match=r"only 0 of 800 points survive the sparse filter.*"
                                          r"preset='auto'"):
         RegionGrowing(preset="paper", use_color=False).fit(xyz)
+    with pytest.raises(ValueError, match=r"only 0 of 8 points survive the sparse filter "
+                                         r"\(points with fewer than sparse_k=10 neighbours "
+                                         r"within the auto radius"):
+        RegionGrowing(use_color=False, k=3, sparse_k=10).fit(xyz[:8])
     with pytest.raises(ValueError, match=r"unknown preset 'pcl'; choose one of 'paper', 'auto'"):
         RegionGrowing(preset="pcl").fit(xyz, np.zeros_like(xyz))
     with pytest.raises(ValueError, match=r"theta_deg must lie in \[0.0, 90.0\], got 120"):

@@ -6,7 +6,7 @@ import pytest
 
 from segmentation import Segmentation
 
-MODULES = ["segmentation.neighbors", "segmentation.normals", "segmentation.filtering",
+MODULES = ["segmentation", "segmentation.neighbors", "segmentation.normals", "segmentation.filtering",
            "segmentation.graph", "segmentation.metrics", "segmentation.region_growing",
            "segmentation.segmentation"]
 

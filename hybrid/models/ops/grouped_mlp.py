@@ -1,18 +1,25 @@
 """Fused CPU kernel of a PointNet++ ball MLP: gather -> (BatchNorm -> ReLU -> Linear)* ->
-BatchNorm -> max over the ball, forward and backward, in row chunks.
+BatchNorm -> max over the ball, forward and backward, in chunks of balls.
 
-This computes exactly what :class:`hybrid.models.pointnet2_layers.GroupedMLP` computes
-with plain modules (training-mode BatchNorm over all rows, running statistics updated
-the same way), but
+It computes exactly what :class:`hybrid.models.pointnet2_layers.GroupedMLP` computes with
+plain modules (training-mode BatchNorm over all rows, running statistics updated the
+same way, eval mode with running statistics), but keeps far less:
 
-* the gathered first-layer input ``x1 = P[idx] - Q`` is never stored (it is recomputed
-  from the small tables P, Q when needed), nor are the ReLU outputs (recomputed from the
-  pre-normalisation rows) or the last layer's normalised rows (only the max and its
-  position are kept): per ball row it keeps ``w2 + ... + wL`` floats instead of about
-  ``2 (w1 + ... + wL)``;
-* BatchNorm + ReLU (+ max-pool, + scatter of the gradient back to P) are single numba
-  passes over row chunks instead of several full-size PyTorch temporaries, so memory
-  traffic and page faults drop; the Linear layers stay PyTorch GEMMs per chunk.
+* the first layer's rows ``x_0 = P[idx] - Q`` are re-gathered from the small tables P
+  (per point) and Q (per centre) whenever needed, never stored;
+* ReLU outputs are recomputed from the pre-normalisation rows they came from;
+* the last layer keeps only, per ball and channel, its extreme (the max, or the min
+  where the BatchNorm scale is negative) and its position; its backward is rewritten so
+  that it needs no rows of its own (see :class:`_FusedGroupedMLP`), which also halves
+  that layer's backward GEMMs.
+
+So a ``[w0, w1, w2]`` MLP keeps ``w1`` floats per ball row for the backward pass instead
+of about ``2 (w0 + w1 + w2)``. BatchNorm/ReLU/pool/scatter are single numba passes over
+chunks (no full-size temporaries); the Linear layers are PyTorch GEMMs per chunk, which
+use torch's threads. The numba kernels are deliberately serial: numba's parallel
+backends either start a second OpenMP runtime beside torch's (measured 20-50x slower
+torch ops afterwards on the shared 2-core machine) or compete with torch's spinning
+OpenMP workers.
 
 Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torch`` and
 ``dense`` backends run the plain modules, which the tests compare this against.
@@ -26,7 +33,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import torch
-from numba import prange
 
 from hybrid.models.ops._common import check_index
 
@@ -35,71 +41,49 @@ __all__ = ["CHUNK_ROWS", "fused_grouped_mlp"]
 #: Ball rows processed per chunk (rounded to whole balls): a few MB per temporary.
 CHUNK_ROWS = 16384
 
-_JIT = dict(parallel=False, fastmath=True, cache=True, nogil=True)
-
-
-def _blocks(n: int) -> int:
-    """Work blocks for a reduction over n items (several per thread, at least one)."""
-    return max(1, min(n, 4 * numba.get_num_threads()))
+_JIT = dict(fastmath=True, cache=True, nogil=True)
 
 
 @numba.njit(**_JIT)
 def _gather_stats(p, q, src, out):
-    """out[0] += sum, out[1] += sum of squares over rows x = p[src[g, j]] - q[g]."""
+    """out[0] += sum, out[1] += sum of squares over the rows x = p[src[g, j]] - q[g]."""
     g_total, k = src.shape
-    w = p.shape[1]
-    nblk = out.shape[0]
-    step = (g_total + nblk - 1) // nblk
-    for blk in prange(nblk):
-        s = np.zeros(w)
-        s2 = np.zeros(w)
-        for g in range(blk * step, min(g_total, (blk + 1) * step)):
-            for j in range(k):
-                row = src[g, j]
-                for c in range(w):
-                    v = p[row, c] - q[g, c]
-                    s[c] += v
-                    s2[c] += v * v
-        out[blk, 0] += s
-        out[blk, 1] += s2
+    for g in range(g_total):
+        for j in range(k):
+            row = src[g, j]
+            for c in range(p.shape[1]):
+                v = p[row, c] - q[g, c]
+                out[0, c] += v
+                out[1, c] += v * v
 
 
 @numba.njit(**_JIT)
 def _col_stats(x, out):
-    """out[blk, 0] += column sums, out[blk, 1] += column sums of squares of x."""
-    m, w = x.shape
-    nblk = out.shape[0]
-    step = (m + nblk - 1) // nblk
-    for blk in prange(nblk):
-        s = np.zeros(w)
-        s2 = np.zeros(w)
-        for i in range(blk * step, min(m, (blk + 1) * step)):
-            for c in range(w):
-                v = x[i, c]
-                s[c] += v
-                s2[c] += v * v
-        out[blk, 0] += s
-        out[blk, 1] += s2
+    """out[0] += column sums, out[1] += column sums of squares of x."""
+    for i in range(x.shape[0]):
+        for c in range(x.shape[1]):
+            v = x[i, c]
+            out[0, c] += v
+            out[1, c] += v * v
 
 
 @numba.njit(**_JIT)
 def _gather_norm_relu(p, q, src, a, b, out):
     """out[g*k + j] = relu(a * (p[src[g, j]] - q[g]) + b) for the chunk's balls g."""
     g_total, k = src.shape
-    w = p.shape[1]
-    for g in prange(g_total):
+    for g in range(g_total):
         for j in range(k):
             row = src[g, j]
-            for c in range(w):
+            for c in range(p.shape[1]):
                 v = a[c] * (p[row, c] - q[g, c]) + b[c]
                 out[g * k + j, c] = v if v > 0 else 0.0
 
 
 @numba.njit(**_JIT)
 def _norm_relu(x, a, b, out):
-    m, w = x.shape
-    for i in prange(m):
-        for c in range(w):
+    """out = relu(a * x + b)."""
+    for i in range(x.shape[0]):
+        for c in range(x.shape[1]):
             v = a[c] * x[i, c] + b[c]
             out[i, c] = v if v > 0 else 0.0
 
@@ -108,7 +92,7 @@ def _norm_relu(x, a, b, out):
 def _norm_max(x, k, a, b, out, arg):
     """out[g] = max_j (a * x[g*k + j] + b) per channel, arg[g] = its j (first maximum)."""
     g_total, w = out.shape
-    for g in prange(g_total):
+    for g in range(g_total):
         for c in range(w):
             out[g, c] = a[c] * x[g * k, c] + b[c]
             arg[g, c] = 0
@@ -121,106 +105,86 @@ def _norm_max(x, k, a, b, out, arg):
 
 
 @numba.njit(**_JIT)
-def _max_sums(dout, x, arg, k, out):
-    """out[blk, 0] += sum of dout, out[blk, 1] += sum of dout * x at the maxima."""
-    g_total, w = dout.shape
-    nblk = out.shape[0]
-    step = (g_total + nblk - 1) // nblk
-    for blk in prange(nblk):
-        s = np.zeros(w)
-        s2 = np.zeros(w)
-        for g in range(blk * step, min(g_total, (blk + 1) * step)):
+def _stats_select(x, k, positive, sums, sel, arg):
+    """Column sums / sums of squares of x into ``sums``; per ball g and channel c the max
+    (``positive[c]``) or min of x[g*k:(g+1)*k, c] into ``sel`` and its row in ``arg``."""
+    g_total, w = sel.shape
+    for g in range(g_total):
+        for c in range(w):
+            sel[g, c] = x[g * k, c]
+            arg[g, c] = 0
+        for j in range(k):
             for c in range(w):
-                d = dout[g, c]
-                s[c] += d
-                s2[c] += d * x[g * k + arg[g, c], c]
-        out[blk, 0] += s
-        out[blk, 1] += s2
+                v = x[g * k + j, c]
+                sums[0, c] += v
+                sums[1, c] += v * v
+                if (v > sel[g, c]) if positive[c] else (v < sel[g, c]):
+                    sel[g, c] = v
+                    arg[g, c] = j
 
 
 @numba.njit(**_JIT)
-def _max_dx(x, dout, arg, k, coef_a, coef_b, coef_c, out):
-    """BatchNorm backward of the pooled layer: dx = A dy + B x + C, dy = dout at the maxima."""
+def _sparse_terms(dout, arg, k, z, scaled_w, sparse, dz):
+    """The sparse dy of the pooled layer: ``sparse[c] += dout[g, c] z[row]`` and
+    ``dz[row] += dout[g, c] scaled_w[c]`` with row = g*k + arg[g, c]."""
     g_total, w = dout.shape
-    for g in prange(g_total):
-        for j in range(k):
-            for c in range(w):
-                out[g * k + j, c] = coef_b[c] * x[g * k + j, c] + coef_c[c]
+    for g in range(g_total):
         for c in range(w):
-            out[g * k + arg[g, c], c] += coef_a[c] * dout[g, c]
+            d = dout[g, c]
+            row = g * k + arg[g, c]
+            for i in range(z.shape[1]):
+                sparse[c, i] += d * z[row, i]
+                dz[row, i] += d * scaled_w[c, i]
 
 
 @numba.njit(**_JIT)
 def _relu_grad_sums(dz, x, a, b, dy, out):
-    """dy = dz where a x + b > 0 (else 0); out[blk] += (sum dy, sum dy x)."""
-    m, w = x.shape
-    nblk = out.shape[0]
-    step = (m + nblk - 1) // nblk
-    for blk in prange(nblk):
-        s = np.zeros(w)
-        s2 = np.zeros(w)
-        for i in range(blk * step, min(m, (blk + 1) * step)):
-            for c in range(w):
-                xv = x[i, c]
-                d = dz[i, c] if a[c] * xv + b[c] > 0 else 0.0
-                dy[i, c] = d
-                s[c] += d
-                s2[c] += d * xv
-        out[blk, 0] += s
-        out[blk, 1] += s2
+    """dy = dz where a x + b > 0 (else 0); out[0] += sum dy, out[1] += sum dy x."""
+    for i in range(x.shape[0]):
+        for c in range(x.shape[1]):
+            xv = x[i, c]
+            d = dz[i, c] if a[c] * xv + b[c] > 0 else 0.0
+            dy[i, c] = d
+            out[0, c] += d
+            out[1, c] += d * xv
 
 
 @numba.njit(**_JIT)
 def _gather_relu_grad_sums(dz, p, q, src, a, b, dy, out):
     """As ``_relu_grad_sums`` with x = p[src] - q recomputed (first layer)."""
     g_total, k = src.shape
-    w = p.shape[1]
-    nblk = out.shape[0]
-    step = (g_total + nblk - 1) // nblk
-    for blk in prange(nblk):
-        s = np.zeros(w)
-        s2 = np.zeros(w)
-        for g in range(blk * step, min(g_total, (blk + 1) * step)):
-            for j in range(k):
-                row = src[g, j]
-                i = g * k + j
-                for c in range(w):
-                    xv = p[row, c] - q[g, c]
-                    d = dz[i, c] if a[c] * xv + b[c] > 0 else 0.0
-                    dy[i, c] = d
-                    s[c] += d
-                    s2[c] += d * xv
-        out[blk, 0] += s
-        out[blk, 1] += s2
+    for g in range(g_total):
+        for j in range(k):
+            row = src[g, j]
+            i = g * k + j
+            for c in range(p.shape[1]):
+                xv = p[row, c] - q[g, c]
+                d = dz[i, c] if a[c] * xv + b[c] > 0 else 0.0
+                dy[i, c] = d
+                out[0, c] += d
+                out[1, c] += d * xv
 
 
 @numba.njit(**_JIT)
 def _norm_dx(dy, x, coef_a, coef_b, coef_c, out):
-    m, w = x.shape
-    for i in prange(m):
-        for c in range(w):
+    """BatchNorm backward: dx = A dy + B x + C."""
+    for i in range(x.shape[0]):
+        for c in range(x.shape[1]):
             out[i, c] = coef_a[c] * dy[i, c] + coef_b[c] * x[i, c] + coef_c[c]
 
 
 @numba.njit(**_JIT)
-def _gather_norm_dx_scatter(dy, p, q, src, coef_a, coef_b, coef_c, cblock, dp, dq):
-    """First layer: dx = A dy + B (p[src] - q) + C, then dp[src] += dx, dq[g] -= sum_j dx.
-
-    Parallel over channel blocks, so no two threads touch the same entry of dp.
-    """
+def _gather_norm_dx_scatter(dy, p, q, src, coef_a, coef_b, coef_c, dp, dq):
+    """First layer: dx = A dy + B (p[src] - q) + C, then dp[src] += dx, dq[g] -= sum_j dx."""
     g_total, k = src.shape
-    w = p.shape[1]
-    for cb in prange((w + cblock - 1) // cblock):
-        c0 = cb * cblock
-        c1 = min(w, c0 + cblock)
-        for g in range(g_total):
-            for j in range(k):
-                row = src[g, j]
-                i = g * k + j
-                for c in range(c0, c1):
-                    d = coef_a[c] * dy[i, c] + coef_b[c] * (p[row, c] - q[g, c]) + coef_c[c]
-                    dp[row, c] += d
-                    dq[g, c] -= d
+    for g in range(g_total):
+        for j in range(k):
+            row = src[g, j]
+            i = g * k + j
+            for c in range(p.shape[1]):
+                d = coef_a[c] * dy[i, c] + coef_b[c] * (p[row, c] - q[g, c]) + coef_c[c]
+                dp[row, c] += d
+                dq[g, c] -= d
 
 
 @dataclass
@@ -245,9 +209,8 @@ def _affine(sums: np.ndarray | None, rows: int, norm: torch.nn.BatchNorm1d, trai
     gamma = norm.weight.detach().double().numpy()
     beta = norm.bias.detach().double().numpy()
     if training:
-        total = sums.sum(0)
-        mean = total[0] / rows
-        var = np.maximum(total[1] / rows - mean * mean, 0.0)
+        mean = sums[0] / rows
+        var = np.maximum(sums[1] / rows - mean * mean, 0.0)
         factor = _momentum(norm)
         with torch.no_grad():
             norm.running_mean.mul_(1 - factor).add_(torch.from_numpy(mean * factor))
@@ -260,124 +223,180 @@ def _affine(sums: np.ndarray | None, rows: int, norm: torch.nn.BatchNorm1d, trai
     return gamma * invstd, beta - mean * gamma * invstd, mean, invstd
 
 
-def _spans(n_groups: int, k: int, chunk_rows: int):
+def _spans(n_groups: int, k: int, chunk_rows: int) -> list[tuple[int, int]]:
     step = max(1, chunk_rows // k)
     return [(g0, min(n_groups, g0 + step)) for g0 in range(0, n_groups, step)]
 
 
+class _Rows:
+    """The ball rows of one call: the gather tables and the stored pre-norm layers, and
+    how to recompute a layer's ReLU output or mask for a chunk of balls g0:g1."""
+
+    def __init__(self, p: np.ndarray, q: np.ndarray, src: np.ndarray, stored: list,
+                 affines: list) -> None:
+        self.p, self.q, self.src, self.stored, self.affines = p, q, src, stored, affines
+        self.k = src.shape[1]
+
+    def _ab(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        return tuple(v.astype(self.p.dtype) for v in self.affines[j][:2])
+
+    def relu(self, j: int, g0: int, g1: int, out: np.ndarray) -> None:
+        """out = relu(BN_j(x_j)) for balls g0:g1 (x_0 = p[src] - q is re-gathered)."""
+        if j == 0:
+            _gather_norm_relu(self.p, self.q[g0:g1], self.src[g0:g1], *self._ab(0), out)
+        else:
+            _norm_relu(self.stored[j - 1][g0 * self.k:g1 * self.k], *self._ab(j), out)
+
+    def mask(self, j: int, g0: int, g1: int, dz: np.ndarray, dy: np.ndarray,
+             sums: np.ndarray) -> None:
+        """dy = dz through layer j's ReLU; sums += (sum dy, sum dy x_j)."""
+        if j == 0:
+            _gather_relu_grad_sums(dz, self.p, self.q[g0:g1], self.src[g0:g1], *self._ab(0),
+                                   dy, sums)
+        else:
+            _relu_grad_sums(dz, self.stored[j - 1][g0 * self.k:g1 * self.k], *self._ab(j), dy,
+                            sums)
+
+
 class _FusedGroupedMLP(torch.autograd.Function):
+    """Layers 0..L-1; ``weights[j]`` maps layer j's ReLU output z_j to x_{j+1}.
+
+    Forward keeps x_1..x_{L-2} (pre-norm) and, of the last layer, only the selected
+    extreme per ball and channel (max where gamma >= 0, min otherwise: BatchNorm is
+    monotone per channel) and its position. Backward of the last layer needs no x_{L-1}:
+    with dy sparse (dout at the selected rows), ``dx = A dy + B x + C`` and
+    ``x = z W^T`` give ``dW = diag(B) W (z^T z) + C (1^T z) + diag(A) S^T z`` and
+    ``dz = z (W^T diag(B) W) + 1 (C W) + (A S) W`` -- two small GEMMs and sparse terms.
+    """
+
     @staticmethod
     def forward(ctx, p, q, src, layers: _Layers, *params):  # noqa: D102
         n_layers = len(layers.norms)
-        weights = params[:n_layers - 1]
+        weights = [w.detach() for w in params[:n_layers - 1]]
         n_groups, k = src.shape
         rows = n_groups * k
         if layers.training and rows < 2:
             raise ValueError(f"BatchNorm needs more than 1 value per channel when training, "
                              f"got {rows} ball rows")
-        pn, qn, sn = p.detach().numpy(), q.detach().numpy(), src.numpy()
-        dtype = pn.dtype
+        state = _Rows(p.detach().numpy(), q.detach().numpy(), src.numpy(), [], [])
+        dtype = state.p.dtype
         spans = _spans(n_groups, k, layers.chunk_rows)
-        stored = []  # pre-normalisation rows of layers 2..L
-        affines = []
-        sums = np.zeros((_blocks(n_groups), 2, pn.shape[1]))
+        sums = np.zeros((2, state.p.shape[1]))
         if layers.training:
-            _gather_stats(pn, qn, sn, sums)
-        affines.append(_affine(sums, rows, layers.norms[0], layers.training))
-        for li, weight in enumerate(weights, start=1):
-            a, b = (v.astype(dtype) for v in affines[-1][:2])
-            out = torch.empty(rows, weight.shape[0], dtype=p.dtype)
-            sums = np.zeros((_blocks(rows), 2, weight.shape[0]))
+            _gather_stats(state.p, state.q, state.src, sums)
+        state.affines.append(_affine(sums, rows, layers.norms[0], layers.training))
+        stored: list[torch.Tensor] = []
+        positive = layers.norms[-1].weight.detach().numpy() >= 0
+        for j, weight in enumerate(weights):
+            last = j == n_layers - 2
+            width = weight.shape[0]
+            sums = np.zeros((2, width))
+            if last:
+                sel = np.empty((n_groups, width), dtype)
+                arg = np.empty((n_groups, width), np.int32)
+            else:
+                out = torch.empty(rows, width, dtype=p.dtype)
             for g0, g1 in spans:
-                z = np.empty((( g1 - g0) * k, weight.shape[1]), dtype)
-                if li == 1:
-                    _gather_norm_relu(pn, qn[g0:g1], sn[g0:g1], a, b, z)
+                z = np.empty(((g1 - g0) * k, weight.shape[1]), dtype)
+                state.relu(j, g0, g1, z)
+                if last:
+                    x = torch.mm(torch.from_numpy(z), weight.t()).numpy()
+                    _stats_select(x, k, positive, sums, sel[g0:g1], arg[g0:g1])
                 else:
-                    _norm_relu(stored[-1][g0 * k:g1 * k].numpy(), a, b, z)
-                chunk = out[g0 * k:g1 * k]
-                torch.mm(torch.from_numpy(z), weight.detach().t(), out=chunk)
-                if layers.training:
+                    chunk = out[g0 * k:g1 * k]
+                    torch.mm(torch.from_numpy(z), weight.t(), out=chunk)
                     _col_stats(chunk.numpy(), sums)
-            stored.append(out)
-            affines.append(_affine(sums, rows, layers.norms[li], layers.training))
-        a, b = (v.astype(dtype) for v in affines[-1][:2])
-        pooled = np.empty((n_groups, weights[-1].shape[0]), dtype)
-        arg = np.empty(pooled.shape, np.int32)
-        _norm_max(stored[-1].numpy(), k, a, b, pooled, arg)
-        ctx.layers, ctx.affines = layers, affines
-        ctx.save_for_backward(p, q, src, torch.from_numpy(arg), *weights, *params[n_layers - 1:],
-                              *stored)
+            state.affines.append(_affine(sums, rows, layers.norms[j + 1], layers.training))
+            if not last:
+                stored.append(out)
+                state.stored.append(out.numpy())
+        a, b = state.affines[-1][:2]
+        pooled = (sel * a + b).astype(dtype)
+        ctx.layers, ctx.affines = layers, state.affines
+        ctx.save_for_backward(p, q, src, torch.from_numpy(sel), torch.from_numpy(arg),
+                              *params, *stored)
         return torch.from_numpy(pooled)
 
     @staticmethod
     def backward(ctx, dout):  # noqa: D102
         layers, affines = ctx.layers, ctx.affines
         n_layers = len(layers.norms)
-        saved = ctx.saved_tensors
-        p, q, src, arg = saved[:4]
-        weights = saved[4:4 + n_layers - 1]
-        gammas = saved[4 + n_layers - 1:4 + 2 * n_layers - 1]
-        stored = saved[4 + 3 * n_layers - 1:]
-        pn, qn, sn = p.detach().numpy(), q.detach().numpy(), src.numpy()
-        dtype = pn.dtype
+        p, q, src, sel, arg, *rest = ctx.saved_tensors
+        weights = [w.detach() for w in rest[:n_layers - 1]]
+        gammas = rest[n_layers - 1:2 * n_layers - 1]
+        state = _Rows(p.detach().numpy(), q.detach().numpy(), src.numpy(),
+                      [x.numpy() for x in rest[3 * n_layers - 1:]], affines)
+        dtype = state.p.dtype
         n_groups, k = src.shape
         rows = n_groups * k
         spans = _spans(n_groups, k, layers.chunk_rows)
         dout = dout.contiguous().numpy()
+        sel, arg = sel.numpy(), arg.numpy()
         dweights, dgammas, dbetas = [None] * (n_layers - 1), [None] * n_layers, [None] * n_layers
 
-        def coefs(li, sums):
-            """dx = A dy + B x + C of layer li from (sum dy, sum dy x); its dgamma, dbeta."""
-            _, _, mean, invstd = affines[li]
-            total = sums.sum(0)
-            dxhat = invstd * (total[1] - mean * total[0])
-            gamma = gammas[li].detach().double().numpy()
-            coef_a = gamma * invstd
-            coef_b = -coef_a * invstd * dxhat / rows
-            coef_c = -coef_a * total[0] / rows - coef_b * mean
-            dgammas[li] = torch.from_numpy(dxhat).to(p.dtype)
-            dbetas[li] = torch.from_numpy(total[0]).to(p.dtype)
-            return tuple(v.astype(dtype) for v in (coef_a, coef_b, coef_c))
+        def coefs(j, sums):
+            """(A, B, C) of ``dx = A dy + B x + C`` of layer j; records its dgamma, dbeta."""
+            _, _, mean, invstd = affines[j]
+            dxhat = invstd * (sums[1] - mean * sums[0])
+            coef_a = gammas[j].detach().double().numpy() * invstd
+            if layers.training:  # batch statistics depend on x too
+                coef_b = -coef_a * invstd * dxhat / rows
+                coef_c = -coef_a * sums[0] / rows - coef_b * mean
+            else:
+                coef_b = coef_c = np.zeros_like(coef_a)
+            dgammas[j] = torch.from_numpy(dxhat).to(p.dtype)
+            dbetas[j] = torch.from_numpy(sums[0]).to(p.dtype)
+            return coef_a, coef_b, coef_c
 
-        last = n_layers - 1
-        sums = np.zeros((_blocks(n_groups), 2, dout.shape[1]))
-        _max_sums(dout, stored[-1].numpy(), arg.numpy(), k, sums)
-        cur = coefs(last, sums)
-        dy = None  # gradient w.r.t. the normalised output of the current layer (rows)
-        for li in range(last, 0, -1):
-            weight = weights[li - 1].detach()
-            a, b = (v.astype(dtype) for v in affines[li - 1][:2])
-            x_prev = stored[li - 2].numpy() if li > 1 else None
+        # last layer: sparse dy, no stored x
+        coef_a, coef_b, coef_c = coefs(n_layers - 1, np.stack(
+            [dout.sum(0, dtype=np.float64), (dout * sel).sum(0, dtype=np.float64)]))
+        w64 = weights[-1].double()
+        mix = ((w64.t() * torch.from_numpy(coef_b)) @ w64).to(p.dtype)  # W^T diag(B) W
+        shift = (torch.from_numpy(coef_c) @ w64).to(p.dtype)
+        scaled_w = (w64 * torch.from_numpy(coef_a).unsqueeze(1)).numpy().astype(dtype)
+        width = w64.shape[1]
+        gram = torch.zeros(width, width, dtype=torch.float64)
+        colsum = torch.zeros(width, dtype=torch.float64)
+        sparse = np.zeros(w64.shape, dtype)
+        dy = np.empty((rows, width), dtype)
+        sums = np.zeros((2, width))
+        for g0, g1 in spans:
+            z = np.empty(((g1 - g0) * k, width), dtype)
+            state.relu(n_layers - 2, g0, g1, z)
+            zt = torch.from_numpy(z)
+            gram += (zt.t() @ zt).double()
+            colsum += zt.sum(0).double()
+            dz = torch.addmm(shift, zt, mix).numpy()
+            _sparse_terms(dout[g0:g1], arg[g0:g1], k, z, scaled_w, sparse, dz)
+            state.mask(n_layers - 2, g0, g1, dz, dy[g0 * k:g1 * k], sums)
+        dweights[-1] = ((w64 * torch.from_numpy(coef_b).unsqueeze(1)) @ gram
+                        + torch.outer(torch.from_numpy(coef_c), colsum)
+                        + torch.from_numpy(sparse).double() * torch.from_numpy(coef_a).unsqueeze(1)
+                        ).to(p.dtype)
+        # middle layers: dense BatchNorm backward from the stored x_j
+        for j in range(n_layers - 2, 0, -1):
+            cur = tuple(v.astype(dtype) for v in coefs(j, sums))
+            weight = weights[j - 1]
             dy_prev = np.empty((rows, weight.shape[1]), dtype)
-            sums = np.zeros((_blocks(rows), 2, weight.shape[1]))
+            sums = np.zeros((2, weight.shape[1]))
             dweight = torch.zeros_like(weight)
             for g0, g1 in spans:
                 r0, r1 = g0 * k, g1 * k
                 dx = np.empty((r1 - r0, weight.shape[0]), dtype)
-                x_cur = stored[li - 1][r0:r1].numpy()
-                if li == last:
-                    _max_dx(x_cur, dout[g0:g1], arg[g0:g1].numpy(), k, *cur, dx)
-                else:
-                    _norm_dx(dy[r0:r1], x_cur, *cur, dx)
+                _norm_dx(dy[r0:r1], state.stored[j - 1][r0:r1], *cur, dx)
                 z = np.empty((r1 - r0, weight.shape[1]), dtype)
-                if li > 1:
-                    _norm_relu(x_prev[r0:r1], a, b, z)
-                else:
-                    _gather_norm_relu(pn, qn[g0:g1], sn[g0:g1], a, b, z)
+                state.relu(j - 1, g0, g1, z)
                 dx_t = torch.from_numpy(dx)
                 dweight.addmm_(dx_t.t(), torch.from_numpy(z))
-                dz = torch.mm(dx_t, weight).numpy()
-                if li > 1:
-                    _relu_grad_sums(dz, x_prev[r0:r1], a, b, dy_prev[r0:r1], sums)
-                else:
-                    _gather_relu_grad_sums(dz, pn, qn[g0:g1], sn[g0:g1], a, b, dy_prev[r0:r1], sums)
-            dweights[li - 1] = dweight
+                state.mask(j - 1, g0, g1, torch.mm(dx_t, weight).numpy(), dy_prev[r0:r1], sums)
+            dweights[j - 1] = dweight
             dy = dy_prev
-            cur = coefs(li - 1, sums)
-        dp = np.zeros(pn.shape, dtype)
-        dq = np.zeros(qn.shape, dtype)
-        cblock = max(1, -(-pn.shape[1] // (2 * numba.get_num_threads())))
-        _gather_norm_dx_scatter(dy, pn, qn, sn, *cur, cblock, dp, dq)
+        # first layer: scatter into the gather tables
+        cur = tuple(v.astype(dtype) for v in coefs(0, sums))
+        dp = np.zeros(state.p.shape, dtype)
+        dq = np.zeros(state.q.shape, dtype)
+        _gather_norm_dx_scatter(dy, state.p, state.q, state.src, *cur, dp, dq)
         return (torch.from_numpy(dp), torch.from_numpy(dq), None, None, *dweights, *dgammas,
                 *dbetas)
 

@@ -56,7 +56,8 @@ def fused_and_plain(widths, b, n, s, k, chunk_rows, dtype, training=True, seed=0
     torch.manual_seed(seed)
     layer = GroupedMLP(2, widths).to(dtype)
     for norm in layer.mlp.norms:  # non-trivial affine parameters and running statistics
-        norm.weight.data.uniform_(0.5, 1.5)
+        # negative scales too: the last layer then pools a minimum of its input
+        norm.weight.data.uniform_(0.5, 1.5).mul_(torch.randint(0, 2, norm.weight.shape) * 2 - 1)
         norm.bias.data.uniform_(-0.3, 0.3)
         norm.running_mean.uniform_(-0.1, 0.1)
         norm.running_var.uniform_(0.5, 2.0)
@@ -103,11 +104,20 @@ def test_fused_kernel_float32_and_eval_mode():
     refs = torch.autograd.grad(expected.sum(), [feats, *plain.parameters()])
     for a, e in zip(grads, refs, strict=True):
         torch.testing.assert_close(a, e, rtol=1e-3, atol=1e-3 * float(e.abs().max()))
-    for training, grad in ((False, True), (False, False)):
-        with torch.set_grad_enabled(grad):
-            _, _, _, got, expected = fused_and_plain((5, 7), 2, 31, 9, 6, 20, torch.float32,
-                                                     training=training)
-        torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-5)
+    with torch.no_grad():
+        _, _, _, got, expected = fused_and_plain((5, 7), 2, 31, 9, 6, 20, torch.float32,
+                                                 training=False)
+    torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_fused_kernel_eval_mode_gradients():
+    layer, plain, feats, got, expected = fused_and_plain((5, 7, 3), 2, 31, 9, 6, 20,
+                                                         torch.float64, training=False)
+    torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-10)
+    ours = torch.autograd.grad(got.sum(), [feats, *layer.parameters()])
+    theirs = torch.autograd.grad(expected.sum(), [feats, *plain.parameters()])
+    for a, e in zip(ours, theirs, strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
 
 
 def test_fused_kernel_errors():

@@ -1,0 +1,48 @@
+"""`hybrid ablate`: the four labelings and the scene with/without rules on a split."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from hybrid.pipeline import MODES
+
+    parser = subparsers.add_parser(
+        "ablate", help="score the four labelings and the rules on a labeled split",
+        description="Label every room of a split (S3DIS layout with splits.json, e.g. from "
+        "`hybrid synth`) once, derive the point-argmax, segment-argmax, segment-MRF and "
+        "voxel-MRF labelings (seed 001 Table 2) and score them (oAcc, mAcc, mIoU, micro and "
+        "macro F), plus scene accuracy of the model alone and with the rules (seed 000).")
+    parser.add_argument("--data", required=True, help="data set root (S3DIS layout)")
+    parser.add_argument("--split", default="test", help="split to score (default test)")
+    parser.add_argument("--modes", default=",".join(MODES),
+                        help=f"comma-separated modes (default {','.join(MODES)})")
+    parser.add_argument("--limit", type=int, help="score only the first N rooms")
+    parser.add_argument("--cache-dir", help="cache for parsed rooms (npz)")
+    parser.add_argument("--out", type=Path, help="also write the scores as JSON")
+    add_pipeline_options(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hybrid.engine.dataset import load_split
+    from hybrid.errors import InputError
+    from hybrid.fileio import write_json
+    from hybrid.pipeline import HybridLabeler
+    from hybrid.pipeline.ablation import evaluate_modes, format_table
+
+    config = pipeline_config(args)
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    if args.limit is not None and args.limit < 1:
+        raise InputError(f"--limit must be >= 1, got {args.limit}")
+    labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
+    rooms = load_split(args.data, args.split, args.cache_dir)[: args.limit]
+    report = evaluate_modes(labeler, rooms, modes)
+    print(format_table(report))
+    if args.out:
+        write_json(args.out, {**report, "data": args.data, "split": args.split})
+    return 0

@@ -1,0 +1,95 @@
+"""The labelings of seed 001 Table 2 and the scene accuracy of seed 000, with and
+without rules, over a data split: one inference and one segmentation per room, every
+mode scored from its own confusion matrix."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from tqdm import tqdm
+
+from hybrid.data.cloud import LabeledCloud
+from hybrid.metrics import segmentation_scores
+from hybrid.pipeline.config import MODES
+from hybrid.pipeline.labeler import HybridLabeler
+
+logger = logging.getLogger(__name__)
+
+
+def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
+                   modes: Sequence[str] = tuple(MODES), *, progress: bool = True) -> dict:
+    """Score every labeling mode and the scene decision on labeled rooms.
+
+    Parameters
+    ----------
+    labeler : HybridLabeler
+        Its rules (if any) give the scene "with rules" figures; its config gives every
+        other parameter.
+    rooms : iterable of LabeledCloud
+        Rooms with point labels and a scene label.
+    modes : sequence of str, default=all of :data:`MODES`
+
+    Returns
+    -------
+    dict
+        ``modes``: per mode oacc, macc, miou, micro_f, macro_f, per-class iou, confusion,
+        scene_oacc_rules (rules applied to that mode's labels); ``scene``: rooms,
+        oacc_model (argmax of the model's scene probabilities), oacc_rules (rules on
+        the default mode's labels, or on the first mode's), changed (decisions the rules
+        changed), fixed / broken (changes that made a room right / wrong); ``timings``:
+        mean seconds per stage per room.
+    """
+    rooms = list(rooms)
+    taxonomy = labeler.taxonomy
+    c = taxonomy.num_classes
+    confusion = {m: np.zeros((c, c), dtype=np.int64) for m in modes}
+    scene_right_rules = dict.fromkeys(modes, 0)
+    model_right = changed = fixed = broken = 0
+    timings: dict[str, float] = {}
+    scene_mode = "segment_mrf" if "segment_mrf" in modes else modes[0]
+    for room in tqdm(rooms, desc="rooms", unit="room", disable=not progress or None):
+        if room.scene < 0 or not room.has_labels:
+            raise ValueError(f"room {room.name!r} has no scene or point labels to score")
+        results = labeler.label_modes(room, modes)
+        for mode, result in results.items():
+            confusion[mode] += result.confusion(room.labels)
+            scene_right_rules[mode] += result.scene == room.scene_name
+        result = results[scene_mode]
+        right = result.model_scene == room.scene_name
+        model_right += right
+        if result.scene != result.model_scene:
+            changed += 1
+            fixed += result.scene == room.scene_name
+            broken += right
+        for stage, seconds in result.timings.items():
+            timings[stage] = timings.get(stage, 0.0) + seconds / len(rooms)
+    report = {"modes": {}, "scene": {
+        "rooms": len(rooms), "scene_mode": scene_mode,
+        "oacc_model": model_right / len(rooms),
+        "oacc_rules": scene_right_rules[scene_mode] / len(rooms),
+        "changed": changed, "fixed": fixed, "broken": broken}, "timings": timings}
+    for mode in modes:
+        scores = segmentation_scores(confusion[mode], taxonomy.classes)
+        report["modes"][mode] = {
+            "oacc": scores.oacc, "macc": scores.macc, "miou": scores.miou,
+            "micro_f": scores.micro_f, "macro_f": scores.macro_f,
+            "iou": {name: None if np.isnan(v) else float(v)
+                    for name, v in zip(taxonomy.classes, scores.iou, strict=True)},
+            "scene_oacc_rules": scene_right_rules[mode] / len(rooms),
+            "confusion": confusion[mode].tolist()}
+    return report
+
+
+def format_table(report: dict) -> str:
+    """The report as a plain-text table (one row per mode)."""
+    lines = [f"{'mode':<16}{'oAcc':>8}{'mAcc':>8}{'mIoU':>8}{'microF':>8}{'macroF':>8}"]
+    for mode, s in report["modes"].items():
+        lines.append(f"{mode:<16}{s['oacc']:>8.4f}{s['macc']:>8.4f}{s['miou']:>8.4f}"
+                     f"{s['micro_f']:>8.4f}{s['macro_f']:>8.4f}")
+    sc = report["scene"]
+    lines.append(f"scene oAcc over {sc['rooms']} rooms: model {sc['oacc_model']:.4f}, with rules "
+                 f"{sc['oacc_rules']:.4f} ({sc['changed']} changed: {sc['fixed']} fixed, "
+                 f"{sc['broken']} broken)")
+    return "\n".join(lines)
