@@ -12,26 +12,26 @@
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
 #
 # Why these defaults (the paper trains 4096 points x batch 24 x 50 epochs on a GPU): on a
-# 2-core CPU one dual-task step costs seconds, so the demo keeps whole-scene sampling but
-# halves the sample (2048 points), uses batch 8, 2 samples per room per epoch and 20 rooms
-# per scene of 20k points (72 training rooms, 18 steps per epoch), and 30 epochs with the
-# learning rate halved every 10 (lr_step=10, lr_gamma=0.5) instead of 50 at a constant
-# rate. At 2-3 s per 8 x 2048 step on two free cores that is 25-35 min of training plus
-# about 3 min to generate and evaluate; scale DEMO_EPOCHS to the machine (the time per
-# epoch is in $DEMO_OUT/run/metrics.csv). The paper's storage strategy (single-task
-# optimum) picks best.pt. Every knob is an environment variable; DEMO_EXTRA adds
-# `hybrid train` key=value options (e.g. DEMO_EXTRA="storage=full-task").
+# 2-core CPU one dual-task step of 8 x 4096 points costs about 3.5 s, so the demo keeps
+# the paper's whole-scene samples of 4096 points but uses batch 8, one sample per room per
+# epoch, 50 rooms per scene of 20k points (180 training rooms, 23 steps per epoch), and
+# 24 epochs with the learning rate halved every 8 (about 2 min per epoch with
+# OMP_NUM_THREADS=1 on a shared machine). The bundled model is this run stopped after
+# epoch 19 (hybrid/assets/demo_model.json says so and holds its curve). The paper's
+# storage strategy (single-task optimum) picks best.pt. Every knob is an environment
+# variable; DEMO_EXTRA adds `hybrid train` key=value options (e.g. storage=full-task);
+# DEMO_REUSE=1 packages an existing run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-ROOMS=${DEMO_ROOMS:-20}
+ROOMS=${DEMO_ROOMS:-50}
 POINTS=${DEMO_POINTS:-20000}
-EPOCHS=${DEMO_EPOCHS:-30}
-N_POINTS=${DEMO_N_POINTS:-2048}
+EPOCHS=${DEMO_EPOCHS:-24}
+N_POINTS=${DEMO_N_POINTS:-4096}
 BATCH=${DEMO_BATCH:-8}
-SAMPLES=${DEMO_SAMPLES_PER_ROOM:-2}
+SAMPLES=${DEMO_SAMPLES_PER_ROOM:-1}
 SEED=${DEMO_SEED:-0}
-LR_STEP=${DEMO_LR_STEP:-10}
+LR_STEP=${DEMO_LR_STEP:-8}
 VOTES=${DEMO_VOTES:-3}
 EXTRA=${DEMO_EXTRA:-}
 OUT=${DEMO_OUT:-out/demo_model}
@@ -54,12 +54,21 @@ EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$DATA" --s
           --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache"
           --out "$RUN/test_report.json")
 
+# DEMO_REUSE=1 keeps stages already done (the data set, a stopped run's best.pt): the
+# packaging then records the training time from metrics.csv and the epochs it reached
+REUSE=${DEMO_REUSE:-}
 t0=$(date +%s)
 echo "== 1/4 synthetic benchmark: $ROOMS rooms per scene, $POINTS points each"
-"${SYNTH_CMD[@]}"
+if [ -n "$REUSE" ] && [ -f "$DATA/splits.json" ]; then echo "(reusing $DATA)"; else "${SYNTH_CMD[@]}"; fi
 t1=$(date +%s)
 echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH)"
-"${TRAIN_CMD[@]}"
+if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then
+    echo "(reusing $RUN/best.pt)"
+    train_s=$("${BIN}python" -c "import csv,sys; print(round(sum(float(r['time_s']) for r in csv.DictReader(open(sys.argv[1])))))" "$RUN/metrics.csv")
+else
+    "${TRAIN_CMD[@]}"
+    train_s=$(($(date +%s) - t1))
+fi
 t2=$(date +%s)
 echo "== 3/4 evaluation on the test split ($VOTES votes)"
 "${EVAL_CMD[@]}"
@@ -67,7 +76,7 @@ t3=$(date +%s)
 echo "== 4/4 packaging into $ASSETS"
 
 export DEMO_RUN="$RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
-export DEMO_SECONDS="$((t1 - t0)) $((t2 - t1)) $((t3 - t2))"
+export DEMO_SECONDS="$((t1 - t0)) $train_s $((t3 - t2))"
 export DEMO_CMDS
 DEMO_CMDS=$(printf '%q ' "${SYNTH_CMD[@]}"; printf '\n'; printf '%q ' "${TRAIN_CMD[@]}"
             printf '\n'; printf '%q ' "${EVAL_CMD[@]}")
@@ -103,6 +112,8 @@ write_json(assets / "demo_model.json", {
                             and scores.get("scene", {}).get("oacc", 0) >= 0.80)},
     "validation_best": ckpt.extra.get("best"),
     "best_epoch": ckpt.epoch,
+    "epochs_trained": len((run / "metrics.csv").read_text().strip().splitlines()) - 1,
+    "validation_curve": (run / "metrics.csv").read_text().strip().splitlines(),
     "seed": int(os.environ["DEMO_SEED_USED"]),
     "commands": os.environ["DEMO_CMDS"].splitlines(),
     "wall_time_s": {"synth": synth, "train": train, "evaluate": evaluate,

@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     config = pipeline_config(args)
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
     print(f"generating a synthetic {args.scene} (seed {args.seed}, {args.points} points)...")
-    cloud = generate_room(args.scene, args.seed, points=args.points)
+    cloud = generate_room(args.scene, args.seed, index=args.seed, points=args.points)
     result = labeler.label(cloud)
     out = Path(args.out)
     input_path = out / f"{cloud.name}.input.ply"

@@ -151,8 +151,8 @@ def test_every_primitive_stays_in_the_room(scene: str, seed: int) -> None:
     layout = sample_layout(scene, np.random.default_rng(seed))
     w, d, h = layout.size
     verts = part_meshes(layout.parts).vertices
-    assert verts.min(axis=0).min() > -0.1  # door leaves / panes sit just behind the walls
-    assert (verts.max(axis=0) < np.array([w, d, h]) + 0.1).all()
+    assert verts.min(axis=0).min() >= -0.1 - 1e-5  # door leaves / panes sit just behind the walls
+    assert (verts.max(axis=0) <= np.array([w, d, h]) + 0.1 + 1e-5).all()  # float32 vertices
     assert set(layout.instance_labels) <= set(range(len(CLASSES)))
     assert len(layout.instance_names) == len(layout.instance_labels)
 

@@ -22,7 +22,9 @@ Contract (every backend; shapes are batch-first, coordinates in the model's unit
     fewer sources than 3 uses all of them.
 
 Neighbour indices never carry gradients; gradients reach ``features`` / ``feats_src``
-through the gathers (an ``index_select`` whose backward is one ``index_add_``).
+through the gathers (an ``index_select`` whose backward is one ``index_add_``). The ``cpu``
+backend also has a fused ball MLP, :func:`hybrid.models.ops.grouped_mlp.fused_grouped_mlp`,
+which the PointNet++ layers use under it.
 
 Backends: ``"cpu"`` (``fpsample`` + scipy ``cKDTree``; CPU tensors only), ``"torch"``
 (batched FPS, ``cdist``/``topk``; any device) and ``"dense"`` (the public port's dense

@@ -34,7 +34,9 @@ def farthest_point_sample(xyz: torch.Tensor, npoint: int, start: torch.Tensor) -
 
 def _query(tree: cKDTree, centers: np.ndarray, k: int,
            bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
-    dist, idx = tree.query(centers, k=k, distance_upper_bound=bound)
+    """k nearest within ``bound`` (missing: index n, distance inf), on torch's thread count."""
+    dist, idx = tree.query(centers, k=k, distance_upper_bound=bound,
+                           workers=torch.get_num_threads())
     return dist.reshape(len(centers), k), idx.reshape(len(centers), k)
 
 

@@ -15,11 +15,12 @@ same way, eval mode with running statistics), but keeps far less:
 
 So a ``[w0, w1, w2]`` MLP keeps ``w1`` floats per ball row for the backward pass instead
 of about ``2 (w0 + w1 + w2)``. BatchNorm/ReLU/pool/scatter are single numba passes over
-chunks (no full-size temporaries); the Linear layers are PyTorch GEMMs per chunk, which
-use torch's threads. The numba kernels are deliberately serial: numba's parallel
-backends either start a second OpenMP runtime beside torch's (measured 20-50x slower
-torch ops afterwards on the shared 2-core machine) or compete with torch's spinning
-OpenMP workers.
+chunks (no full-size temporaries); the Linear layers are PyTorch GEMMs per chunk. Each
+kernel call is split over ``torch.get_num_threads()`` Python threads (the kernels
+release the GIL; each thread owns its balls or clouds), so ``torch.set_num_threads(1)``
+makes everything serial. numba's own ``parallel=True`` is avoided on purpose: its OpenMP
+backend is a second OpenMP runtime beside torch's, after which torch's CPU ops ran
+20-50x slower on the development machine.
 
 Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torch`` and
 ``dense`` backends run the plain modules, which the tests compare this against.
@@ -27,7 +28,9 @@ Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torc
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -194,6 +197,7 @@ class _Layers:
     norms: Sequence[torch.nn.BatchNorm1d]
     training: bool
     chunk_rows: int
+    batch: int
 
 
 def _momentum(norm: torch.nn.BatchNorm1d) -> float:
@@ -228,9 +232,47 @@ def _spans(n_groups: int, k: int, chunk_rows: int) -> list[tuple[int, int]]:
     return [(g0, min(n_groups, g0 + step)) for g0 in range(0, n_groups, step)]
 
 
+_pool: ThreadPoolExecutor | None = None
+_pool_key = (0, 0)  # (pid, workers): a forked child must not reuse its parent's threads
+
+
+def _threads() -> int:
+    """Kernel threads: torch's intra-op thread count, so ``torch.set_num_threads`` rules."""
+    return torch.get_num_threads()
+
+
+def _each(lo: int, hi: int, fn: Callable[[int, int, int], None]) -> None:
+    """``fn(part, a, b)`` over contiguous sub-ranges of [lo, hi), one per kernel thread,
+    run concurrently (the numba kernels release the GIL); inline for one thread."""
+    global _pool, _pool_key
+    parts = max(1, min(_threads(), hi - lo))
+    if parts == 1:
+        fn(0, lo, hi)
+        return
+    if _pool is None or _pool_key[0] != os.getpid() or _pool_key[1] < parts - 1:
+        if _pool is not None and _pool_key[0] == os.getpid():
+            _pool.shutdown(wait=False)
+        _pool, _pool_key = ThreadPoolExecutor(parts - 1, "hybrid-ops"), (os.getpid(), parts - 1)
+    edges = np.linspace(lo, hi, parts + 1).astype(np.int64).tolist()
+    futures = [_pool.submit(fn, i, edges[i], edges[i + 1]) for i in range(1, parts)]
+    fn(0, edges[0], edges[1])
+    for future in futures:
+        future.result()
+
+
+def _sum_each(lo: int, hi: int, shape: tuple[int, ...], dtype: type,
+              fn: Callable[[int, int, np.ndarray], None]) -> np.ndarray:
+    """:func:`_each` for reductions: ``fn(a, b, acc)`` adds into a zeroed accumulator of
+    its own; returns their float64 sum."""
+    accs = [np.zeros(shape, dtype) for _ in range(max(1, min(_threads(), hi - lo)))]
+    _each(lo, hi, lambda i, a, b: fn(a, b, accs[i]))
+    return np.sum(accs, axis=0, dtype=np.float64)
+
+
 class _Rows:
     """The ball rows of one call: the gather tables and the stored pre-norm layers, and
-    how to recompute a layer's ReLU output or mask for a chunk of balls g0:g1."""
+    how to recompute a layer's ReLU output or mask for a chunk of balls g0:g1, whose
+    rows are ``(g - g0) * k + j`` in the chunk arrays."""
 
     def __init__(self, p: np.ndarray, q: np.ndarray, src: np.ndarray, stored: list,
                  affines: list) -> None:
@@ -240,22 +282,36 @@ class _Rows:
     def _ab(self, j: int) -> tuple[np.ndarray, np.ndarray]:
         return tuple(v.astype(self.p.dtype) for v in self.affines[j][:2])
 
+    def rows(self, g0: int, a: int, b: int) -> slice:
+        """Rows of balls a:b in the arrays of the chunk that starts at ball g0."""
+        return slice((a - g0) * self.k, (b - g0) * self.k)
+
     def relu(self, j: int, g0: int, g1: int, out: np.ndarray) -> None:
         """out = relu(BN_j(x_j)) for balls g0:g1 (x_0 = p[src] - q is re-gathered)."""
-        if j == 0:
-            _gather_norm_relu(self.p, self.q[g0:g1], self.src[g0:g1], *self._ab(0), out)
-        else:
-            _norm_relu(self.stored[j - 1][g0 * self.k:g1 * self.k], *self._ab(j), out)
+        scale, shift = self._ab(j)
 
-    def mask(self, j: int, g0: int, g1: int, dz: np.ndarray, dy: np.ndarray,
-             sums: np.ndarray) -> None:
-        """dy = dz through layer j's ReLU; sums += (sum dy, sum dy x_j)."""
-        if j == 0:
-            _gather_relu_grad_sums(dz, self.p, self.q[g0:g1], self.src[g0:g1], *self._ab(0),
-                                   dy, sums)
-        else:
-            _relu_grad_sums(dz, self.stored[j - 1][g0 * self.k:g1 * self.k], *self._ab(j), dy,
-                            sums)
+        def part(_i, a, b):
+            if j == 0:
+                _gather_norm_relu(self.p, self.q[a:b], self.src[a:b], scale, shift,
+                                  out[self.rows(g0, a, b)])
+            else:
+                _norm_relu(self.stored[j - 1][a * self.k:b * self.k], scale, shift,
+                           out[self.rows(g0, a, b)])
+        _each(g0, g1, part)
+
+    def mask(self, j: int, g0: int, g1: int, dz: np.ndarray, dy: np.ndarray) -> np.ndarray:
+        """dy = dz through layer j's ReLU for balls g0:g1; returns (sum dy, sum dy x_j)."""
+        scale, shift = self._ab(j)
+
+        def part(a, b, acc):
+            rows = self.rows(g0, a, b)
+            if j == 0:
+                _gather_relu_grad_sums(dz[rows], self.p, self.q[a:b], self.src[a:b], scale,
+                                       shift, dy[rows], acc)
+            else:
+                _relu_grad_sums(dz[rows], self.stored[j - 1][a * self.k:b * self.k], scale,
+                                shift, dy[rows], acc)
+        return _sum_each(g0, g1, (2, dz.shape[1]), np.float64, part)
 
 
 class _FusedGroupedMLP(torch.autograd.Function):
@@ -267,6 +323,7 @@ class _FusedGroupedMLP(torch.autograd.Function):
     with dy sparse (dout at the selected rows), ``dx = A dy + B x + C`` and
     ``x = z W^T`` give ``dW = diag(B) W (z^T z) + C (1^T z) + diag(A) S^T z`` and
     ``dz = z (W^T diag(B) W) + 1 (C W) + (A S) W`` -- two small GEMMs and sparse terms.
+    Numba kernels run on ``torch.get_num_threads()`` threads, each on its own balls.
     """
 
     @staticmethod
@@ -283,7 +340,8 @@ class _FusedGroupedMLP(torch.autograd.Function):
         spans = _spans(n_groups, k, layers.chunk_rows)
         sums = np.zeros((2, state.p.shape[1]))
         if layers.training:
-            _gather_stats(state.p, state.q, state.src, sums)
+            sums = _sum_each(0, n_groups, sums.shape, np.float64, lambda a, b, acc: _gather_stats(
+                state.p, state.q[a:b], state.src[a:b], acc))
         state.affines.append(_affine(sums, rows, layers.norms[0], layers.training))
         stored: list[torch.Tensor] = []
         positive = layers.norms[-1].weight.detach().numpy() >= 0
@@ -301,11 +359,18 @@ class _FusedGroupedMLP(torch.autograd.Function):
                 state.relu(j, g0, g1, z)
                 if last:
                     x = torch.mm(torch.from_numpy(z), weight.t()).numpy()
-                    _stats_select(x, k, positive, sums, sel[g0:g1], arg[g0:g1])
+
+                    def part(a, b, acc, x=x, g0=g0, sel=sel, arg=arg):
+                        _stats_select(x[state.rows(g0, a, b)], k, positive, acc, sel[a:b],
+                                      arg[a:b])
                 else:
-                    chunk = out[g0 * k:g1 * k]
-                    torch.mm(torch.from_numpy(z), weight.t(), out=chunk)
-                    _col_stats(chunk.numpy(), sums)
+                    x = out[g0 * k:g1 * k]
+                    torch.mm(torch.from_numpy(z), weight.t(), out=x)
+                    x = x.numpy()
+
+                    def part(a, b, acc, x=x, g0=g0):
+                        _col_stats(x[state.rows(g0, a, b)], acc)
+                sums += _sum_each(g0, g1, (2, width), np.float64, part)
             state.affines.append(_affine(sums, rows, layers.norms[j + 1], layers.training))
             if not last:
                 stored.append(out)
@@ -358,7 +423,7 @@ class _FusedGroupedMLP(torch.autograd.Function):
         width = w64.shape[1]
         gram = torch.zeros(width, width, dtype=torch.float64)
         colsum = torch.zeros(width, dtype=torch.float64)
-        sparse = np.zeros(w64.shape, dtype)
+        sparse = np.zeros(w64.shape)
         dy = np.empty((rows, width), dtype)
         sums = np.zeros((2, width))
         for g0, g1 in spans:
@@ -368,11 +433,15 @@ class _FusedGroupedMLP(torch.autograd.Function):
             gram += (zt.t() @ zt).double()
             colsum += zt.sum(0).double()
             dz = torch.addmm(shift, zt, mix).numpy()
-            _sparse_terms(dout[g0:g1], arg[g0:g1], k, z, scaled_w, sparse, dz)
-            state.mask(n_layers - 2, g0, g1, dz, dy[g0 * k:g1 * k], sums)
+
+            def part(a, b, acc, z=z, dz=dz, g0=g0):
+                rows_ab = state.rows(g0, a, b)
+                _sparse_terms(dout[a:b], arg[a:b], k, z[rows_ab], scaled_w, acc, dz[rows_ab])
+            sparse += _sum_each(g0, g1, sparse.shape, dtype, part)
+            sums += state.mask(n_layers - 2, g0, g1, dz, dy[g0 * k:g1 * k])
         dweights[-1] = ((w64 * torch.from_numpy(coef_b).unsqueeze(1)) @ gram
                         + torch.outer(torch.from_numpy(coef_c), colsum)
-                        + torch.from_numpy(sparse).double() * torch.from_numpy(coef_a).unsqueeze(1)
+                        + torch.from_numpy(sparse) * torch.from_numpy(coef_a).unsqueeze(1)
                         ).to(p.dtype)
         # middle layers: dense BatchNorm backward from the stored x_j
         for j in range(n_layers - 2, 0, -1):
@@ -381,22 +450,33 @@ class _FusedGroupedMLP(torch.autograd.Function):
             dy_prev = np.empty((rows, weight.shape[1]), dtype)
             sums = np.zeros((2, weight.shape[1]))
             dweight = torch.zeros_like(weight)
+            x_j = state.stored[j - 1]
             for g0, g1 in spans:
-                r0, r1 = g0 * k, g1 * k
-                dx = np.empty((r1 - r0, weight.shape[0]), dtype)
-                _norm_dx(dy[r0:r1], state.stored[j - 1][r0:r1], *cur, dx)
-                z = np.empty((r1 - r0, weight.shape[1]), dtype)
+                dx = np.empty(((g1 - g0) * k, weight.shape[0]), dtype)
+
+                def part(_i, a, b, dx=dx, g0=g0, cur=cur, dy=dy, x_j=x_j):
+                    _norm_dx(dy[a * k:b * k], x_j[a * k:b * k], *cur, dx[state.rows(g0, a, b)])
+                _each(g0, g1, part)
+                z = np.empty(((g1 - g0) * k, weight.shape[1]), dtype)
                 state.relu(j - 1, g0, g1, z)
                 dx_t = torch.from_numpy(dx)
                 dweight.addmm_(dx_t.t(), torch.from_numpy(z))
-                state.mask(j - 1, g0, g1, torch.mm(dx_t, weight).numpy(), dy_prev[r0:r1], sums)
+                sums += state.mask(j - 1, g0, g1, torch.mm(dx_t, weight).numpy(),
+                                   dy_prev[g0 * k:g1 * k])
             dweights[j - 1] = dweight
             dy = dy_prev
-        # first layer: scatter into the gather tables
+        # first layer: scatter into the gather tables; threads split the clouds, whose
+        # rows of p are disjoint
         cur = tuple(v.astype(dtype) for v in coefs(0, sums))
         dp = np.zeros(state.p.shape, dtype)
         dq = np.zeros(state.q.shape, dtype)
-        _gather_norm_dx_scatter(dy, state.p, state.q, state.src, *cur, dp, dq)
+        per = n_groups // layers.batch
+
+        def scatter(_i, b0, b1):
+            balls = slice(b0 * per, b1 * per)
+            _gather_norm_dx_scatter(dy[b0 * per * k:b1 * per * k], state.p, state.q[balls],
+                                    state.src[balls], *cur, dp, dq[balls])
+        _each(0, layers.batch, scatter)
         return (torch.from_numpy(dp), torch.from_numpy(dq), None, None, *dweights, *dgammas,
                 *dbetas)
 
@@ -413,13 +493,23 @@ def _predict(p: torch.Tensor, q: torch.Tensor, src: torch.Tensor, layers: _Layer
     arg = np.empty(pooled.shape, np.int32)
     for g0, g1 in _spans(n_groups, k, layers.chunk_rows):
         z = np.empty(((g1 - g0) * k, pn.shape[1]), dtype)
-        _gather_norm_relu(pn, qn[g0:g1], sn[g0:g1], *affines[0], z)
+
+        def first(_i, a, b, z=z, g0=g0):
+            _gather_norm_relu(pn, qn[a:b], sn[a:b], *affines[0], z[(a - g0) * k:(b - g0) * k])
+        _each(g0, g1, first)
         for li, weight in enumerate(weights, start=1):
             x = torch.mm(torch.from_numpy(z), weight.detach().t()).numpy()
             if li < len(weights):
                 z = np.empty_like(x)
-                _norm_relu(x, *affines[li], z)
-        _norm_max(x, k, *affines[-1], pooled[g0:g1], arg[g0:g1])
+
+                def middle(_i, a, b, x=x, z=z, g0=g0, li=li):
+                    rows = slice((a - g0) * k, (b - g0) * k)
+                    _norm_relu(x[rows], *affines[li], z[rows])
+                _each(g0, g1, middle)
+
+        def pool(_i, a, b, x=x, g0=g0):
+            _norm_max(x[(a - g0) * k:(b - g0) * k], k, *affines[-1], pooled[a:b], arg[a:b])
+        _each(g0, g1, pool)
     return torch.from_numpy(pooled)
 
 
@@ -457,7 +547,7 @@ def fused_grouped_mlp(first: torch.Tensor, centre_term: torch.Tensor, idx: torch
     b, s, k = idx.shape
     n = first.shape[1]
     src = (idx + torch.arange(b).mul_(n).view(b, 1, 1)).view(b * s, k).contiguous()
-    layers = _Layers(norms=list(norms), training=training, chunk_rows=chunk_rows)
+    layers = _Layers(norms=list(norms), training=training, chunk_rows=chunk_rows, batch=b)
     p = first.reshape(b * n, -1).contiguous()
     q = centre_term.reshape(b * s, -1).contiguous()
     weights = [lin.weight for lin in linears]

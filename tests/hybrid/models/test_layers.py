@@ -197,3 +197,24 @@ def test_classifier_head_hidden_then_classify():
     x = torch.rand(4, 6)
     torch.testing.assert_close(head(x), head.classify(head.hidden(x)))
     assert head.hidden(x).shape == (4, 4) and head(x).shape == (4, 3)
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_fused_kernel_splits_work_over_threads(threads):
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        layer, plain, feats, got, expected = fused_and_plain((6, 5, 4), 3, 40, 13, 7, 30,
+                                                             torch.float64)
+        grad_out = torch.randn_like(got)
+        ours = torch.autograd.grad(got, [feats, *layer.parameters()], grad_out)
+        theirs = torch.autograd.grad(expected, [feats, *plain.parameters()], grad_out)
+        with torch.no_grad():
+            *_, predicted, reference = fused_and_plain((6, 5, 4), 3, 40, 13, 7, 30,
+                                                       torch.float64, training=False)
+    finally:
+        torch.set_num_threads(before)
+    torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-10)
+    for a, e in zip(ours, theirs, strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
+    torch.testing.assert_close(predicted, reference, rtol=1e-10, atol=1e-10)
