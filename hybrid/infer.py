@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -217,7 +216,9 @@ def _spread(anchor_probs: np.ndarray, anchors: np.ndarray, xyz: np.ndarray) -> n
 
 def demo_model_path() -> Path:
     """Where the bundled demo checkpoint lives (``hybrid/assets/demo_model.pt``)."""
-    return Path(str(resources.files("hybrid") / "assets" / "demo_model.pt"))
+    from hybrid.assets import DEMO_MODEL
+
+    return DEMO_MODEL
 
 
 def load_demo_model(device: str | torch.device | None = None) -> torch.nn.Module:

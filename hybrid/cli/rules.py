@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hybrid.assets import DEFAULT_RULES  # what `default` means
 from hybrid.errors import InputError
 
 if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and scikit-learn,
@@ -24,9 +25,6 @@ if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and sciki
     from rules import RuleMiner
 
 log = logging.getLogger(__name__)
-
-#: The rules file shipped as package data (``make_default_rules.sh`` makes it).
-DEFAULT_RULES = Path(__file__).resolve().parent.parent / "assets" / "rules_default.json"
 
 # RuleMiner's defaults, spelled out so that `hybrid --help` need not import mlxtend and
 # scikit-learn; tests/rules/test_cli.py checks that they equal RuleMiner().get_params().

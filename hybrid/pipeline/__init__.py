@@ -15,7 +15,7 @@ from hybrid.pipeline.config import (
     VoxelConfig,
 )
 
-_LAZY = {"HybridLabeler": "labeler", "default_rules_path": "labeler",
+_LAZY = {"HybridLabeler": "labeler",
          "LabelingResult": "result", "MRFSummary": "result", "REPORT_SCHEMA": "result"}
 
 __all__ = ["MODES", "InferenceConfig", "MRFConfig", "PipelineConfig", "RulesConfig",

@@ -24,6 +24,7 @@ import numpy as np
 import mrf
 import rules
 import segmentation
+from hybrid.assets import DEFAULT_RULES
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.errors import CheckpointError, InputError
@@ -81,7 +82,7 @@ class HybridLabeler:
         model = load_model(checkpoint, device=config.inference.device)
         miner = None
         if config.rules.enabled:
-            path = Path(rules_path) if rules_path is not None else default_rules_path()
+            path = Path(rules_path) if rules_path is not None else DEFAULT_RULES
             if not path.is_file():
                 raise InputError(f"rules file {path} does not exist (or pass rules.enabled=false)")
             miner = rules.RuleMiner.from_file(path)
@@ -216,9 +217,3 @@ def check_rules_taxonomy(miner: rules.RuleMiner, taxonomy: Taxonomy) -> None:
             "for this model with `hybrid rules mine`"
         )
 
-
-def default_rules_path() -> Path:
-    """The bundled rules file (``hybrid/assets/rules_default.json``)."""
-    from importlib import resources
-
-    return Path(str(resources.files("hybrid") / "assets" / "rules_default.json"))
