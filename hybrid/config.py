@@ -46,7 +46,12 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
     kwargs = {}
     for key, value in data.items():
         sub = _dataclass_type(hints[key])
-        kwargs[key] = config_from_dict(sub, value) if sub and isinstance(value, Mapping) else value
+        if sub and isinstance(value, Mapping):
+            kwargs[key] = config_from_dict(sub, value)
+        elif hints[key] is float and isinstance(value, str | int) and not isinstance(value, bool):
+            kwargs[key] = _to_float(cls.__name__, key, value)
+        else:
+            kwargs[key] = value
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
@@ -101,6 +106,14 @@ def _merge(base: dict, update: Mapping, where: str) -> None:
             _merge(base[key], value, f"{where}.{key}")
         else:
             base[key] = value
+
+
+def _to_float(where: str, key: str, value: str | int) -> float:
+    # YAML 1.1 reads "5e-4" (no dot) as a string: accept it for a float option
+    try:
+        return float(value)
+    except ValueError:
+        raise InputError(f"invalid {where} config: {key} must be a number, got {value!r}") from None
 
 
 def _dataclass_type(hint: Any) -> type | None:

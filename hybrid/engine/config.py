@@ -84,9 +84,14 @@ class TrainConfig:
         Weights of the scene and segmentation losses, each in [0, 1].
     loss : {"ce", "nll", "ce+nll"}, default="ce"
         Loss variant of the ablation, see :mod:`hybrid.engine.losses`.
-    seg_weights, scene_weights : {"none", "balanced"} or list of float, default="none"
-        Class weights of the two cross-entropies; ``"balanced"`` is computed from the
-        training rooms' label counts (:func:`hybrid.engine.losses.class_weights`).
+    seg_weights, scene_weights : {"none", "balanced", "balanced_cbrt"} or list of float, \
+default="none"
+        Class weights of the two cross-entropies, computed from the training rooms' label
+        counts (:func:`hybrid.engine.losses.class_weights`).
+    init_weights : str, default=""
+        Fine-tuning: a checkpoint whose model weights start the run (its model config
+        and taxonomy must match this run's); the optimiser, schedule and epochs start
+        afresh. Empty: random initialisation from ``seed``.
     storage : {"single-task", "full-task"}, default="single-task"
         When ``best.pt`` is saved: when any active task's validation mIoU beats its own
         best so far (single-task optimum), or only when all of them do (full-task).
@@ -127,6 +132,7 @@ class TrainConfig:
     loss: str = "ce"
     seg_weights: Any = "none"
     scene_weights: Any = "none"
+    init_weights: str = ""
     storage: str = "single-task"
     save_every: int = 5
     seed: int = 0

@@ -38,7 +38,7 @@ from hybrid.errors import InputError
 
 LOSS_VARIANTS: tuple[str, ...] = ("ce", "nll", "ce+nll")
 #: Class-weight modes of :func:`class_weights` (a list of floats is also accepted).
-WEIGHT_MODES: tuple[str, ...] = ("none", "balanced")
+WEIGHT_MODES: tuple[str, ...] = ("none", "balanced", "balanced_cbrt")
 # (scene term, segmentation term) of each variant
 _TERMS = {"ce": ("ce", "ce"), "nll": ("nll", "nll"), "ce+nll": ("ce", "nll")}
 
@@ -50,10 +50,14 @@ def class_weights(counts: np.ndarray, mode: str | Sequence[float] = "none") -> n
     ----------
     counts : ndarray of shape (n_classes,)
         Number of targets per class in the training data.
-    mode : {"none", "balanced"} or sequence of float, default="none"
+    mode : {"none", "balanced", "balanced_cbrt"} or sequence of float, default="none"
         ``"none"``: no weights (None). ``"balanced"``: ``total / (n_present · count)``
         for classes present (scikit-learn's ``compute_class_weight("balanced")`` over the
-        present classes), 0 for absent ones. A sequence: used as given.
+        present classes), 0 for absent ones. ``"balanced_cbrt"``: ``(max_count /
+        count) ** (1/3)`` for present classes, 0 for absent ones: the milder weighting
+        of the usual PointNet++ S3DIS recipe, which lifts rare classes without letting
+        a class of 0.1 % of the points outweigh the walls a thousandfold. A sequence:
+        used as given.
 
     Returns
     -------
@@ -68,12 +72,15 @@ def class_weights(counts: np.ndarray, mode: str | Sequence[float] = "none") -> n
     if isinstance(mode, str):
         if mode == "none":
             return None
-        if mode != "balanced":
+        if mode not in WEIGHT_MODES:
             raise InputError(f"class weights must be one of {', '.join(WEIGHT_MODES)} or a "
                              f"list of floats; got {mode!r}")
         present = counts > 0
         weights = np.zeros_like(counts)
-        weights[present] = counts.sum() / (present.sum() * counts[present])
+        if mode == "balanced":
+            weights[present] = counts.sum() / (present.sum() * counts[present])
+        else:
+            weights[present] = np.cbrt(counts.max() / counts[present])
         return weights.astype(np.float32)
     weights = np.asarray(mode, dtype=np.float32)
     if weights.shape != counts.shape or (weights < 0).any():

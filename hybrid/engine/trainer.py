@@ -249,6 +249,11 @@ class Trainer:
         random.seed(int(seed_state[1]))
 
         start, history, best = 0, [], {t: 0.0 for t in TASKS}
+        if cfg.init_weights and not resume:  # on resume, last.pt already holds them
+            model.load_state_dict(load_checkpoint(
+                cfg.init_weights, map_location=ctx.device, model_config=model.config,
+                taxonomy=taxonomy).model_state)
+            logger.info("initialised from %s", cfg.init_weights)
         if resume:
             start, history, best = self._restore(model, optimizer, scheduler, taxonomy, ctx)
         if ctx.is_main:

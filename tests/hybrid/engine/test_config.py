@@ -30,6 +30,15 @@ def test_file_and_overrides(tmp_path):
     assert config_to_dict(again) == config_to_dict(TrainConfig())
 
 
+def test_exponent_without_dot_is_a_float(tmp_path):
+    # YAML 1.1 reads 5e-4 as a string; float options accept it from the CLI and from files
+    cfg = load_config(TrainConfig, None, ["lr=5e-4", "lr_gamma=1"])
+    assert cfg.lr == 5e-4 and isinstance(cfg.lr, float) and isinstance(cfg.lr_gamma, float)
+    path = tmp_path / "c.yaml"
+    path.write_text("weight_decay: 1e-5\n")
+    assert load_config(TrainConfig, path).weight_decay == 1e-5
+
+
 @pytest.mark.parametrize(("override", "match"), [
     ("loading=voxel", "loading must be one of scene, point; got 'voxel'"),
     ("loss=mse", "loss must be one of ce, nll, ce\\+nll"),
@@ -37,8 +46,10 @@ def test_file_and_overrides(tmp_path):
     ("save_every=-1", "save_every must be >= 0, got -1"),
     ("lr=0", "need lr > 0"),
     ("k2=-0.5", r"k2 must lie in \[0, 1\]"),
-    ("seg_weights=inverse", "seg_weights must be one of none, balanced; got 'inverse'"),
-    ("scene_weights=3", "scene_weights must be one of none, balanced or a list of floats"),
+    ("seg_weights=inverse", "seg_weights must be one of none, balanced, balanced_cbrt; got "
+                            "'inverse'"),
+    ("scene_weights=3", "scene_weights must be one of none, balanced, balanced_cbrt or a list"),
+    ("lr=fast", "lr must be a number, got 'fast'"),
     ("features=[xyz]", "features must be distinct names from rgb, room_xyz"),
     ("model={tasks: [seg]}", "model must be a model type name or a mapping with a 'type' key"),
     ("augment.scale_high=0.5", "0 < low <= high"),

@@ -128,10 +128,16 @@ def test_balanced_weights_match_sklearn():
     assert got[2] == 0 and got[4] == 0 and got.dtype == np.float32
 
 
+def test_cube_root_weights_by_hand():
+    got = class_weights([800, 100, 0, 1], "balanced_cbrt")
+    np.testing.assert_allclose(got, [1.0, 2.0, 0.0, np.cbrt(800)], rtol=1e-6)
+    assert got.dtype == np.float32
+
+
 def test_weight_modes_and_errors():
     assert class_weights([1, 2], "none") is None
     np.testing.assert_array_equal(class_weights([1, 2], [0.5, 2]), [0.5, 2])
-    with pytest.raises(InputError, match="must be one of none, balanced or a list"):
+    with pytest.raises(InputError, match="must be one of none, balanced, balanced_cbrt or a list"):
         class_weights([1, 2], "inverse")
     with pytest.raises(InputError, match=r"must be 2 non-negative numbers \(one per class\), "
                                          r"got \[1.0\]"):

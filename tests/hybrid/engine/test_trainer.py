@@ -139,6 +139,41 @@ def test_resume_is_exact(tmp_path, tiny_config, rooms, val_rooms):
     assert [r["lr"] for r in resumed.history_] == [1e-3, 5e-4, 2.5e-4]
 
 
+def test_init_weights_fine_tunes(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0)
+    base = train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
+    # zero epochs of learning would be needed to compare weights directly: instead check
+    # that lr=tiny fine-tuning starts from (and barely leaves) the base weights
+    tuned = dataclasses.replace(cfg, init_weights=str(tmp_path / "base" / "last.pt"), lr=1e-12,
+                                seed=5, augment=dataclasses.replace(cfg.augment, enabled=False))
+    out = train(tuned, tmp_path / "tuned", train_rooms=rooms, val_rooms=val_rooms)
+    start = _weights(tmp_path / "base" / "last.pt")
+    got = _weights(tmp_path / "tuned" / "last.pt")
+    fresh = train(dataclasses.replace(tuned, init_weights=""), tmp_path / "fresh",
+                  train_rooms=rooms, val_rooms=val_rooms)
+    weights = [k for k in start if start[k].is_floating_point() and "running" not in k]
+    assert all(torch.allclose(got[k], start[k], atol=1e-6) for k in weights)
+    assert not all(torch.allclose(_weights(tmp_path / "fresh" / "last.pt")[k], start[k],
+                                  atol=1e-6) for k in weights)
+    assert [r["epoch"] for r in out.history_] == [1] and out.history_[0]["lr"] == 1e-12
+    assert yaml.safe_load((tmp_path / "tuned" / "config.yaml").read_text())["init_weights"] \
+        == str(tmp_path / "base" / "last.pt")
+    assert base.history_ and fresh.history_
+
+
+def test_init_weights_refuses_other_model(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0)
+    train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
+    other = dataclasses.replace(cfg, model={"type": "tiny_dual_test", "width": 8},
+                                init_weights=str(tmp_path / "base" / "last.pt"))
+    with pytest.raises(CheckpointError, match=r"different model \(width: checkpoint 16 vs "
+                                              r"expected 8\)"):
+        train(other, tmp_path / "other", train_rooms=rooms, val_rooms=val_rooms)
+    missing = dataclasses.replace(cfg, init_weights=str(tmp_path / "nope.pt"))
+    with pytest.raises(CheckpointError, match="nope.pt does not exist"):
+        train(missing, tmp_path / "missing", train_rooms=rooms, val_rooms=val_rooms)
+
+
 def test_storage_strategies_in_runs(tmp_path, tiny_config, rooms, val_rooms):
     for strategy, rule in (("single-task", any), ("full-task", all)):
         cfg = dataclasses.replace(tiny_config, epochs=4, storage=strategy, save_every=0)
