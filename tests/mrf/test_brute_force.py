@@ -77,19 +77,28 @@ def test_every_accepted_move_cut_plus_constant_is_its_energy(tiny_graphs, method
         assert result.energy == pytest.approx(previous)
 
 
-def test_expansion_move_is_the_best_expansion(make_graph):
-    # oracle: enumerate every subset of nodes that switches to alpha
+@pytest.mark.parametrize("weight_scale", [0.0, 0.1, 1.0, 5.0])
+def test_expansion_move_is_the_best_expansion(make_graph, weight_scale):
+    # oracle: enumerate every subset of nodes that switches to alpha; small weights force
+    # most nodes before the max-flow (0: all of them), large ones leave them free
     rng = np.random.default_rng(7)
+    forced = free = 0
     for _ in range(40):
-        unary, edges, weights = make_graph(rng, int(rng.integers(2, 8)), 3)
+        unary, edges, weights = make_graph(rng, int(rng.integers(2, 8)), 3,
+                                           weight_scale=weight_scale)
         labels = rng.integers(0, 3, unary.shape[0])
         alpha = int(rng.integers(0, 3))
-        proposal, cut, constant = ExpansionMoves(unary, edges, weights)(labels, alpha)
+        moves = ExpansionMoves(unary, edges, weights)
+        proposal, cut, constant = moves(labels, alpha)
+        forced += int(((moves.state >= 0) & (labels != alpha)).sum())
+        free += int((moves.state < 0).sum())
         switch = _all_labelings(unary.shape[0], 2).astype(bool)
         best = min(mrf.energy(np.where(s, alpha, labels), unary, edges, weights) for s in switch)
         assert set(np.unique(proposal[proposal != labels])) <= {alpha}
         assert mrf.energy(proposal, unary, edges, weights) == pytest.approx(best)
         assert cut + constant == pytest.approx(best)
+    assert forced > 0 if weight_scale <= 1 else free > 0
+    assert free == 0 if weight_scale == 0 else free > 0
 
 
 def test_swap_move_is_the_best_swap(make_graph):
