@@ -80,7 +80,7 @@ def main() -> None:
 
     from hybrid.data.synthetic import generate_room
 
-    stages = ("neighbors", "filter", "normals", "growing", "merging", "graph")
+    stages = ("thinning", "neighbors", "filter", "normals", "growing", "merging", "graph")
     header = (f"{'points':>9} " + " ".join(f"{s:>9}" for s in stages)
               + f" {'total s':>8} {'cpu s':>7} {'Mpts/s':>7} {'us/pt':>6} {'RSS MB':>7}"
               f" {'cloud MB':>8} {'segments':>8} {'seg/pt %':>8} {'ASA':>7} {'kept %':>7}"

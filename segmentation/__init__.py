@@ -19,6 +19,7 @@ from segmentation.neighbors import knn, spatial_order
 from segmentation.normals import estimate_normals
 from segmentation.region_growing import PRESETS, RegionGrowing, region_growing
 from segmentation.segmentation import Segmentation
+from segmentation.thinning import auto_voxel_size, voxel_thin
 
 __all__ = [
     "PRESETS",
@@ -26,6 +27,7 @@ __all__ = [
     "Segmentation",
     "achievable_segmentation_accuracy",
     "auto_sparse_radius",
+    "auto_voxel_size",
     "boundary_recall_precision",
     "estimate_normals",
     "evaluate_segmentation",
@@ -36,4 +38,5 @@ __all__ = [
     "spatial_order",
     "sparse_filter",
     "undersegmentation_error",
+    "voxel_thin",
 ]

@@ -2,6 +2,7 @@
 
 Stages (each timed in ``timings_``):
 
+``thinning``   voxel-grid representatives of very large clouds (``voxel_size``; else off)
 ``neighbors``  Morton sort, KD-tree, one k-NN table (wide enough for the sparse filter)
 ``filter``     sparse-point filter (density-aware radius for ``auto``), table of kept points
 ``normals``    covariance normals and curvature (skipped normals when given; curvature kept)
@@ -41,6 +42,7 @@ from segmentation.neighbors import (
 )
 from segmentation.normals import _normals
 from segmentation.segmentation import Segmentation
+from segmentation.thinning import auto_voxel_size, voxel_thin
 
 __all__ = ["RegionGrowing", "region_growing", "PRESETS"]
 
@@ -59,22 +61,26 @@ logger = logging.getLogger(__name__)
 #:   blurs the normals of thin steps (a board 3 cm in front of a wall merges into it:
 #:   ASA 0.944 vs 0.997 on the 100k-point office), and it halves the k-NN cost;
 #: * gates colour merging by normals (15 deg), so that equally white walls and
-#:   ceilings stay apart.
+#:   ceilings stay apart;
+#: * thins clouds of more than 1.5M points on a voxel grid back to about 1.5M
+#:   representatives (``voxel_size=None``, :mod:`segmentation.thinning`): finer
+#:   sampling resolves the range noise, not the surfaces.
 PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
     "paper": MappingProxyType({
         "k": 30, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
         "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": None,
-        "sparse_k": 40, "sparse_radius": 0.01,
+        "sparse_k": 40, "sparse_radius": 0.01, "voxel_size": 0.0,
     }),
     "auto": MappingProxyType({
         "k": 15, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
         "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": 15.0,
-        "sparse_k": 4, "sparse_radius": None,
+        "sparse_k": 4, "sparse_radius": None, "voxel_size": None,
     }),
 })
 
 _PARAMS = ("k", "theta_deg", "color_threshold", "curvature_threshold", "min_size",
-           "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius")
+           "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius",
+           "voxel_size")
 
 
 class RegionGrowing:
@@ -112,6 +118,13 @@ class RegionGrowing:
         derived from the cloud (10 x the median distance to the ``sparse_k``-th
         neighbour), because the paper's 1 cm suits ~13 points/cm^2 and deletes most
         points of S3DIS-density scans.
+    voxel_size : float, optional
+        Segment one representative (mean position and colour) per occupied grid cell of
+        this size, metres, and give every point its cell's segment (0: off).
+        ``paper``: 0. None under ``auto``: clouds of more than 1.5M points get the cell
+        that thins them to about 1.5M representatives, smaller clouds none
+        (:func:`segmentation.auto_voxel_size`). With thinning, ``min_size`` and the
+        growing work on cells; sizes, centroids and colours of the result count points.
     preset : {"auto", "paper"}, default="auto"
         Where unset parameters come from.
     use_color : bool, default=True
@@ -146,7 +159,8 @@ class RegionGrowing:
                  curvature_threshold: float | None = None, min_size: int | None = None,
                  merge_color_threshold: float | None = None,
                  merge_theta_deg: float | None = None, sparse_k: int | None = None,
-                 sparse_radius: float | None = None, preset: str = "auto",
+                 sparse_radius: float | None = None, voxel_size: float | None = None,
+                 preset: str = "auto",
                  use_color: bool = True) -> None:
         self.k = k
         self.theta_deg = theta_deg
@@ -157,6 +171,7 @@ class RegionGrowing:
         self.merge_theta_deg = merge_theta_deg
         self.sparse_k = sparse_k
         self.sparse_radius = sparse_radius
+        self.voxel_size = voxel_size
         self.preset = preset
         self.use_color = use_color
 
@@ -190,6 +205,8 @@ class RegionGrowing:
         p["sparse_k"] = check_int(p["sparse_k"], "sparse_k", 0)
         if p["sparse_radius"] is not None:
             p["sparse_radius"] = check_float(p["sparse_radius"], "sparse_radius")
+        if p["voxel_size"] is not None:
+            p["voxel_size"] = check_float(p["voxel_size"], "voxel_size")
         return p
 
     def fit(self, xyz: np.ndarray, rgb: np.ndarray | None = None,
@@ -228,6 +245,19 @@ class RegionGrowing:
         given_normals = None if normals is None else check_normals(normals, n)
         clock = _Stopwatch()
 
+        # very large clouds: segment one representative per grid cell (segmentation.thinning)
+        if params["voxel_size"] is None:
+            params["voxel_size"] = auto_voxel_size(points)
+        cell_of_point, all_points, all_colors = None, points, colors
+        if params["voxel_size"] > 0:
+            cell_of_point, points, colors, _ = voxel_thin(points, params["voxel_size"], colors)
+            if given_normals is not None:  # a cell keeps the normal of its first point
+                first = np.full(len(points), n, np.int64)
+                np.minimum.at(first, cell_of_point, np.arange(n))
+                given_normals = given_normals[first]
+        clock.lap("thinning", f"{n} points -> {len(points)} cells of "
+                  f"{params['voxel_size']:g} m" if cell_of_point is not None else "off")
+
         # Morton order and float32 coordinates from here on
         order = _morton_order(points)
         pts = points[order].astype(np.float32)
@@ -252,22 +282,34 @@ class RegionGrowing:
                                                  point_normals, grown_colors, by_curvature,
                                                  params, clock)
 
-        point_segment = np.full(n, -1, np.int64)
-        point_segment[kept] = mapping[labels]
+        # per point of the working cloud (the cells when thinned): segment, normal, curvature
+        work_segment = np.full(len(points), -1, np.int64)
+        work_segment[kept] = mapping[labels]
+        work_normals = np.full((len(points), 3), np.nan, np.float32)
+        work_normals[kept] = point_normals
+        work_curvature = np.full(len(points), np.nan, np.float32)
+        work_curvature[kept] = curvature
+        if cell_of_point is None:
+            point_segment, self.normals_, self.curvature_ = (
+                work_segment, work_normals, work_curvature)
+        else:
+            point_segment = work_segment[cell_of_point]
+            self.normals_ = work_normals[cell_of_point]
+            self.curvature_ = work_curvature[cell_of_point]
+            kept = np.flatnonzero(point_segment >= 0)
+            by_curvature = np.argsort(self.curvature_[kept], kind="stable")
+            point_normals = self.normals_[kept]
         n_segments = int(mapping.max()) + 1
         canonical = _first_seen_ids(point_segment, n_segments)
         renumber = np.empty(n_segments, np.int64)
         renumber[point_segment[kept]] = canonical[kept]
         edges, contact = _contract(edges, contact, renumber)
         sizes, centroids, seg_normals, seg_colors = _segment_statistics(
-            canonical[kept], n_segments, points[kept], point_normals, kept_colors, by_curvature)
+            canonical[kept], n_segments, all_points[kept], point_normals,
+            None if all_colors is None else all_colors[kept], by_curvature)
         self.segmentation_ = Segmentation(
             point_segment=canonical, sizes=sizes, centroids=centroids, normals=seg_normals,
             colors=seg_colors, edges=edges, contact=contact)
-        self.normals_ = np.full((n, 3), np.nan, np.float32)
-        self.normals_[kept] = point_normals
-        self.curvature_ = np.full(n, np.nan, np.float32)
-        self.curvature_[kept] = curvature
         clock.lap("graph", f"{n_segments} segments, {len(edges)} edges")
         self.timings_ = {**clock.timings, "total": sum(clock.timings.values())}
         self.params_ = params

@@ -28,14 +28,15 @@ PRESET_VALUES = {
     "k": (15, 30), "theta_deg": (7.0, 7.0), "color_threshold": (30.0, 30.0),
     "curvature_threshold": (0.05, 0.05), "min_size": (30, 30),
     "merge_color_threshold": (10.0, 10.0), "merge_theta_deg": (15.0, None),
-    "sparse_k": (4, 40), "sparse_radius": (None, 0.01),
+    "sparse_k": (4, 40), "sparse_radius": (None, 0.01), "voxel_size": (None, 0.0),
 }
 
 
 def _shown(name: str, value: float | None) -> str:
     if value is None:
-        return "from the point spacing" if name == "sparse_radius" else "off"
-    return f"{value:g}"
+        return {"sparse_radius": "from the point spacing",
+                "voxel_size": "thins clouds over 1.5M points"}.get(name, "off")
+    return "off" if name == "voxel_size" and value == 0 else f"{value:g}"
 
 
 def _default(name: str) -> str:
@@ -84,6 +85,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         f"({_default('sparse_k')}; 0 keeps all)")
     parser.add_argument("--sparse-radius", type=float, metavar="R",
                         help=f"sparse-filter radius in metres ({_default('sparse_radius')})")
+    parser.add_argument("--voxel-size", type=float, metavar="V",
+                        help="segment one point per grid cell of V metres, every point taking "
+                        f"its cell's segment ({_default('voxel_size')}; 0 turns it off)")
     parser.add_argument("--no-color", action="store_true",
                         help="grow on normals only (needed when IN has no colours)")
     parser.add_argument("--file-normals", action="store_true",
@@ -177,9 +181,11 @@ def _run(args: argparse.Namespace) -> int:
     params = estimator.params_
     sparse = (f"fewer than {params['sparse_k']} neighbours within "
               f"{params['sparse_radius']:.4g} m" if params["sparse_k"] else "filter off")
+    thinned = (f"; thinned on a {params['voxel_size']:.4g} m grid" if params["voxel_size"]
+               else "")
     print(f"{cloud.name}: {len(cloud)} points -> {seg.n_segments} segments, "
           f"{len(seg.edges)} adjacencies; {removed} points removed as sparse ({sparse}; "
-          f"preset {args.preset})")
+          f"preset {args.preset}{thinned})")
     print("timings: " + ", ".join(f"{stage} {sec:.2f} s"
                                   for stage, sec in estimator.timings_.items()))
     if cloud.has_labels:

@@ -32,6 +32,7 @@ class SegmentationConfig:
     merge_theta_deg: float | None = None
     sparse_k: int | None = None
     sparse_radius: float | None = None
+    voxel_size: float | None = None
     use_color: bool = True
     #: use normals stored in the input instead of estimating them (synthetic rooms carry
     #: exact mesh normals; estimating keeps figures honest for real scans)

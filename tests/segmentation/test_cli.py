@@ -29,10 +29,23 @@ def test_segment_writes_ids_colours_and_reports(room_file, tmp_path, capsys):
     ids = fields["segment"]
     n_seg = len(np.unique(ids[ids >= 0]))
     assert f"8000 points -> {n_seg} segments" in text
-    assert "ASA 1.0000" in text and "timings: neighbors" in text and "total" in text
+    assert "ASA 1.0000" in text and "timings: thinning 0.00 s, neighbors" in text and "total" in text
     assert "labels" not in fields  # class-less output
     np.testing.assert_array_equal(fields["rgb"], segment_colors(ids))
     assert room_file.read_bytes() == before  # the input is untouched
+
+
+def test_segment_through_a_voxel_grid(room_file, tmp_path, capsys):
+    out = tmp_path / "thinned.ply"
+    assert main(["segment", str(room_file), "--out", str(out), "--voxel-size", "0.15"]) == 0
+    text = capsys.readouterr().out
+    ids = read_fields(out)["segment"]
+    assert "thinned on a 0.15 m grid" in text and (ids >= 0).all() and len(ids) == 8000
+    asa = float(text.split("ASA ")[1].split()[0])
+    assert asa > 0.95
+    assert main(["segment", str(room_file), "--out", str(tmp_path / "x.ply"),
+                 "--voxel-size", "-1"]) == 1
+    assert "voxel_size must lie in [0.0, inf], got -1.0" in capsys.readouterr().err
 
 
 def test_segment_refuses_to_overwrite_and_needs_colours(room_file, tmp_path, capsys):

@@ -150,8 +150,8 @@ def test_given_normals_are_used():
 def test_timings_params_and_presets():
     xyz = perpendicular_planes()
     est = RegionGrowing(use_color=False, theta_deg=10.0).fit(xyz)
-    assert list(est.timings_) == ["neighbors", "filter", "normals", "growing", "merging",
-                                  "graph", "total"]
+    assert list(est.timings_) == ["thinning", "neighbors", "filter", "normals", "growing",
+                                  "merging", "graph", "total"]
     assert est.timings_["total"] == pytest.approx(sum(list(est.timings_.values())[:-1]))
     assert est.params_["theta_deg"] == 10.0 and est.params_["k"] == PRESETS["auto"]["k"]
     paper = PRESETS["paper"]

@@ -8,7 +8,7 @@ from segmentation import Segmentation
 
 MODULES = ["segmentation", "segmentation.neighbors", "segmentation.normals", "segmentation.filtering",
            "segmentation.graph", "segmentation.metrics", "segmentation.region_growing",
-           "segmentation.segmentation"]
+           "segmentation.segmentation", "segmentation.thinning"]
 
 
 @pytest.mark.parametrize("name", MODULES)
