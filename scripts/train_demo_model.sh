@@ -12,21 +12,23 @@
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
 #
 # Why these defaults (the paper trains 4096 points x batch 24 x 50 epochs on a GPU): on a
-# 2-core CPU one dual-task step of 8 x 4096 points costs about 3.5 s, so the demo keeps
-# the paper's whole-scene samples of 4096 points but uses batch 8, one sample per room per
-# epoch, 50 rooms per scene of 20k points (180 training rooms, 23 steps per epoch), and
-# 24 epochs with the learning rate halved every 8 (about 2 min per epoch with
-# OMP_NUM_THREADS=1 on a shared machine). The bundled model is this run stopped after
-# epoch 19 (hybrid/assets/demo_model.json says so and holds its curve). The paper's
-# storage strategy (single-task optimum) picks best.pt. Every knob is an environment
-# variable; DEMO_EXTRA adds `hybrid train` key=value options (e.g. storage=full-task);
-# DEMO_REUSE=1 packages an existing run.
+# 2-core CPU one dual-task step of 8 x 4096 points costs 3.5-5 s, so the demo keeps the
+# paper's whole-scene samples of 4096 points but uses batch 8 and 50 rooms per scene of
+# 20k points (180 training rooms). Stage 2a: 19 epochs, one sample per room (23 steps
+# per epoch), the learning rate halved every 8 epochs. Stage 2b fine-tunes its weights
+# (init_weights) with two samples per room per epoch, lr 5e-4 halved every 12 epochs
+# and cube-root class weights (balanced_cbrt), which lift the small classes (tables,
+# pillows, boards) that plain cross-entropy leaves at IoU 0; DEMO_FT_EPOCHS=0 skips it.
+# The paper's storage strategy (single-task optimum) picks best.pt of the last stage.
+# Every knob is an environment variable; DEMO_EXTRA / DEMO_FT_EXTRA add `hybrid train`
+# key=value options to a stage (e.g. storage=full-task); DEMO_REUSE=1 keeps stages
+# already done (packages existing runs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 ROOMS=${DEMO_ROOMS:-50}
 POINTS=${DEMO_POINTS:-20000}
-EPOCHS=${DEMO_EPOCHS:-24}
+EPOCHS=${DEMO_EPOCHS:-19}
 N_POINTS=${DEMO_N_POINTS:-4096}
 BATCH=${DEMO_BATCH:-8}
 SAMPLES=${DEMO_SAMPLES_PER_ROOM:-1}
@@ -34,22 +36,32 @@ SEED=${DEMO_SEED:-0}
 LR_STEP=${DEMO_LR_STEP:-8}
 VOTES=${DEMO_VOTES:-3}
 EXTRA=${DEMO_EXTRA:-}
+FT_EPOCHS=${DEMO_FT_EPOCHS:-FT_EPOCHS_DEFAULT}
+FT_EXTRA=${DEMO_FT_EXTRA:-}
 OUT=${DEMO_OUT:-out/demo_model}
 ASSETS=${DEMO_ASSETS:-hybrid/assets}
 if [ -x .venv/bin/hybrid ]; then BIN=.venv/bin/; else BIN=""; fi
 
 DATA="$OUT/data"
-RUN="$OUT/run"
+BASE_RUN="$OUT/run"
+FT_RUN="$OUT/finetune"
+if [ "$FT_EPOCHS" -gt 0 ]; then RUN="$FT_RUN"; else RUN="$BASE_RUN"; fi
 mkdir -p "$OUT" "$ASSETS"
 
 SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$DATA" --rooms "$ROOMS" --points "$POINTS"
            --seed "$SEED" --overwrite)
 # shellcheck disable=SC2206  # DEMO_EXTRA is split into words on purpose
-TRAIN_CMD=("${BIN}hybrid" train --data "$DATA" --out "$RUN" --overwrite
+TRAIN_CMD=("${BIN}hybrid" train --data "$DATA" --out "$BASE_RUN" --overwrite
            "model=dual_task_pointnet2" "epochs=$EPOCHS" "n_points=$N_POINTS"
            "batch_size=$BATCH" "samples_per_room=$SAMPLES" "seed=$SEED" "device=auto"
            "lr_step=$LR_STEP" "lr_gamma=0.5"
            "cache_dir=$OUT/cache" $EXTRA)
+# shellcheck disable=SC2206
+FT_CMD=("${BIN}hybrid" train --data "$DATA" --out "$FT_RUN" --overwrite
+        "model=dual_task_pointnet2" "init_weights=$BASE_RUN/last.pt" "epochs=$FT_EPOCHS"
+        "n_points=$N_POINTS" "batch_size=$BATCH" "samples_per_room=2" "seed=$SEED"
+        "device=auto" "lr=5e-4" "lr_step=12" "lr_gamma=0.5" "seg_weights=balanced_cbrt"
+        "cache_dir=$OUT/cache" $FT_EXTRA)
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$DATA" --split test
           --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache"
           --out "$RUN/test_report.json")
@@ -61,13 +73,17 @@ t0=$(date +%s)
 echo "== 1/4 synthetic benchmark: $ROOMS rooms per scene, $POINTS points each"
 if [ -n "$REUSE" ] && [ -f "$DATA/splits.json" ]; then echo "(reusing $DATA)"; else "${SYNTH_CMD[@]}"; fi
 t1=$(date +%s)
-echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH)"
-if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then
-    echo "(reusing $RUN/best.pt)"
-    train_s=$("${BIN}python" -c "import csv,sys; print(round(sum(float(r['time_s']) for r in csv.DictReader(open(sys.argv[1])))))" "$RUN/metrics.csv")
+# seconds of training recorded in a run's metrics.csv
+run_seconds() {
+    "${BIN}python" -c "import csv,sys; print(round(sum(float(r['time_s']) for r in csv.DictReader(open(sys.argv[1])))))" "$1/metrics.csv"
+}
+echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH; then $FT_EPOCHS fine-tuning)"
+if [ -n "$REUSE" ] && [ -f "$BASE_RUN/last.pt" ]; then echo "(reusing $BASE_RUN)"; else "${TRAIN_CMD[@]}"; fi
+if [ "$FT_EPOCHS" -gt 0 ]; then
+    if [ -n "$REUSE" ] && [ -f "$FT_RUN/best.pt" ]; then echo "(reusing $FT_RUN)"; else "${FT_CMD[@]}"; fi
+    train_s=$(( $(run_seconds "$BASE_RUN") + $(run_seconds "$FT_RUN") ))
 else
-    "${TRAIN_CMD[@]}"
-    train_s=$(($(date +%s) - t1))
+    train_s=$(run_seconds "$BASE_RUN")
 fi
 t2=$(date +%s)
 echo "== 3/4 evaluation on the test split ($VOTES votes)"
@@ -75,10 +91,11 @@ echo "== 3/4 evaluation on the test split ($VOTES votes)"
 t3=$(date +%s)
 echo "== 4/4 packaging into $ASSETS"
 
-export DEMO_RUN="$RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
+export DEMO_RUN="$RUN" DEMO_BASE_RUN="$BASE_RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
 export DEMO_SECONDS="$((t1 - t0)) $train_s $((t3 - t2))"
 export DEMO_CMDS
 DEMO_CMDS=$(printf '%q ' "${SYNTH_CMD[@]}"; printf '\n'; printf '%q ' "${TRAIN_CMD[@]}"
+            if [ "$FT_EPOCHS" -gt 0 ]; then printf '\n'; printf '%q ' "${FT_CMD[@]}"; fi
             printf '\n'; printf '%q ' "${EVAL_CMD[@]}")
 "${BIN}python" - <<'EOF'
 import json, os, platform, shutil
@@ -91,6 +108,13 @@ from hybrid.engine.checkpoint import load_checkpoint
 from hybrid.fileio import write_atomic, write_json
 
 run, assets = Path(os.environ["DEMO_RUN"]), Path(os.environ["DEMO_ASSETS_DIR"])
+base = Path(os.environ["DEMO_BASE_RUN"])
+
+
+def curve(run_dir):
+    return (run_dir / "metrics.csv").read_text().strip().splitlines()
+
+
 best = run / "best.pt"
 size = best.stat().st_size
 if size > 20 * 2**20:
@@ -112,8 +136,10 @@ write_json(assets / "demo_model.json", {
                             and scores.get("scene", {}).get("oacc", 0) >= 0.80)},
     "validation_best": ckpt.extra.get("best"),
     "best_epoch": ckpt.epoch,
-    "epochs_trained": len((run / "metrics.csv").read_text().strip().splitlines()) - 1,
-    "validation_curve": (run / "metrics.csv").read_text().strip().splitlines(),
+    "epochs_trained": len(curve(run)) - 1,
+    "validation_curve": curve(run),
+    **({"base_stage": {"epochs_trained": len(curve(base)) - 1, "validation_curve": curve(base)}}
+       if run != base else {}),
     "seed": int(os.environ["DEMO_SEED_USED"]),
     "commands": os.environ["DEMO_CMDS"].splitlines(),
     "wall_time_s": {"synth": synth, "train": train, "evaluate": evaluate,

@@ -19,7 +19,7 @@ from segmentation.neighbors import knn, spatial_order
 from segmentation.normals import estimate_normals
 from segmentation.region_growing import PRESETS, RegionGrowing, region_growing
 from segmentation.segmentation import Segmentation
-from segmentation.thinning import auto_voxel_size, voxel_thin
+from segmentation.thinning import auto_voxel_size, thin_to, voxel_thin
 
 __all__ = [
     "PRESETS",
@@ -36,6 +36,7 @@ __all__ = [
     "segment_adjacency",
     "segment_count",
     "spatial_order",
+    "thin_to",
     "sparse_filter",
     "undersegmentation_error",
     "voxel_thin",

@@ -42,7 +42,7 @@ from segmentation.neighbors import (
 )
 from segmentation.normals import _normals
 from segmentation.segmentation import Segmentation
-from segmentation.thinning import auto_voxel_size, voxel_thin
+from segmentation.thinning import thin_to, voxel_thin
 
 __all__ = ["RegionGrowing", "region_growing", "PRESETS"]
 
@@ -246,11 +246,15 @@ class RegionGrowing:
         clock = _Stopwatch()
 
         # very large clouds: segment one representative per grid cell (segmentation.thinning)
-        if params["voxel_size"] is None:
-            params["voxel_size"] = auto_voxel_size(points)
         cell_of_point, all_points, all_colors = None, points, colors
-        if params["voxel_size"] > 0:
-            cell_of_point, points, colors, _ = voxel_thin(points, params["voxel_size"], colors)
+        if params["voxel_size"] is None:
+            params["voxel_size"], thinned = thin_to(points, rgb=colors)
+        elif params["voxel_size"] > 0:
+            thinned = voxel_thin(points, params["voxel_size"], colors)
+        else:
+            thinned = None
+        if thinned is not None:
+            cell_of_point, points, colors, _ = thinned
             if given_normals is not None:  # a cell keeps the normal of its first point
                 first = np.full(len(points), n, np.int64)
                 np.minimum.at(first, cell_of_point, np.arange(n))

@@ -15,9 +15,11 @@ points, with the cell that brings them back to about that many representatives. 
 scanned surface area is estimated from a random sample of ``m`` points: with ``r`` the
 median distance to the 8th nearest other point of the sample, the sample has about
 ``8 / (pi r^2)`` points per square metre, so the area is ``A = pi r^2 m / 8`` and a cell
-of ``sqrt(A / AUTO_MAX_POINTS)`` leaves about that many occupied cells (more where
-surfaces cross cells obliquely, fewer where several surfaces share one). Clouds up to
-that size are segmented point by point.
+of ``sqrt(A / AUTO_MAX_POINTS)`` would leave about that many occupied cells. Range noise
+thickens the surfaces, obliquely crossed cells count more, so more cells are occupied
+(2.5M for the 4M-point office): :func:`thin_to` then widens the cell once by
+``sqrt(cells / AUTO_MAX_POINTS)`` and thins again. Clouds up to that size are segmented
+point by point.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import math
 import numpy as np
 from pykdtree.kdtree import KDTree
 
-__all__ = ["voxel_thin", "auto_voxel_size", "AUTO_MAX_POINTS"]
+__all__ = ["voxel_thin", "thin_to", "auto_voxel_size", "AUTO_MAX_POINTS"]
 
 #: Clouds with more points are thinned by ``auto``, to about this many representatives.
 AUTO_MAX_POINTS = 1_500_000
@@ -127,3 +129,39 @@ def voxel_thin(xyz: np.ndarray, voxel_size: float,
 
     cell_rgb = None if rgb is None else mean(np.asarray(rgb, np.float64)).astype(np.float32)
     return cell_of_point.astype(np.int64), mean(points), cell_rgb, cell_size.astype(np.int64)
+
+
+def thin_to(xyz: np.ndarray, max_points: int = AUTO_MAX_POINTS, rgb: np.ndarray | None = None
+            ) -> tuple[float, tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray] | None]:
+    """Thin a cloud to about ``max_points`` cells (``voxel_size=None`` of the ``auto``
+    preset); clouds of at most ``max_points`` points are left alone.
+
+    Starts from :func:`auto_voxel_size`; when that leaves more than 1.2 x ``max_points``
+    cells, the cell grows once by ``sqrt(cells / max_points)`` (cell counts fall as the
+    square of the size on surfaces).
+
+    Returns
+    -------
+    voxel_size : float
+        The cell used, metres; 0 when not thinned.
+    thinned : tuple or None
+        :func:`voxel_thin`'s result, None when not thinned.
+
+    Examples
+    --------
+    >>> plane = np.c_[np.random.default_rng(0).random((10_000, 2)), np.zeros(10_000)]
+    >>> size, (cell, centre, _, count) = thin_to(plane, max_points=2500)
+    >>> round(size, 3), 2000 < len(centre) <= 3000, int(count.sum())
+    (0.02, True, 10000)
+    >>> thin_to(plane)  # under the cap
+    (0.0, None)
+    """
+    size = auto_voxel_size(xyz, max_points)
+    if size == 0:
+        return 0.0, None
+    thinned = voxel_thin(xyz, size, rgb)
+    cells = len(thinned[3])
+    if cells > 1.2 * max_points:
+        size = round(size * math.sqrt(cells / max_points), 6)
+        thinned = voxel_thin(xyz, size, rgb)
+    return size, thinned

@@ -8,6 +8,7 @@ from segmentation import (
     RegionGrowing,
     achievable_segmentation_accuracy,
     auto_voxel_size,
+    thin_to,
     voxel_thin,
 )
 from tests.segmentation.seg_scenes import grid_rect, make_room
@@ -102,3 +103,18 @@ def test_thinned_room_keeps_its_elements():
     assert seg.sizes.sum() == (seg.point_segment >= 0).sum()
     colours = rgb[seg.point_segment == 0].mean(axis=0)
     np.testing.assert_allclose(seg.colors[0], colours, rtol=1e-6)
+
+
+def test_thin_to_widens_the_cell_on_thick_surfaces():
+    # a 1 m^2 plane with +-4 mm of noise, 160k points, 40k cells wanted: the area estimate
+    # alone leaves too many (the noise spreads points over two layers of 6 mm cells); one
+    # widening fixes it
+    rng = np.random.default_rng(3)
+    plane = np.c_[rng.random((160_000, 2)), rng.uniform(-0.004, 0.004, 160_000)]
+    first = voxel_thin(plane, auto_voxel_size(plane, max_points=40_000))[0].max() + 1
+    assert first > 1.2 * 40_000
+    size, (cell, centre, colour, count) = thin_to(plane, max_points=40_000)
+    assert size > auto_voxel_size(plane, max_points=40_000)
+    assert 0.8 * 40_000 <= len(centre) <= 1.2 * 40_000 and count.sum() == 160_000 and colour is None
+    np.testing.assert_array_equal(cell, voxel_thin(plane, size)[0])
+    assert thin_to(plane[:1000], max_points=40_000) == (0.0, None)
