@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from tqdm import tqdm
 
 from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
-from hybrid.data.io import SUPPORTED_EXTENSIONS, read_cloud
+from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.errors import HybridError, InputError
 from hybrid.pipeline import PipelineConfig
 
@@ -71,6 +71,7 @@ def expand_inputs(patterns: list[str]) -> list[Path]:
 def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
                png: bool, html: bool) -> dict:
     """Read, label and write one input; returns its report."""
+    from hybrid.data.io import read_cloud
     from hybrid.report.outputs import write_outputs
 
     cloud = read_cloud(path)

@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import zipfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-import mrf
 from hybrid.errors import InputError
 from hybrid.fileio import write_atomic
+
+if TYPE_CHECKING:
+    import mrf
 
 _DESCRIPTION = """\
 Solve E(y) = sum_v unary[v, y_v] + sum_(i,j) w_ij [y_i != y_j] for a graph stored in
@@ -26,13 +29,23 @@ time. With --out, writes LABELS.npz (labels, energy, history, time, method) atom
 """
 
 
+#: mrf.SOLVERS' names and descriptions, spelled out so that `hybrid --help` need not import
+#: the solvers (numba, PyMaxflow); tests/mrf/test_cli.py checks them against mrf.SOLVERS.
+METHODS = {
+    "expansion": "alpha-expansion graph cuts (within 2x of the optimum for Potts)",
+    "swap": "alpha-beta swap graph cuts",
+    "icm": "iterated conditional modes (weak; for contrast)",
+    "exact": "brute force over all labelings (tiny graphs only)",
+}
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    methods = ", ".join(f"{name}: {solver.description}" for name, solver in mrf.SOLVERS.items())
+    methods = ", ".join(f"{name}: {description}" for name, description in METHODS.items())
     parser = subparsers.add_parser(
         "mrf", help="solve a Potts MRF (graph cuts) stored in an .npz file",
         description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("graph", type=Path, metavar="GRAPH.npz", help="the MRF to solve")
-    parser.add_argument("--method", choices=sorted(mrf.SOLVERS), default="expansion",
+    parser.add_argument("--method", choices=sorted(METHODS), default="expansion",
                         help=f"solver (default: expansion). {methods}")
     parser.add_argument("--lam", type=float, default=None,
                         help="smoothing constant lambda when weights come from normals "
@@ -49,6 +62,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def load_graph(path: Path, lam: float | None = None, eta: float | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     """Read ``(unary, edges, weights, how the weights were made)`` from an MRF .npz file."""
+    import mrf
+
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
@@ -78,6 +93,8 @@ def load_graph(path: Path, lam: float | None = None, eta: float | None = None
 
 
 def run(args: argparse.Namespace) -> int:
+    import mrf
+
     unary, edges, weights, how = load_graph(args.graph, args.lam, args.eta)
     result = mrf.solve(unary, edges, weights, method=args.method, max_cycles=args.max_cycles)
     n_nodes, n_labels = np.shape(unary)

@@ -1,9 +1,20 @@
 """Data layer: the point container, the taxonomy, file I/O, dataset loaders and the
-synthetic indoor benchmark."""
+synthetic indoor benchmark.
 
-from hybrid.data.cloud import LabeledCloud
-from hybrid.data.io import SUPPORTED_EXTENSIONS, read_cloud, read_fields, write_cloud
-from hybrid.data.taxonomy import DEFAULT_TAXONOMY, Taxonomy
+Names load on first use, so that importing the taxonomy (e.g. for ``hybrid --help``)
+does not load the I/O libraries.
+"""
 
-__all__ = ["LabeledCloud", "Taxonomy", "DEFAULT_TAXONOMY", "SUPPORTED_EXTENSIONS", "read_cloud",
-           "read_fields", "write_cloud"]
+_LAZY = {"LabeledCloud": "cloud", "Taxonomy": "taxonomy", "DEFAULT_TAXONOMY": "taxonomy",
+         "SUPPORTED_EXTENSIONS": "formats", "read_cloud": "io", "read_fields": "io",
+         "write_cloud": "io"}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"hybrid.data.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'hybrid.data' has no attribute {name!r}")

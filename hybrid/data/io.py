@@ -38,6 +38,7 @@ from lazrs import LazrsError
 from plyfile import PlyData, PlyElement, PlyParseError
 
 from hybrid.data.cloud import LabeledCloud
+from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY, Taxonomy
 from hybrid.errors import InputError
 from hybrid.fileio import write_atomic
@@ -708,5 +709,6 @@ _WRITERS: dict[str, tuple[_Reader, _Writer]] = {
     ".npy": (_read_npy, _write_npy), ".npz": (_read_npz, _write_npz),
     ".las": (_read_las, _write_las), ".laz": (_read_las, _write_las),
 }
-#: Extensions :func:`read_cloud` and :func:`write_cloud` understand (case-insensitive).
-SUPPORTED_EXTENSIONS: tuple[str, ...] = tuple(_WRITERS)
+if tuple(_WRITERS) != SUPPORTED_EXTENSIONS:  # one list of formats, kept in formats.py
+    raise ImportError(f"hybrid.data.formats lists {SUPPORTED_EXTENSIONS}, io handles "
+                      f"{tuple(_WRITERS)}")

@@ -481,3 +481,9 @@ def test_format_rows_parses_back_to_the_rounded_values(values, decimals):
     expected = np.rint(column[:, 0] * 10.0**decimals) / 10.0**decimals
     np.testing.assert_allclose(parsed, expected, rtol=1e-12, atol=0)
     assert offsets[-1] == len(text) and len(offsets) == len(values) + 1
+
+
+def test_formats_module_lists_what_io_handles():
+    from hybrid.data import formats, io
+
+    assert formats.SUPPORTED_EXTENSIONS == io.SUPPORTED_EXTENSIONS == tuple(io._WRITERS)

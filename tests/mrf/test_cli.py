@@ -114,3 +114,18 @@ def test_console_script_in_a_subprocess(weights_file):
                            "--method", "swap"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "swap: final energy" in done.stdout
+
+
+def test_help_lists_every_solver_without_importing_them():
+    from hybrid.cli.mrf import METHODS
+
+    assert METHODS == {name: solver.description for name, solver in mrf.SOLVERS.items()}
+    # `hybrid --help` builds every sub-parser: none may load the heavy libraries
+    code = ("import sys\nfrom hybrid.cli.main import main\ntry:\n    main(['--help'])\n"
+            "except SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('numba', 'torch', 'pandas', 'maxflow', 'scipy', 'mrf',"
+            " 'segmentation', 'laspy') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "[]"
