@@ -246,19 +246,9 @@ class RegionGrowing:
         clock = _Stopwatch()
 
         # very large clouds: segment one representative per grid cell (segmentation.thinning)
-        cell_of_point, all_points, all_colors = None, points, colors
-        if params["voxel_size"] is None:
-            params["voxel_size"], thinned = thin_to(points, rgb=colors)
-        elif params["voxel_size"] > 0:
-            thinned = voxel_thin(points, params["voxel_size"], colors)
-        else:
-            thinned = None
-        if thinned is not None:
-            cell_of_point, points, colors, _ = thinned
-            if given_normals is not None:  # a cell keeps the normal of its first point
-                first = np.full(len(points), n, np.int64)
-                np.minimum.at(first, cell_of_point, np.arange(n))
-                given_normals = given_normals[first]
+        all_points, all_colors = points, colors
+        cell_of_point, points, colors, given_normals = _thinned(points, colors, given_normals,
+                                                                params)
         clock.lap("thinning", f"{n} points -> {len(points)} cells of "
                   f"{params['voxel_size']:g} m" if cell_of_point is not None else "off")
 
@@ -373,6 +363,27 @@ class _Stopwatch:
         self.timings[stage] = now - self._last
         self._last = now
         logger.info("%s: %s (%.2f s)", stage, detail, self.timings[stage])
+
+
+def _thinned(points: np.ndarray, colors: np.ndarray | None, normals: np.ndarray | None,
+             params: dict[str, Any]) -> tuple[np.ndarray | None, np.ndarray,
+                                              np.ndarray | None, np.ndarray | None]:
+    """``(cell_of_point, cell points, cell colours, cell normals)`` under ``voxel_size``, or
+    ``(None, points, colors, normals)`` unthinned; fills in a derived ``voxel_size``."""
+    if params["voxel_size"] is None:
+        params["voxel_size"], thinned = thin_to(points, rgb=colors)
+    elif params["voxel_size"] > 0:
+        thinned = voxel_thin(points, params["voxel_size"], colors)
+    else:
+        thinned = None
+    if thinned is None:
+        return None, points, colors, normals
+    cell_of_point, cell_points, cell_colors, _ = thinned
+    if normals is not None:  # a cell keeps the normal of its first point
+        first = np.full(len(cell_points), len(points), np.int64)
+        np.minimum.at(first, cell_of_point, np.arange(len(points)))
+        normals = normals[first]
+    return cell_of_point, cell_points, cell_colors, normals
 
 
 def _kept_neighbors(table: np.ndarray, keep: np.ndarray, k: int, tree: KDTree,
