@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Train the bundled demo model: the dual-task PointNet++ on the synthetic benchmark.
 #
-#   bash scripts/train_demo_model.sh            # the real run (30-40 min on 2 CPU cores)
-#   DEMO_EPOCHS=1 DEMO_ROOMS=1 DEMO_POINTS=3000 DEMO_N_POINTS=256 DEMO_BATCH=4 \
-#     DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets bash scripts/train_demo_model.sh
+#   bash scripts/train_demo_model.sh            # the real run (about 2 h on 2 CPU cores)
+#   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_ROOMS=5 DEMO_POINTS=3000 DEMO_N_POINTS=256 \
+#     DEMO_BATCH=4 DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets \
+#     bash scripts/train_demo_model.sh
 #                                               # a smoke test of the whole chain
 #
-# Steps: generate the benchmark (hybrid synth), train (hybrid train; train/val splits of
-# the generator), score the best checkpoint on every point of the test rooms (hybrid
+# Steps: generate the benchmark (hybrid synth), train in two stages (hybrid train; train/val
+# splits of the generator), score the best checkpoint on every point of the test rooms (hybrid
 # evaluate, 3 votes), then copy best.pt to $DEMO_ASSETS/demo_model.pt (<= 20 MB) and write
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
 #
@@ -36,7 +37,7 @@ SEED=${DEMO_SEED:-0}
 LR_STEP=${DEMO_LR_STEP:-8}
 VOTES=${DEMO_VOTES:-3}
 EXTRA=${DEMO_EXTRA:-}
-FT_EPOCHS=${DEMO_FT_EPOCHS:-FT_EPOCHS_DEFAULT}
+FT_EPOCHS=${DEMO_FT_EPOCHS:-30}
 FT_EXTRA=${DEMO_FT_EXTRA:-}
 OUT=${DEMO_OUT:-out/demo_model}
 ASSETS=${DEMO_ASSETS:-hybrid/assets}
