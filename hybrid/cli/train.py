@@ -24,8 +24,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "weight decay 1e-4, 50 epochs, single-task-optimum storage). RUN_DIR receives "
         "config.yaml, metrics.csv/.json, best.pt, last.pt and epoch_XXXX.pt. Options are set "
         "in a YAML/JSON file (--config) and/or as key=value overrides, e.g. epochs=10 "
-        "n_points=2048 storage=full-task model.tasks=[seg] augment.scale_low=0.9. Under "
-        "torchrun it trains with DistributedDataParallel (nccl on GPUs, gloo on CPUs).",
+        "n_points=2048 storage=full-task model.tasks=[seg] augment.scale_low=0.9 "
+        "seg_weights=balanced_cbrt; init_weights=CHECKPOINT fine-tunes another run's weights "
+        "(e.g. hybrid/assets/demo_model.pt). Under torchrun it trains with "
+        "DistributedDataParallel (nccl on GPUs, gloo on CPUs); docs/training.md has more.",
     )
     parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
                         help="config overrides (TrainConfig fields; nested with dots)")
