@@ -5,8 +5,8 @@ segmented in a fresh subprocess, so that the peak RSS is the segmentation's own 
 the loaded cloud, reported separately). The subprocess first runs a tiny warm-up
 cloud, so numba's cache loading is not counted in the stage times.
 
-Prints, for the fastest of ``--repeat`` runs, per-stage wall time (neighbors, filter,
-normals, growing, merging, graph), total, CPU time (> wall when threads help; < wall
+Prints, for the fastest of ``--repeat`` runs, per-stage wall time (thinning, neighbors,
+filter, normals, growing, merging, graph), total, CPU time (> wall when threads help; < wall
 when the machine is shared), points/s, peak RSS, segment count, ASA against the class
 labels, the share of points the sparse filter kept, and the share the paper's filter
 (40 neighbours within 1 cm) would keep.

@@ -48,7 +48,8 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
         sub = _dataclass_type(hints[key])
         if sub and isinstance(value, Mapping):
             kwargs[key] = config_from_dict(sub, value)
-        elif hints[key] is float and isinstance(value, str | int) and not isinstance(value, bool):
+        elif _takes_float(hints[key]) and isinstance(value, str | int) and not isinstance(
+                value, bool):
             kwargs[key] = _to_float(cls.__name__, key, value)
         else:
             kwargs[key] = value
@@ -106,6 +107,13 @@ def _merge(base: dict, update: Mapping, where: str) -> None:
             _merge(base[key], value, f"{where}.{key}")
         else:
             base[key] = value
+
+
+def _takes_float(hint: Any) -> bool:
+    # ``float`` or ``float | None``
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return {a for a in typing.get_args(hint) if a is not type(None)} == {float}
+    return hint is float
 
 
 def _to_float(where: str, key: str, value: str | int) -> float:

@@ -37,8 +37,8 @@ def binary_cut(cost0: np.ndarray, cost1: np.ndarray, i: np.ndarray, j: np.ndarra
     ``max(-d, 0)`` to the sink with ``d = cost1 - cost0``: choosing 1 (sink side) cuts the
     source edge, choosing 0 cuts the sink edge, so the cut is ``sum_v cost_x - cost0 -
     min(d, 0)`` plus the pairwise terms. Insertion is vectorised (``add_edges``,
-    ``add_grid_tedges``). Zero-capacity edges are inserted too: filtering them costs
-    more than Boykov-Kolmogorov spends skipping them (measured at 100k nodes).
+    ``add_grid_tedges``) of whatever edges it is given (expansion's numba pass has
+    already left out zero-capacity edges and forced nodes; swap passes its active set).
     ``i`` and ``j`` are fastest as int32 (PyMaxflow's node id type).
     """
     n = cost0.shape[0]

@@ -283,13 +283,10 @@ class RegionGrowing:
         work_normals[kept] = point_normals
         work_curvature = np.full(len(points), np.nan, np.float32)
         work_curvature[kept] = curvature
-        if cell_of_point is None:
+        point_segment, self.normals_, self.curvature_ = work_segment, work_normals, work_curvature
+        if cell_of_point is not None:  # every point takes its cell's values
             point_segment, self.normals_, self.curvature_ = (
-                work_segment, work_normals, work_curvature)
-        else:
-            point_segment = work_segment[cell_of_point]
-            self.normals_ = work_normals[cell_of_point]
-            self.curvature_ = work_curvature[cell_of_point]
+                values[cell_of_point] for values in (work_segment, work_normals, work_curvature))
             kept = np.flatnonzero(point_segment >= 0)
             by_curvature = np.argsort(self.curvature_[kept], kind="stable")
             point_normals = self.normals_[kept]

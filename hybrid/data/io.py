@@ -709,6 +709,4 @@ _WRITERS: dict[str, tuple[_Reader, _Writer]] = {
     ".npy": (_read_npy, _write_npy), ".npz": (_read_npz, _write_npz),
     ".las": (_read_las, _write_las), ".laz": (_read_las, _write_las),
 }
-if tuple(_WRITERS) != SUPPORTED_EXTENSIONS:  # one list of formats, kept in formats.py
-    raise ImportError(f"hybrid.data.formats lists {SUPPORTED_EXTENSIONS}, io handles "
-                      f"{tuple(_WRITERS)}")
+# hybrid.data.formats.SUPPORTED_EXTENSIONS lists these keys (tests/hybrid/test_io.py checks)

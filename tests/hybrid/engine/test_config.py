@@ -37,6 +37,14 @@ def test_exponent_without_dot_is_a_float(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("weight_decay: 1e-5\n")
     assert load_config(TrainConfig, path).weight_decay == 1e-5
+    # optional floats too (None stays None)
+    from hybrid.pipeline import PipelineConfig
+
+    seg = load_config(PipelineConfig, None, ["segmentation.voxel_size=5e-3"]).segmentation
+    assert seg.voxel_size == 5e-3 and isinstance(seg.voxel_size, float)
+    assert load_config(PipelineConfig).segmentation.voxel_size is None
+    with pytest.raises(InputError, match="sparse_radius must be a number, got 'wide'"):
+        load_config(PipelineConfig, None, ["segmentation.sparse_radius=wide"])
 
 
 @pytest.mark.parametrize(("override", "match"), [
