@@ -3,7 +3,7 @@ dense reference, in one run (a benchmark that prints figures, not a test).
 
 Modes (all run the same model and weights):
 
-* ``fast``  -- the default CPU path: ``cpu`` ops backend (fpsample FPS, cKDTree ball
+* ``fast``  -- the default CPU path: ``cpu`` ops backend (numba FPS, cKDTree ball
   query) and the fused numba ball-MLP kernel.
 * ``torch`` -- the ``torch`` ops backend on CPU (batched FPS, cdist/top-k) with plain
   PyTorch modules: what the fused kernel adds on top of fast neighbour search.

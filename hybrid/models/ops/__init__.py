@@ -6,8 +6,7 @@ Contract (every backend; shapes are batch-first, coordinates in the model's unit
     -> (B, npoint) int64. Exact farthest point sampling; the first sample is ``start``
     (an index, the same for every cloud) or, with ``"random"``, an index per cloud drawn
     with ``torch.randint(generator=generator)``. Later samples maximise the distance to
-    the samples so far (ties: lowest index in ``torch``/``dense``; ``fpsample`` decides
-    on the ``cpu`` backend).
+    the samples so far (ties: lowest index).
 ``ball_query(xyz (B, N, 3), centers (B, S, 3), radius, nsample)`` -> (B, S, nsample) int64.
     Up to ``nsample`` points with distance <= ``radius``: **the nearest ones, in order of
     distance** (``cpu`` and ``torch``; the ``dense`` reference keeps the port's "first by
@@ -26,7 +25,7 @@ through the gathers (an ``index_select`` whose backward is one ``index_add_``). 
 backend also has a fused ball MLP, :func:`hybrid.models.ops.grouped_mlp.fused_grouped_mlp`,
 which the PointNet++ layers use under it.
 
-Backends: ``"cpu"`` (``fpsample`` + scipy ``cKDTree``; CPU tensors only), ``"torch"``
+Backends: ``"cpu"`` (numba FPS + scipy ``cKDTree``; CPU tensors only), ``"torch"``
 (batched FPS, ``cdist``/``topk``; any device) and ``"dense"`` (the public port's dense
 algorithms, for benchmarks only). The backend is chosen per call: the ``backend=``
 argument, else the innermost :func:`use_backend` block, else by device -- CPU tensors
@@ -55,7 +54,13 @@ import torch
 
 from hybrid.errors import InputError
 from hybrid.models.ops import cpu, dense, torch_ops
-from hybrid.models.ops._common import check_count, check_index, check_points, check_radii
+from hybrid.models.ops._common import (
+    check_count,
+    check_index,
+    check_points,
+    check_radii,
+    weighted_gather_sum,
+)
 
 __all__ = [
     "BACKENDS",
@@ -264,4 +269,7 @@ def three_nn_interpolate(xyz_dst: torch.Tensor, xyz_src: torch.Tensor, feats_src
         d2 = (impl.group(xyz_src.detach(), idx) - xyz_dst.detach().unsqueeze(2)).square_().sum(-1)
         weight = d2.add_(1e-8).reciprocal_()
         weight /= weight.sum(-1, keepdim=True)
-    return torch.einsum("bnkc,bnk->bnc", impl.group(feats_src, idx), weight.to(feats_src.dtype))
+    weight = weight.to(feats_src.dtype)
+    if impl is dense:  # the public port's gather, multiply and sum
+        return torch.einsum("bnkc,bnk->bnc", impl.group(feats_src, idx), weight)
+    return weighted_gather_sum(feats_src, idx, weight)

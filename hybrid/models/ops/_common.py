@@ -8,6 +8,7 @@ import numbers
 from collections.abc import Sequence
 
 import torch
+import torch.nn.functional as F
 
 from hybrid.errors import InputError
 
@@ -82,6 +83,21 @@ def group(features: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     offsets = torch.arange(b, device=idx.device).mul_(n).view((b,) + (1,) * (idx.dim() - 1))
     flat = (idx + offsets).reshape(-1)
     return features.reshape(b * n, c).index_select(0, flat).view(*idx.shape, c)
+
+
+def weighted_gather_sum(features: torch.Tensor, idx: torch.Tensor,
+                        weight: torch.Tensor) -> torch.Tensor:
+    """``sum_k weight[b, n, k] * features[b, idx[b, n, k]]``: (B, N, C) from ``features``
+    (B, S, C) and ``idx``/``weight`` (B, N, k), differentiable in ``features``.
+
+    One ``embedding_bag`` (sum mode, per-sample weights) over the flattened (B*S, C)
+    table: no (B, N, k, C) gather is built, and the backward is one weighted scatter
+    instead of a batched GEMM of B*N tiny matrices.
+    """
+    b, s, c = features.shape
+    flat = (idx + torch.arange(b, device=idx.device).mul_(s).view(b, 1, 1)).view(-1, idx.shape[-1])
+    return F.embedding_bag(flat, features.reshape(b * s, c), mode="sum",
+                           per_sample_weights=weight.reshape(flat.shape)).view(b, -1, c)
 
 
 def finish_ball_query(dist: torch.Tensor, idx: torch.Tensor, radii: Sequence[float],

@@ -1,4 +1,4 @@
-"""CPU backend: ``fpsample`` farthest point sampling and scipy ``cKDTree`` neighbours.
+"""CPU backend: numba farthest point sampling and scipy ``cKDTree`` neighbours.
 
 Neighbour indices are computed off the autograd graph (NumPy); gradients flow only
 through :func:`group`, as the contract in :mod:`hybrid.models.ops` says. Inputs are
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import fpsample
+import numba
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
@@ -23,13 +23,53 @@ def _numpy(xyz: torch.Tensor) -> np.ndarray:
     return xyz.detach().numpy()
 
 
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _nearer(x, y, z, nearest, cx, cy, cz):
+    """nearest = min(nearest, squared distance to (cx, cy, cz)), float32 as torch's FPS."""
+    for j in range(x.shape[0]):
+        dx, dy, dz = x[j] - cx, y[j] - cy, z[j] - cz
+        nearest[j] = min(dx * dx + dy * dy + dz * dz, nearest[j])
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _int_max(bits):
+    best = bits[0]
+    for j in range(1, bits.shape[0]):
+        v = bits[j]
+        best = v if v > best else best
+    return best
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _fps(xyz, start, out):
+    """out[i] = the i-th FPS sample of ``xyz`` (n, 3) float32, out[0] = start.
+
+    The farthest point is the first index of the largest ``nearest`` distance; the
+    maximum is taken over the distances' int32 bit patterns (monotone for floats >= 0),
+    an integer reduction that vectorises where a float max with NaN rules does not.
+    """
+    x, y, z = xyz[:, 0].copy(), xyz[:, 1].copy(), xyz[:, 2].copy()
+    nearest = np.full(xyz.shape[0], np.inf, np.float32)
+    bits = nearest.view(np.int32)
+    far = start
+    for i in range(out.shape[0]):
+        out[i] = far
+        _nearer(x, y, z, nearest, x[far], y[far], z[far])
+        best = _int_max(bits)
+        for j in range(bits.shape[0]):
+            if bits[j] == best:
+                far = j
+                break
+
+
 def farthest_point_sample(xyz: torch.Tensor, npoint: int, start: torch.Tensor) -> torch.Tensor:
-    """Exact FPS per cloud with ``fpsample.fps_sampling`` (vanilla, not the bucket variant,
-    whose ``start_idx`` is not the first sample); ``start`` (B,) int64 holds the first index."""
+    """Exact FPS per cloud in float32 (ties: lowest index, as the ``torch`` backend);
+    ``start`` (B,) int64 holds the first index."""
     pts = _numpy(xyz).astype(np.float32, copy=False)
-    out = np.stack([fpsample.fps_sampling(pts[b], npoint, start_idx=int(s))
-                    for b, s in enumerate(start.tolist())])
-    return torch.from_numpy(out.astype(np.int64))
+    out = np.empty((len(pts), npoint), np.int64)
+    for b, s in enumerate(start.tolist()):
+        _fps(pts[b], s, out[b])
+    return torch.from_numpy(out)
 
 
 def _query(tree: cKDTree, centers: np.ndarray, k: int,

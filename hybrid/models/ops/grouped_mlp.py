@@ -47,27 +47,37 @@ CHUNK_ROWS = 16384
 _JIT = dict(fastmath=True, cache=True, nogil=True)
 
 
+# The reductions below add into local float64 accumulators and into ``out`` once at the
+# end: numba cannot tell ``out`` from the inputs, and accumulating into it directly
+# keeps the loops from vectorising (about 2x slower).
+
 @numba.njit(**_JIT)
 def _gather_stats(p, q, src, out):
     """out[0] += sum, out[1] += sum of squares over the rows x = p[src[g, j]] - q[g]."""
     g_total, k = src.shape
+    total, squares = np.zeros(p.shape[1]), np.zeros(p.shape[1])
     for g in range(g_total):
         for j in range(k):
             row = src[g, j]
             for c in range(p.shape[1]):
-                v = p[row, c] - q[g, c]
-                out[0, c] += v
-                out[1, c] += v * v
+                v = np.float64(p[row, c] - q[g, c])
+                total[c] += v
+                squares[c] += v * v
+    out[0] += total
+    out[1] += squares
 
 
 @numba.njit(**_JIT)
 def _col_stats(x, out):
     """out[0] += column sums, out[1] += column sums of squares of x."""
+    total, squares = np.zeros(x.shape[1]), np.zeros(x.shape[1])
     for i in range(x.shape[0]):
         for c in range(x.shape[1]):
-            v = x[i, c]
-            out[0, c] += v
-            out[1, c] += v * v
+            v = np.float64(x[i, c])
+            total[c] += v
+            squares[c] += v * v
+    out[0] += total
+    out[1] += squares
 
 
 @numba.njit(**_JIT)
@@ -112,6 +122,7 @@ def _stats_select(x, k, positive, sums, sel, arg):
     """Column sums / sums of squares of x into ``sums``; per ball g and channel c the max
     (``positive[c]``) or min of x[g*k:(g+1)*k, c] into ``sel`` and its row in ``arg``."""
     g_total, w = sel.shape
+    total, squares = np.zeros(w), np.zeros(w)
     for g in range(g_total):
         for c in range(w):
             sel[g, c] = x[g * k, c]
@@ -119,11 +130,13 @@ def _stats_select(x, k, positive, sums, sel, arg):
         for j in range(k):
             for c in range(w):
                 v = x[g * k + j, c]
-                sums[0, c] += v
-                sums[1, c] += v * v
+                total[c] += v
+                squares[c] += np.float64(v) * v
                 if (v > sel[g, c]) if positive[c] else (v < sel[g, c]):
                     sel[g, c] = v
                     arg[g, c] = j
+    sums[0] += total
+    sums[1] += squares
 
 
 @numba.njit(**_JIT)
@@ -143,19 +156,23 @@ def _sparse_terms(dout, arg, k, z, scaled_w, sparse, dz):
 @numba.njit(**_JIT)
 def _relu_grad_sums(dz, x, a, b, dy, out):
     """dy = dz where a x + b > 0 (else 0); out[0] += sum dy, out[1] += sum dy x."""
+    total, moment = np.zeros(x.shape[1]), np.zeros(x.shape[1])
     for i in range(x.shape[0]):
         for c in range(x.shape[1]):
             xv = x[i, c]
             d = dz[i, c] if a[c] * xv + b[c] > 0 else 0.0
             dy[i, c] = d
-            out[0, c] += d
-            out[1, c] += d * xv
+            total[c] += d
+            moment[c] += np.float64(d) * xv
+    out[0] += total
+    out[1] += moment
 
 
 @numba.njit(**_JIT)
 def _gather_relu_grad_sums(dz, p, q, src, a, b, dy, out):
     """As ``_relu_grad_sums`` with x = p[src] - q recomputed (first layer)."""
     g_total, k = src.shape
+    total, moment = np.zeros(p.shape[1]), np.zeros(p.shape[1])
     for g in range(g_total):
         for j in range(k):
             row = src[g, j]
@@ -164,8 +181,10 @@ def _gather_relu_grad_sums(dz, p, q, src, a, b, dy, out):
                 xv = p[row, c] - q[g, c]
                 d = dz[i, c] if a[c] * xv + b[c] > 0 else 0.0
                 dy[i, c] = d
-                out[0, c] += d
-                out[1, c] += d * xv
+                total[c] += d
+                moment[c] += np.float64(d) * xv
+    out[0] += total
+    out[1] += moment
 
 
 @numba.njit(**_JIT)
