@@ -9,6 +9,9 @@ Modes (all run the same model and weights):
   PyTorch modules: what the fused kernel adds on top of fast neighbour search.
 * ``dense`` -- the ``dense`` reference backend reproducing the public pure-PyTorch port
   (dense B x S x N distances, full sort, Python-loop FPS) with plain modules.
+* ``fast-bf16``, ``dense-bf16`` -- the same under ``matmul_precision="medium"``
+  (:mod:`hybrid.engine.precision`): float32 tensors, matrix products in bfloat16 where
+  the CPU has AMX / AVX-512 BF16. Speed-ups compare modes of the same precision.
 
 Passes: ``forward`` (training mode, with autograd, + loss), ``step`` (forward, backward,
 Adam step), ``infer`` (eval mode, no grad). Every (mode, batch, pass) runs in its own
@@ -39,9 +42,13 @@ import time
 import torch
 import torch.nn.functional as F
 
+from hybrid.engine.precision import matmul_precision
 from hybrid.models import build_model, ops
 
-MODES = {"fast": None, "torch": "torch", "dense": "dense"}
+#: mode -> (ops backend, float32 matmul precision)
+MODES = {"fast": (None, "highest"), "fast-bf16": (None, "medium"),
+         "torch": ("torch", "highest"), "dense": ("dense", "highest"),
+         "dense-bf16": ("dense", "medium")}
 PASSES = ("forward", "step", "infer")
 
 
@@ -76,7 +83,8 @@ def measure(mode: str, batch: int, n_points: int, pass_: str, repeats: int, warm
             optimizer.step()
 
     times = []
-    with ops.use_backend(MODES[mode]):
+    backend, precision = MODES[mode]
+    with ops.use_backend(backend), matmul_precision(precision):
         for i in range(warmup + repeats):
             start = time.perf_counter()
             run()
@@ -90,7 +98,8 @@ def measure(mode: str, batch: int, n_points: int, pass_: str, repeats: int, warm
 
 
 def infer_room(n_points: int = 1_000_000, votes: int = 1, sample_points: int = 4096,
-               batch_size: int = 8, model_type: str = "dual_task_pointnet2") -> dict:
+               precision: str = "highest", batch_size: int = 8,
+               model_type: str = "dual_task_pointnet2") -> dict:
     """``hybrid.infer.predict`` on a synthetic office of ``n_points`` points (random
     weights: timing only). Every point is predicted ``votes`` times, in samples of
     ``sample_points`` points, ``batch_size`` samples per forward pass."""
@@ -101,9 +110,11 @@ def infer_room(n_points: int = 1_000_000, votes: int = 1, sample_points: int = 4
     torch.manual_seed(0)
     model = build_model({"type": model_type}).eval()
     start = time.perf_counter()
-    pred = predict(model, cloud, votes=votes, n_points=sample_points, batch_size=batch_size)
+    pred = predict(model, cloud, votes=votes, n_points=sample_points, batch_size=batch_size,
+                   matmul_precision=precision)
     seconds = time.perf_counter() - start
     return {"n_points": len(cloud.xyz), "votes": votes, "batch_size": batch_size,
+            "precision": precision,
             "seconds": seconds, "points_per_s": len(cloud.xyz) / seconds,
             "samples": pred.num_samples, "peak_rss_mb": _peak_rss_mb(),
             "threads": torch.get_num_threads()}
@@ -143,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         args.infer_points = min(args.infer_points, 100_000)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average "
           f"{os.getloadavg()[0]:.1f}, THP_MEM_ALLOC_ENABLE={os.environ.get('THP_MEM_ALLOC_ENABLE', '')}")
-    print(f"{'mode':6s} {'B':>3s} {'pass':8s} {'median s':>9s} {'min s':>7s} {'points/s':>10s} "
+    print(f"{'mode':10s} {'B':>3s} {'pass':8s} {'median s':>9s} {'min s':>7s} {'points/s':>10s} "
           f"{'peak RSS MB':>12s}")
     results = {}
     for batch in args.batches:
@@ -152,19 +163,23 @@ def main(argv: list[str] | None = None) -> int:
                 r = _child(["measure", mode, batch, args.points, pass_, args.repeats,
                             args.warmup])
                 results[mode, batch, pass_] = r
-                print(f"{mode:6s} {batch:3d} {pass_:8s} {r['median_s']:9.2f} {r['min_s']:7.2f} "
+                print(f"{mode:10s} {batch:3d} {pass_:8s} {r['median_s']:9.2f} {r['min_s']:7.2f} "
                       f"{r['points_per_s']:10.0f} {r['peak_rss_mb']:12.0f}", flush=True)
     for (mode, batch, pass_), r in results.items():
-        if mode != "fast":
-            fast = results.get(("fast", batch, pass_))
-            if fast:
-                print(f"speed-up fast vs {mode:5s} B={batch:<3d} {pass_:8s} "
-                      f"{r['median_s'] / fast['median_s']:5.1f}x")
+        if mode.startswith("fast"):
+            continue
+        ref = "fast-bf16" if mode.endswith("-bf16") else "fast"
+        fast = results.get((ref, batch, pass_))
+        if fast:
+            print(f"speed-up {ref} vs {mode:10s} B={batch:<3d} {pass_:8s} "
+                  f"{r['median_s'] / fast['median_s']:5.1f}x")
     if args.infer_points:
-        r = _child(["infer_room", args.infer_points, args.votes, args.points])
-        print(f"hybrid.infer.predict: {r['n_points']} points, votes={r['votes']}, "
-              f"{r['samples']} samples of {args.points}: {r['seconds']:.1f} s, "
-              f"{r['points_per_s']:.0f} points/s, peak RSS {r['peak_rss_mb']:.0f} MB")
+        for mode in [m for m in ("fast", "fast-bf16") if m in args.modes] or ["fast"]:
+            r = _child(["infer_room", args.infer_points, args.votes, args.points, MODES[mode][1]])
+            print(f"hybrid.infer.predict ({r['precision']}): {r['n_points']} points, "
+                  f"votes={r['votes']}, {r['samples']} samples of {args.points}: "
+                  f"{r['seconds']:.1f} s, {r['points_per_s']:.0f} points/s, "
+                  f"peak RSS {r['peak_rss_mb']:.0f} MB")
     return 0
 
 

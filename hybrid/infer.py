@@ -33,6 +33,7 @@ from scipy.spatial import cKDTree
 
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
+from hybrid.engine import precision
 from hybrid.engine.dataset import InputSpec, room_inputs
 from hybrid.errors import CheckpointError, InputError
 
@@ -89,7 +90,8 @@ def scene_probabilities(outputs: dict) -> torch.Tensor | None:
 
 def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_points: int = 4096,
             batch_size: int = 8, device: str | torch.device | None = None, seed: int = 0, *,
-            max_points: int | None = None, input_spec: InputSpec | None = None) -> Prediction:
+            max_points: int | None = None, input_spec: InputSpec | None = None,
+            matmul_precision: str = "highest") -> Prediction:
     """Predict class probabilities for every point of ``cloud`` and its scene probabilities.
 
     Parameters
@@ -113,6 +115,9 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
         docstring); default: predict every point.
     input_spec : InputSpec, optional
         Default: ``model.input_spec`` (set by ``load_model``), else ``InputSpec()``.
+    matmul_precision : {"highest", "high", "medium"}, default="highest"
+        Float32 matrix-product precision of the forward passes
+        (:mod:`hybrid.engine.precision`; ``"medium"``: bfloat16 products on AMX CPUs).
 
     Returns
     -------
@@ -131,6 +136,7 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
                         ("max_points", 1 if max_points is None else max_points)):
         if int(value) < 1:
             raise InputError(f"{name} must be >= 1, got {value}")
+    precision.check_matmul_precision(matmul_precision)
     spec = input_spec or getattr(model, "input_spec", None) or InputSpec()
     expected = getattr(model, "config", {}).get("in_channels")
     if expected is not None and expected != spec.num_channels:
@@ -152,7 +158,8 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     was_training = model.training
     model.eval()
     try:
-        point_sum, scene_sum = _run(model, inputs, chunks, batch_size, torch.device(device))
+        with precision.matmul_precision(matmul_precision):
+            point_sum, scene_sum = _run(model, inputs, chunks, batch_size, torch.device(device))
     finally:
         model.train(was_training)
     point_probs = None

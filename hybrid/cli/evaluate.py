@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from hybrid.engine.precision import MATMUL_PRECISIONS
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -29,6 +31,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "rest (default: predict every point)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random partitions")
     parser.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:K")
+    parser.add_argument("--matmul-precision", choices=MATMUL_PRECISIONS, default="highest",
+                        help="float32 matrix-product precision (medium: bfloat16 products, "
+                        "faster on CPUs with AMX; default: highest)")
     parser.add_argument("--cache-dir", default=None, help="cache parsed rooms here (npz)")
     parser.add_argument("--out", default=None, metavar="FILE", help="write the JSON report")
     parser.set_defaults(func=_run)
@@ -38,7 +43,7 @@ def _run(args: argparse.Namespace) -> int:
     from hybrid.engine.evaluate import evaluate_checkpoint
 
     params = {"votes": args.votes, "batch_size": args.batch_size, "seed": args.seed,
-              "max_points": args.max_points}
+              "max_points": args.max_points, "matmul_precision": args.matmul_precision}
     if args.n_points is not None:
         params["n_points"] = args.n_points
     report = evaluate_checkpoint(args.checkpoint, args.data, args.split, out=args.out,

@@ -9,6 +9,7 @@
 ``trainer``            :class:`Trainer` / :func:`train`: storage strategies, resume, metrics
 ``distributed``        DDP under ``torchrun`` (gloo on CPU, nccl on CUDA)
 ``evaluate``           whole-room scores of a model or checkpoint
+``precision``          float32 matrix-product precision (bfloat16 GEMMs on AMX CPUs)
 =====================  ===================================================================
 
 Whole-scene inference is :func:`hybrid.infer.predict`. Names are imported lazily, so
@@ -25,7 +26,7 @@ _EXPORTS = {
     "RoomSamples": "dataset", "DualTaskLoss": "losses", "dual_task_loss": "losses",
     "class_weights": "losses", "save_checkpoint": "checkpoint",
     "load_checkpoint": "checkpoint", "load_model": "checkpoint", "Trainer": "trainer",
-    "train": "trainer", "evaluate_checkpoint": "evaluate",
+    "train": "trainer", "evaluate_checkpoint": "evaluate", "matmul_precision": "precision",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -23,6 +23,7 @@ from typing import Any
 
 from hybrid.engine.dataset import AugmentConfig, InputSpec
 from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
+from hybrid.engine.precision import MATMUL_PRECISIONS
 
 #: Storage strategies of seed 000 §3.2 (4): which validation results save ``best.pt``.
 STORAGE_STRATEGIES: tuple[str, ...] = ("single-task", "full-task")
@@ -107,6 +108,10 @@ default="none"
         DataLoader worker processes.
     deterministic : bool, default=True
         Ask torch for deterministic algorithms (warn-only) and disable cuDNN autotuning.
+    matmul_precision : {"highest", "high", "medium"}, default="highest"
+        Float32 matrix-product precision while training
+        (:mod:`hybrid.engine.precision`): ``"medium"`` multiplies in bfloat16 where the
+        CPU has a fast path (AMX / AVX-512 BF16), ``"high"`` allows TF32 on CUDA.
     """
 
     model: Any = "dual_task_pointnet2"
@@ -140,6 +145,7 @@ default="none"
     device: str = "auto"
     num_workers: int = 0
     deterministic: bool = True
+    matmul_precision: str = "highest"
 
     def __post_init__(self) -> None:
         self.model_spec()  # validates the model entry
@@ -147,6 +153,7 @@ default="none"
         _choice("loading", self.loading, LOADING_MODES)
         _choice("loss", self.loss, LOSS_VARIANTS)
         _choice("storage", self.storage, STORAGE_STRATEGIES)
+        _choice("matmul_precision", self.matmul_precision, MATMUL_PRECISIONS)
         for name in ("n_points", "samples_per_room", "batch_size", "epochs"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")

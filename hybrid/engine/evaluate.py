@@ -101,7 +101,8 @@ class ConfusionAccumulator:
 
 def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: int = 3,
              n_points: int = 4096, batch_size: int = 8, device: str | torch.device | None = None,
-             seed: int = 0, max_points: int | None = None) -> dict:
+             seed: int = 0, max_points: int | None = None,
+             matmul_precision: str = "highest") -> dict:
     """Score ``model`` on whole labelled rooms.
 
     Parameters
@@ -110,7 +111,7 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
         E.g. from :func:`hybrid.engine.checkpoint.load_model`.
     rooms : sequence of LabeledCloud
         With ``labels`` (and ``scene`` for the scene scores; -1 rooms are not scored).
-    votes, n_points, batch_size, device, seed, max_points
+    votes, n_points, batch_size, device, seed, max_points, matmul_precision
         Passed to :func:`hybrid.infer.predict`.
 
     Returns
@@ -141,7 +142,8 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
     tic = time.perf_counter()
     for room in tqdm(rooms, desc="evaluate", unit="room", leave=False):
         pred = predict(model, room, votes=votes, n_points=n_points, batch_size=batch_size,
-                       device=device, seed=seed, max_points=max_points)
+                       device=device, seed=seed, max_points=max_points,
+                       matmul_precision=matmul_precision)
         scene = np.array([room.scene])
         acc.add(seg_true=room.labels, seg_probs=pred.point_probs, scene_true=scene,
                 scene_probs=None if pred.scene_probs is None else pred.scene_probs[None])
@@ -161,7 +163,7 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
     report.update(rooms=per_room, points=int(sum(len(r) for r in rooms)),
                   seconds=time.perf_counter() - tic,
                   settings={"votes": votes, "n_points": n_points, "seed": seed,
-                            "max_points": max_points})
+                            "max_points": max_points, "matmul_precision": matmul_precision})
     return report
 
 

@@ -57,6 +57,7 @@ from hybrid.engine.config import TrainConfig
 from hybrid.engine.dataset import RoomSamples, load_split
 from hybrid.engine.evaluate import ConfusionAccumulator
 from hybrid.engine.losses import DualTaskLoss, class_weights
+from hybrid.engine.precision import matmul_precision
 from hybrid.errors import InputError
 from hybrid.fileio import write_atomic, write_json
 from hybrid.infer import scene_probabilities
@@ -212,7 +213,8 @@ class Trainer:
                              "continue it, --overwrite to start again, or choose another --out")
         ctx = D.init_distributed(cfg.device)
         try:
-            self._fit(ctx, resume)
+            with matmul_precision(cfg.matmul_precision):
+                self._fit(ctx, resume)
         finally:
             D.cleanup(ctx)
         return self

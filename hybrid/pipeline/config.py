@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from hybrid.engine.precision import MATMUL_PRECISIONS
+
 #: Labelings of seed 001 Table 2, by the names the CLI and reports use.
 MODES: dict[str, str] = {
     "point_argmax": "argmax of the interpolated point probabilities (DetOnly)",
@@ -71,6 +73,8 @@ class InferenceConfig:
     max_points: int | None = 60_000
     device: str | None = None
     seed: int = 0
+    #: float32 matrix-product precision: "highest", "high" or "medium" (bfloat16 on AMX CPUs)
+    matmul_precision: str = "highest"
 
 
 @dataclass
@@ -101,6 +105,10 @@ class PipelineConfig:
                              f"got {self.mrf.edge_weights!r}")
         if not 0.0 <= self.rules.delta <= 1.0:
             raise ValueError(f"rules.delta must lie in [0, 1], got {self.rules.delta}")
+        if self.inference.matmul_precision not in MATMUL_PRECISIONS:
+            raise ValueError(f"inference.matmul_precision must be one of "
+                             f"{', '.join(MATMUL_PRECISIONS)}, got "
+                             f"{self.inference.matmul_precision!r}")
 
     def region_growing_params(self) -> dict:
         """Keyword arguments for :class:`segmentation.RegionGrowing`."""

@@ -160,7 +160,7 @@ class HybridLabeler:
         inf = self.config.inference
         return predict(self.model, cloud, votes=inf.votes, n_points=inf.n_points,
                        batch_size=inf.batch_size, device=inf.device, seed=inf.seed,
-                       max_points=inf.max_points)
+                       max_points=inf.max_points, matmul_precision=inf.matmul_precision)
 
     def _segment(self, cloud: LabeledCloud) -> segmentation.RegionGrowing:
         params = self.config.region_growing_params()

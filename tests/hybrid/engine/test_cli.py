@@ -40,12 +40,14 @@ def test_train_resume_evaluate(tmp_path, data, capsys):
     capsys.readouterr()
     report = tmp_path / "eval.json"
     assert main(["--quiet", "evaluate", "--checkpoint", str(run / "last.pt"), "--data",
-                 str(data), "--split", "test", "--votes", "1", "--out", str(report)]) == 0
+                 str(data), "--split", "test", "--votes", "1", "--matmul-precision", "medium",
+                 "--out", str(report)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("test: 2 rooms, 300 points") and "segmentation  oAcc" in out
     assert "scene         oAcc" in out and f"report: {report}" in out
     saved = json.loads(report.read_text())
     assert saved["settings"]["n_points"] == 64 and saved["checkpoint_epoch"] == 2
+    assert saved["settings"]["matmul_precision"] == "medium"
 
 
 def test_train_from_config_file(tmp_path, data):

@@ -64,7 +64,8 @@ def test_scores_against_sklearn():
     assert [r["pred_scene"] for r in report["rooms"]] == ["office"] * len(rooms)
     assert report["rooms"][0]["scene_probs"]["office"] > 0.99
     assert report["points"] == sum(map(len, rooms))
-    assert report["settings"] == {"votes": 2, "n_points": 50, "seed": 0, "max_points": None}
+    assert report["settings"] == {"votes": 2, "n_points": 50, "seed": 0, "max_points": None,
+                                  "matmul_precision": "highest"}
 
 
 def test_accumulator_pairs_and_skips():

@@ -123,8 +123,29 @@ def test_uses_model_input_spec_and_restores_mode():
     assert isinstance(pred, Prediction)
 
 
+def test_matmul_precision_scopes_the_forward_passes():
+    seen = []
+
+    class Spy(PerPoint):
+        def forward(self, points):
+            seen.append(torch.get_float32_matmul_precision())
+            return super().forward(points)
+
+    before = torch.get_float32_matmul_precision()
+    cloud = _cloud(40)
+    exact = predict(Spy(), cloud, n_points=16)
+    medium = predict(Spy(), cloud, n_points=16, matmul_precision="medium")
+    assert seen == ["highest"] * (len(seen) // 2) + ["medium"] * (len(seen) // 2)
+    assert torch.get_float32_matmul_precision() == before
+    np.testing.assert_allclose(medium.point_probs, exact.point_probs, atol=0.02)
+    np.testing.assert_allclose(medium.scene_probs, exact.scene_probs, atol=1e-6)
+
+
 def test_predict_errors():
     model = PerPoint()
+    with pytest.raises(InputError, match="matmul_precision must be one of highest, high, "
+                                         "medium, got 'fp16'"):
+        predict(model, _cloud(4), matmul_precision="fp16")
     with pytest.raises(InputError, match="predict needs a LabeledCloud, got ndarray"):
         predict(model, np.zeros((4, 3)))
     with pytest.raises(InputError, match="votes must be >= 1, got 0"):

@@ -2,6 +2,7 @@ import csv
 import dataclasses
 import json
 
+import _tiny
 import pytest
 import torch
 import yaml
@@ -252,8 +253,27 @@ def test_mixed_taxonomies_refused(tmp_path, tiny_config, rooms):
         train(tiny_config, tmp_path, train_rooms=rooms, val_rooms=odd)
 
 
+def test_matmul_precision_scopes_the_run(tmp_path, tiny_config, rooms, val_rooms, monkeypatch):
+    seen = []
+    forward = _tiny.TinyDual.forward
+
+    def spy(self, points):
+        seen.append(torch.get_float32_matmul_precision())
+        return forward(self, points)
+
+    monkeypatch.setattr(_tiny.TinyDual, "forward", spy)
+    before = torch.get_float32_matmul_precision()
+    cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0, matmul_precision="medium")
+    train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    assert seen and set(seen) == {"medium"}  # training and validation passes
+    assert torch.get_float32_matmul_precision() == before
+    assert yaml.safe_load((tmp_path / "config.yaml").read_text())["matmul_precision"] == "medium"
+
+
 def test_config_validation():
     with pytest.raises(ValueError, match="storage must be one of single-task, full-task"):
         TrainConfig(storage="best")
+    with pytest.raises(ValueError, match="matmul_precision must be one of highest, high, medium"):
+        TrainConfig(matmul_precision="bf16")
     with pytest.raises(ValueError, match=r"k1 must lie in \[0, 1\]"):
         TrainConfig(k1=2.0)

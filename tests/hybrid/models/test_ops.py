@@ -76,6 +76,18 @@ def test_fps_start_zero_is_deterministic_and_backends_agree():
     assert all(len(set(row.tolist())) == 50 for row in runs[0])
 
 
+@pytest.mark.parametrize("backend", ALL)
+def test_fps_ties_go_to_the_lowest_index(backend):
+    # an integer grid (exact float32 distances) is full of ties; the shuffled copy puts
+    # the tied points in another index order
+    grid = np.stack(np.meshgrid(*[np.arange(5.0)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    order = np.random.default_rng(0).permutation(len(grid))
+    for pts in (grid, grid[order]):
+        xyz = torch.from_numpy(pts).float()[None]
+        got = ops.farthest_point_sample(xyz, 40, start=62, backend=backend)[0].numpy()
+        np.testing.assert_array_equal(got, bf_fps(pts, 40, 62))
+
+
 def test_fps_integer_and_random_start():
     xyz = cloud(4, 40, seed=2)
     assert (ops.farthest_point_sample(xyz, 5, start=7)[:, 0] == 7).all()

@@ -111,6 +111,11 @@ def test_impossible_parameter(capsys, room_file, checkpoint, tmp_path):
     code, cap = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", checkpoint,
                           "--set", "rules.delta=3")
     assert code == 1 and "rules.delta must lie in [0, 1]" in cap.err
+    code, cap = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", checkpoint,
+                          "--set", "inference.matmul_precision=low")
+    assert code == 1 and cap.err.count("\n") == 1
+    assert "inference.matmul_precision must be one of highest, high, medium, got 'low'" in cap.err
+    assert not (tmp_path / "o").exists()
     code, cap = run_label(capsys, room_file, "--model", checkpoint, "--set", "mrf.bogus=1")
     assert code == 1 and "unknown option 'bogus'" in cap.err
 
