@@ -33,7 +33,22 @@ from hybrid.models import ops
 from hybrid.models.ops.grouped_mlp import fused_grouped_mlp
 
 __all__ = ["ClassifierHead", "FeaturePropagation", "GlobalSetAbstraction", "GroupedMLP",
-           "SALevel", "SegmentationDecoder", "SetAbstraction", "SharedMLP"]
+           "SALevel", "SegmentationDecoder", "SetAbstraction", "SharedMLP", "dropout"]
+
+
+def dropout(x: torch.Tensor, p: float, training: bool) -> torch.Tensor:
+    """Inverted dropout, as ``F.dropout``: zero each entry with probability ``p``, scale
+    the rest by ``1 / (1 - p)``.
+
+    The mask is ``torch.rand(...) >= p`` instead of ``bernoulli_``, which on CPU takes
+    about 2.5x as long (80 ms for the (8, 4096, 128) features of a training batch).
+    """
+    if not training or p == 0:
+        return x
+    if p == 1:
+        return torch.zeros_like(x)
+    keep = torch.rand(x.shape, dtype=x.dtype, device=x.device) >= p
+    return x * keep.to(x.dtype).mul_(1.0 / (1.0 - p))
 
 
 class SALevel(NamedTuple):
@@ -105,8 +120,7 @@ class SharedMLP(nn.Module):
             if i == last:
                 break
             rows = F.relu(rows, inplace=True)
-            if self.dropout:
-                rows = F.dropout(rows, self.dropout, self.training)
+            rows = dropout(rows, self.dropout, self.training)
         out = rows.view(*lead, rows.shape[-1])
         if pool_dim is not None:
             out = out.max(pool_dim).values
@@ -258,7 +272,7 @@ class ClassifierHead(nn.Module):
                  dropout: float = 0.5, global_channels: int = 0) -> None:
         super().__init__()
         self.mlp = SharedMLP(in_channels, hidden, dropout=dropout, global_channels=global_channels)
-        self.drop = nn.Dropout(dropout)
+        self.dropout = dropout
         self.out = nn.Linear(self.mlp.out_channels, out_channels)
 
     def hidden(self, x: torch.Tensor, global_feat: torch.Tensor | None = None) -> torch.Tensor:
@@ -267,7 +281,7 @@ class ClassifierHead(nn.Module):
 
     def classify(self, h: torch.Tensor) -> torch.Tensor:
         """Logits from :meth:`hidden` features."""
-        return self.out(self.drop(h))
+        return self.out(dropout(h, self.dropout, self.training))
 
     def forward(self, x: torch.Tensor, global_feat: torch.Tensor | None = None) -> torch.Tensor:
         return self.classify(self.hidden(x, global_feat))

@@ -20,6 +20,7 @@ from hybrid.models.pointnet2_layers import (
     SegmentationDecoder,
     SetAbstraction,
     SharedMLP,
+    dropout,
 )
 
 
@@ -218,3 +219,22 @@ def test_fused_kernel_splits_work_over_threads(threads):
     for a, e in zip(ours, theirs, strict=True):
         torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
     torch.testing.assert_close(predicted, reference, rtol=1e-10, atol=1e-10)
+
+
+@pytest.mark.parametrize("p", [0.1, 0.5, 0.9])
+def test_dropout_zeroes_a_fraction_p_and_rescales_the_rest(p):
+    torch.manual_seed(0)
+    x = torch.rand(200, 500, dtype=torch.float64).add_(1).requires_grad_()
+    y = dropout(x, p, training=True)
+    kept = y != 0
+    # 100k Bernoulli(1 - p) draws: the kept fraction is within 5 standard deviations
+    assert abs(kept.double().mean().item() - (1 - p)) < 5 * (p * (1 - p) / x.numel()) ** 0.5
+    torch.testing.assert_close(y[kept], x[kept] / (1 - p))
+    (grad,) = torch.autograd.grad(y.sum(), x)
+    torch.testing.assert_close(grad, kept.double() / (1 - p))
+
+
+def test_dropout_edge_cases():
+    x = torch.randn(4, 5)
+    assert dropout(x, 0.5, training=False) is x and dropout(x, 0.0, training=True) is x
+    assert torch.equal(dropout(x, 1.0, training=True), torch.zeros_like(x))
