@@ -12,6 +12,9 @@ machinery itself (features, partitions, batching, averaging, 3-NN interpolation)
 
 from __future__ import annotations
 
+import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as `hybrid` does)
+
+# isort: split
 import argparse
 import resource
 import sys

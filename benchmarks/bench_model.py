@@ -25,11 +25,16 @@ synthetic 1M-point room.
     THP_MEM_ALLOC_ENABLE=1 python benchmarks/bench_model.py  # huge pages (often faster)
 
 Threads are torch's default (``torch.get_num_threads()``, printed with the load average:
-on a shared machine the figures move with the load).
+on a shared machine the figures move with the load). OpenMP's wait policy is PASSIVE, as
+under the ``hybrid`` command, unless ``OMP_WAIT_POLICY`` is set (ACTIVE: about 25 %
+slower steps here).
 """
 
 from __future__ import annotations
 
+import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as `hybrid` does)
+
+# isort: split
 import argparse
 import json
 import os
@@ -153,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         args.batches, args.points, args.repeats, args.warmup = [2], 1024, 1, 1
         args.infer_points = min(args.infer_points, 100_000)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average "
-          f"{os.getloadavg()[0]:.1f}, THP_MEM_ALLOC_ENABLE={os.environ.get('THP_MEM_ALLOC_ENABLE', '')}")
+          f"{os.getloadavg()[0]:.1f}, THP_MEM_ALLOC_ENABLE={os.environ.get('THP_MEM_ALLOC_ENABLE', '')}, "
+          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', '')}")
     print(f"{'mode':10s} {'B':>3s} {'pass':8s} {'median s':>9s} {'min s':>7s} {'points/s':>10s} "
           f"{'peak RSS MB':>12s}")
     results = {}

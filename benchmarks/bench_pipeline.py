@@ -15,6 +15,9 @@
 
 from __future__ import annotations
 
+import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as `hybrid` does)
+
+# isort: split
 import argparse
 import json
 import resource

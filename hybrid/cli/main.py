@@ -3,6 +3,9 @@
 Every subcommand lives in its own module of :mod:`hybrid.cli` (listed in ``COMMANDS``).
 User errors (bad files, impossible parameters, mismatched checkpoints) end as one line
 on stderr and exit status 1; ``--debug`` shows the traceback instead.
+
+The command runs with ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says otherwise
+(set in :mod:`hybrid.cli`, which loads first).
 """
 
 from __future__ import annotations
