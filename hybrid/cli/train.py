@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "n_points=2048 storage=full-task model.tasks=[seg] augment.scale_low=0.9 "
         "seg_weights=balanced_cbrt; init_weights=CHECKPOINT fine-tunes another run's weights "
         "(e.g. hybrid/assets/demo_model.pt); matmul_precision=medium multiplies in bfloat16 "
-        "(1.6x faster steps on CPUs with AMX). Under torchrun it trains with "
+        "(about 1.25x faster steps on CPUs with AMX). Under torchrun it trains with "
         "DistributedDataParallel (nccl on GPUs, gloo on CPUs); docs/training.md has more.",
     )
     parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
