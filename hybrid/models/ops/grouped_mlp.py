@@ -20,7 +20,9 @@ kernel call is split over ``torch.get_num_threads()`` Python threads (the kernel
 release the GIL; each thread owns its balls or clouds), so ``torch.set_num_threads(1)``
 makes everything serial. numba's own ``parallel=True`` is avoided on purpose: its OpenMP
 backend is a second OpenMP runtime beside torch's, after which torch's CPU ops ran
-20-50x slower on the development machine.
+20-50x slower on the development machine. torch's OpenMP workers, when they spin after
+each op (``OMP_WAIT_POLICY`` ACTIVE, or the runtime's default spin), take cores from these
+threads; the ``hybrid`` command runs with PASSIVE (:mod:`hybrid.cli`).
 
 Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torch`` and
 ``dense`` backends run the plain modules, which the tests compare this against.
