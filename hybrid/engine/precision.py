@@ -30,10 +30,11 @@ __all__ = ["MATMUL_PRECISIONS", "check_matmul_precision", "matmul_precision"]
 MATMUL_PRECISIONS: tuple[str, ...] = ("highest", "high", "medium")
 
 
-def check_matmul_precision(value: object) -> str:
-    """``value`` if it is one of :data:`MATMUL_PRECISIONS`, else an ``InputError``."""
+def check_matmul_precision(value: object, name: str = "matmul_precision") -> str:
+    """``value`` if it is one of :data:`MATMUL_PRECISIONS`, else an ``InputError`` that
+    calls the option ``name``."""
     if value not in MATMUL_PRECISIONS:
-        raise InputError(f"matmul_precision must be one of {', '.join(MATMUL_PRECISIONS)}, "
+        raise InputError(f"{name} must be one of {', '.join(MATMUL_PRECISIONS)}, "
                          f"got {value!r}")
     return str(value)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from hybrid.engine.precision import MATMUL_PRECISIONS
+from hybrid.engine.precision import check_matmul_precision
 
 #: Labelings of seed 001 Table 2, by the names the CLI and reports use.
 MODES: dict[str, str] = {
@@ -105,10 +105,7 @@ class PipelineConfig:
                              f"got {self.mrf.edge_weights!r}")
         if not 0.0 <= self.rules.delta <= 1.0:
             raise ValueError(f"rules.delta must lie in [0, 1], got {self.rules.delta}")
-        if self.inference.matmul_precision not in MATMUL_PRECISIONS:
-            raise ValueError(f"inference.matmul_precision must be one of "
-                             f"{', '.join(MATMUL_PRECISIONS)}, got "
-                             f"{self.inference.matmul_precision!r}")
+        check_matmul_precision(self.inference.matmul_precision, "inference.matmul_precision")
 
     def region_growing_params(self) -> dict:
         """Keyword arguments for :class:`segmentation.RegionGrowing`."""

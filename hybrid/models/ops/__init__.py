@@ -54,13 +54,7 @@ import torch
 
 from hybrid.errors import InputError
 from hybrid.models.ops import cpu, dense, torch_ops
-from hybrid.models.ops._common import (
-    check_count,
-    check_index,
-    check_points,
-    check_radii,
-    weighted_gather_sum,
-)
+from hybrid.models.ops._common import check_count, check_index, check_points, check_radii
 
 __all__ = [
     "BACKENDS",
@@ -75,7 +69,7 @@ __all__ = [
 ]
 
 #: Backend name -> module implementing ``farthest_point_sample``, ``ball_query``
-#: (multi-scale), ``knn`` and ``group`` on validated inputs.
+#: (multi-scale), ``knn``, ``group`` and ``weighted_gather_sum`` on validated inputs.
 BACKENDS: dict[str, ModuleType] = {"cpu": cpu, "torch": torch_ops, "dense": dense}
 
 _override: ContextVar[str | None] = ContextVar("hybrid_ops_backend", default=None)
@@ -269,7 +263,4 @@ def three_nn_interpolate(xyz_dst: torch.Tensor, xyz_src: torch.Tensor, feats_src
         d2 = (impl.group(xyz_src.detach(), idx) - xyz_dst.detach().unsqueeze(2)).square_().sum(-1)
         weight = d2.add_(1e-8).reciprocal_()
         weight /= weight.sum(-1, keepdim=True)
-    weight = weight.to(feats_src.dtype)
-    if impl is dense:  # the public port's gather, multiply and sum
-        return torch.einsum("bnkc,bnk->bnc", impl.group(feats_src, idx), weight)
-    return weighted_gather_sum(feats_src, idx, weight)
+    return impl.weighted_gather_sum(feats_src, idx, weight.to(feats_src.dtype))

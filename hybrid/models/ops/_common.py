@@ -1,5 +1,6 @@
 """Pieces shared by the backends: input checks of the public ops (raising ``InputError``)
-and the gather / ball-query finishing used by ``cpu`` and ``torch`` on validated inputs."""
+and the gather, weighted gather-sum and ball-query finishing used by ``cpu`` and
+``torch`` on validated inputs."""
 
 from __future__ import annotations
 

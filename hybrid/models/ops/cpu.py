@@ -14,9 +14,9 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from hybrid.models.ops._common import finish_ball_query, group
+from hybrid.models.ops._common import finish_ball_query, group, weighted_gather_sum
 
-__all__ = ["ball_query", "farthest_point_sample", "group", "knn"]
+__all__ = ["ball_query", "farthest_point_sample", "group", "knn", "weighted_gather_sum"]
 
 
 def _numpy(xyz: torch.Tensor) -> np.ndarray:

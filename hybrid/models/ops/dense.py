@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import torch
 
-__all__ = ["ball_query", "farthest_point_sample", "group", "knn"]
+__all__ = ["ball_query", "farthest_point_sample", "group", "knn", "weighted_gather_sum"]
 
 
 def square_distance(src: torch.Tensor, dst: torch.Tensor) -> torch.Tensor:
@@ -89,3 +89,9 @@ def group(features: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     repeat_shape = [1] + list(idx.shape[1:])
     batch_indices = torch.arange(b, dtype=torch.long, device=features.device)
     return features[batch_indices.view(view_shape).repeat(repeat_shape), idx, :]
+
+
+def weighted_gather_sum(features: torch.Tensor, idx: torch.Tensor,
+                        weight: torch.Tensor) -> torch.Tensor:
+    """The port's interpolation sum: gather (B, N, k, C), multiply by the weights, sum."""
+    return torch.sum(group(features, idx) * weight.unsqueeze(-1), dim=2)

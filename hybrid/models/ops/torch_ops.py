@@ -10,9 +10,9 @@ from collections.abc import Sequence
 
 import torch
 
-from hybrid.models.ops._common import finish_ball_query, group
+from hybrid.models.ops._common import finish_ball_query, group, weighted_gather_sum
 
-__all__ = ["ball_query", "farthest_point_sample", "group", "knn"]
+__all__ = ["ball_query", "farthest_point_sample", "group", "knn", "weighted_gather_sum"]
 
 #: Largest (centres x points) distance block per batch element held at once; larger
 #: queries are split over the centres, so memory stays bounded for any S.
