@@ -1,43 +1,47 @@
 """Oversegmentation of point clouds by normal- and colour-based region growing
-(seed 001, Algorithm 1), with the segment adjacency graph and quality metrics.
+([DetSMRF], Algorithm 1), with the segment adjacency graph and quality metrics.
 
-Stands alone: numpy, scipy, numba and pykdtree only (no torch, no ``hybrid``).
+Stands alone: numpy, scipy, numba, pykdtree and scikit-learn (no torch, no ``hybrid``).
+Names load on first use, so that reading :mod:`segmentation.presets` (e.g. for a
+command line's help) does not compile or load numba.
 
 >>> from segmentation import RegionGrowing, region_growing, Segmentation, PRESETS
 """
 
-from segmentation.filtering import auto_sparse_radius, sparse_filter
-from segmentation.graph import segment_adjacency
-from segmentation.metrics import (
-    achievable_segmentation_accuracy,
-    boundary_recall_precision,
-    evaluate_segmentation,
-    segment_count,
-    undersegmentation_error,
-)
-from segmentation.neighbors import knn, spatial_order
-from segmentation.normals import estimate_normals
-from segmentation.region_growing import PRESETS, RegionGrowing, region_growing
-from segmentation.segmentation import Segmentation
-from segmentation.thinning import auto_voxel_size, thin_to, voxel_thin
+import importlib
 
-__all__ = [
-    "PRESETS",
-    "RegionGrowing",
-    "Segmentation",
-    "achievable_segmentation_accuracy",
-    "auto_sparse_radius",
-    "auto_voxel_size",
-    "boundary_recall_precision",
-    "estimate_normals",
-    "evaluate_segmentation",
-    "knn",
-    "region_growing",
-    "segment_adjacency",
-    "segment_count",
-    "spatial_order",
-    "thin_to",
-    "sparse_filter",
-    "undersegmentation_error",
-    "voxel_thin",
-]
+#: Public name -> the module of this package that defines it.
+_LAZY = {
+    "PRESETS": "presets",
+    "RegionGrowing": "estimator",
+    "Segmentation": "segmentation",
+    "achievable_segmentation_accuracy": "metrics",
+    "auto_sparse_radius": "filtering",
+    "auto_voxel_size": "thinning",
+    "boundary_recall_precision": "metrics",
+    "estimate_normals": "normals",
+    "evaluate_segmentation": "metrics",
+    "knn": "neighbors",
+    "region_growing": "estimator",
+    "segment_adjacency": "graph",
+    "segment_count": "metrics",
+    "spatial_order": "neighbors",
+    "thin_to": "thinning",
+    "sparse_filter": "filtering",
+    "undersegmentation_error": "metrics",
+    "voxel_thin": "thinning",
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f"segmentation.{_LAZY[name]}"), name)
+        globals()[name] = value  # later reads skip this function
+        return value
+    raise AttributeError(f"module 'segmentation' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -12,6 +12,7 @@ import numbers
 import warnings
 
 import numpy as np
+from sklearn.utils import check_scalar
 
 __all__ = [
     "check_points",
@@ -19,8 +20,7 @@ __all__ = [
     "check_normals",
     "check_labels",
     "check_neighbors",
-    "check_int",
-    "check_float",
+    "check_param",
 ]
 
 
@@ -224,20 +224,53 @@ def check_neighbors(neighbors: object, n_points: int) -> np.ndarray:
     return np.ascontiguousarray(arr, dtype=np.int32)
 
 
-def check_int(value: object, name: str, minimum: int) -> int:
-    """An integer parameter >= ``minimum`` (bools are refused)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be >= {minimum}, got {value}")
-    return int(value)
+def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
+                max_val: float | None = None) -> int | float:
+    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar` (bounds inclusive).
 
+    Bools are refused where a number is expected and reals must be finite (``check_scalar``
+    lets both through).
 
-def check_float(value: object, name: str, minimum: float = 0.0,
-                maximum: float = np.inf) -> float:
-    """A finite real parameter in [minimum, maximum]."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a number in [{minimum}, {maximum}], got {value!r}")
-    if not (np.isfinite(value) and minimum <= value <= maximum):
-        raise ValueError(f"{name} must lie in [{minimum}, {maximum}], got {value}")
+    Parameters
+    ----------
+    value : object
+        The value given.
+    name : str
+        The parameter's name, for messages.
+    target_type : {numbers.Integral, numbers.Real}
+        Expected type.
+    min_val, max_val : float, optional
+        Inclusive bounds.
+
+    Returns
+    -------
+    int or float
+        ``value`` as a Python ``int`` (Integral) or ``float`` (Real).
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not of ``target_type`` (or is a bool).
+    ValueError
+        ``value`` is out of bounds, NaN or infinite.
+
+    Examples
+    --------
+    >>> check_param(7, "theta_deg", numbers.Real, min_val=0, max_val=90)
+    7.0
+    >>> check_param(120, "theta_deg", numbers.Real, min_val=0, max_val=90)
+    Traceback (most recent call last):
+    ...
+    ValueError: theta_deg == 120, must be <= 90.
+    """
+    if isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
+    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val)
+    if target_type is numbers.Integral:
+        return int(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{name} == {value}, must be a finite number.")
     return float(value)
+
+
+_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}

@@ -11,9 +11,11 @@ below the cloud's typical density, whatever the sampling.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 
-from segmentation._validation import check_float, check_int, check_points
+from segmentation._validation import check_param, check_points
 from segmentation.neighbors import _INCLUSIVE, _build_tree, _knn_table
 
 __all__ = ["sparse_filter", "auto_sparse_radius", "AUTO_RADIUS_FACTOR"]
@@ -53,8 +55,8 @@ def sparse_filter(xyz: np.ndarray, min_neighbors: int, radius: float) -> np.ndar
     [True, True, True, False]
     """
     points = check_points(xyz)
-    min_neighbors = check_int(min_neighbors, "min_neighbors", 0)
-    radius = check_float(radius, "radius", 0.0)
+    min_neighbors = check_param(min_neighbors, "min_neighbors", numbers.Integral, min_val=0)
+    radius = check_param(radius, "radius", numbers.Real, min_val=0.0)
     if min_neighbors == 0:
         return np.ones(len(points), bool)
     if min_neighbors >= len(points):
@@ -85,13 +87,13 @@ def auto_sparse_radius(xyz: np.ndarray, min_neighbors: int,
         The radius, in the units of ``xyz`` (0.0 when most points coincide).
     """
     points = check_points(xyz)
-    min_neighbors = check_int(min_neighbors, "min_neighbors", 1)
+    min_neighbors = check_param(min_neighbors, "min_neighbors", numbers.Integral, min_val=1)
     if min_neighbors >= len(points):
         raise ValueError(
             f"min_neighbors={min_neighbors} needs more than {min_neighbors} points, "
             f"the cloud has {len(points)}; lower it"
         )
-    factor = check_float(factor, "factor", 0.0)
+    factor = check_param(factor, "factor", numbers.Real, min_val=0.0)
     return _auto_radius(_neighbor_distance(points, min_neighbors), factor)
 
 

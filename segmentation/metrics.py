@@ -20,10 +20,12 @@ removed separately (:func:`evaluate_segmentation` does).
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from scipy.sparse import coo_matrix
 
-from segmentation._validation import check_int, check_labels, check_points
+from segmentation._validation import check_labels, check_param, check_points
 from segmentation.graph import _unique_sorted
 from segmentation.neighbors import knn
 
@@ -145,7 +147,7 @@ def _boundary(xyz: np.ndarray, seg: np.ndarray, lab: np.ndarray, k: int) -> tupl
     points = check_points(xyz)
     if len(points) != len(seg):
         raise ValueError(f"xyz has {len(points)} rows but point_segment has {len(seg)}")
-    k = check_int(k, "k", 1)
+    k = check_param(k, "k", numbers.Integral, min_val=1)
     used = (seg >= 0) & (lab >= 0)
     if used.sum() <= k:
         raise ValueError(

@@ -15,11 +15,12 @@ with halos, whose margins the sparse far surfaces make wide.)
 from __future__ import annotations
 
 import logging
+import numbers
 
 import numpy as np
 from pykdtree.kdtree import KDTree
 
-from segmentation._validation import check_int, check_points
+from segmentation._validation import check_param, check_points
 
 __all__ = ["knn", "spatial_order"]
 
@@ -73,7 +74,7 @@ def knn(xyz: np.ndarray, k: int, *, radius: float | None = None,
     """
     points = check_points(xyz)
     extra = 0 if include_self else 1
-    k = check_int(k, "k", 1)
+    k = check_param(k, "k", numbers.Integral, min_val=1)
     if k + extra > len(points):
         raise ValueError(
             f"k={k} neighbours{'' if include_self else ' besides self'} requested but the "

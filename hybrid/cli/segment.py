@@ -134,7 +134,7 @@ class _StageBar(logging.Handler):
 def _stage_progress(bar: tqdm) -> Iterator[None]:
     # RegionGrowing logs one INFO record per stage; show them as bar steps, and print
     # them as log lines only when --verbose asked for INFO logs
-    logger = logging.getLogger("segmentation.region_growing")
+    logger = logging.getLogger("segmentation.estimator")
     saved = logger.level, logger.propagate
     handler = _StageBar(bar)
     logger.addHandler(handler)

@@ -45,7 +45,7 @@ def test_segment_through_a_voxel_grid(room_file, tmp_path, capsys):
     assert asa > 0.95
     assert main(["segment", str(room_file), "--out", str(tmp_path / "x.ply"),
                  "--voxel-size", "-1"]) == 1
-    assert "voxel_size must lie in [0.0, inf], got -1.0" in capsys.readouterr().err
+    assert "voxel_size == -1.0, must be >= 0.0." in capsys.readouterr().err
 
 
 def test_segment_refuses_to_overwrite_and_needs_colours(room_file, tmp_path, capsys):

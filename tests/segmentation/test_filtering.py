@@ -56,13 +56,13 @@ def test_auto_radius_keeps_a_surface_and_drops_strays():
 
 def test_filter_errors():
     xyz = np.zeros((3, 3))
-    with pytest.raises(ValueError, match="min_neighbors must be >= 0, got -1"):
+    with pytest.raises(ValueError, match="min_neighbors == -1, must be >= 0"):
         sparse_filter(xyz, -1, 0.1)
-    with pytest.raises(ValueError, match=r"radius must lie in \[0.0, inf\], got -0.1"):
+    with pytest.raises(ValueError, match="radius == -0.1, must be >= 0.0"):
         sparse_filter(xyz, 1, -0.1)
-    with pytest.raises(ValueError, match="radius must be a number"):
+    with pytest.raises(TypeError, match="radius must be an instance of float, not str"):
         sparse_filter(xyz, 1, "big")
     with pytest.raises(ValueError, match="min_neighbors=3 needs more than 3 points"):
         auto_sparse_radius(xyz, 3)
-    with pytest.raises(ValueError, match="min_neighbors must be >= 1"):
+    with pytest.raises(ValueError, match="min_neighbors == 0, must be >= 1"):
         auto_sparse_radius(xyz, 0)

@@ -47,9 +47,9 @@ def test_knn_errors():
         knn(xyz, 5)
     with pytest.raises(ValueError, match="besides self"):
         knn(xyz, 4, include_self=False)
-    with pytest.raises(ValueError, match="k must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="k == 0, must be >= 1"):
         knn(xyz, 0)
-    with pytest.raises(ValueError, match="k must be an integer"):
+    with pytest.raises(TypeError, match="k must be an instance of int, not float"):
         knn(xyz, 2.5)
     with pytest.raises(ValueError, match="radius must be a positive finite distance"):
         knn(xyz, 2, radius=-1)

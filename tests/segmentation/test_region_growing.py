@@ -175,44 +175,53 @@ def test_functional_wrapper_equals_estimator(room):
     assert c.colors is None
 
 
-def test_bad_input_raises_clear_errors():
-    xyz = perpendicular_planes()
-    est = RegionGrowing()
-    with pytest.raises(ValueError, match="xyz has 0 points, need at least 1; the cloud is empty"):
-        est.fit(np.empty((0, 3)))
-    bad = xyz.copy()
-    bad[3, 1] = np.nan
-    with pytest.raises(ValueError, match="xyz has 1 points with NaN/inf coordinates"):
-        est.fit(bad, np.zeros_like(bad))
-    with pytest.raises(ValueError, match=r"rgb is None but use_color=True.*use_color=False"):
-        est.fit(xyz)
-    with pytest.raises(ValueError, match="k=15 neighbours requested but the cloud has only 10"):
-        RegionGrowing(use_color=False, sparse_k=0).fit(xyz[:10])
-    with pytest.raises(ValueError, match=r"only 0 of 800 points survive the sparse filter.*"
-                                         r"preset='auto'"):
-        RegionGrowing(preset="paper", use_color=False).fit(xyz)
-    with pytest.raises(ValueError, match=r"only 0 of 8 points survive the sparse filter "
-                                         r"\(points with fewer than sparse_k=10 neighbours "
-                                         r"within the auto radius"):
-        RegionGrowing(use_color=False, k=3, sparse_k=10).fit(xyz[:8])
-    with pytest.raises(ValueError, match=r"unknown preset 'pcl'; choose one of 'paper', 'auto'"):
-        RegionGrowing(preset="pcl").fit(xyz, np.zeros_like(xyz))
-    with pytest.raises(ValueError, match=r"theta_deg must lie in \[0.0, 90.0\], got 120"):
-        RegionGrowing(theta_deg=120, use_color=False).fit(xyz)
-    with pytest.raises(ValueError, match="k must be >= 3, got 2"):
-        RegionGrowing(k=2, use_color=False).fit(xyz)
-    with pytest.raises(ValueError, match="min_size must be an integer"):
-        RegionGrowing(min_size=True, use_color=False).fit(xyz)
-    with pytest.raises(ValueError, match=r"merge_theta_deg must lie in \[0.0, 90.0\]"):
-        RegionGrowing(merge_theta_deg=-1.0).fit(xyz, np.zeros_like(xyz))
-    with pytest.raises(ValueError, match=r"sparse_radius must lie in \[0.0, inf\]"):
-        RegionGrowing(sparse_radius=np.inf, use_color=False).fit(xyz)
+_PLANES = perpendicular_planes()  # 800 points, two perpendicular 20 x 20 grids
+_BLACK = np.zeros_like(_PLANES)
+_NAN = _PLANES.copy()
+_NAN[3, 1] = np.nan
+
+#: (estimator parameters, fit arguments, error type, message) of every bad input.
+BAD_INPUTS = [
+    ({}, (np.empty((0, 3)),), ValueError, "xyz has 0 points, need at least 1; the cloud is empty"),
+    ({}, (_NAN, _BLACK), ValueError, "xyz has 1 points with NaN/inf coordinates"),
+    ({}, (_PLANES,), ValueError, r"rgb is None but use_color=True.*use_color=False"),
+    ({"use_color": False, "sparse_k": 0}, (_PLANES[:10],), ValueError,
+     "k=15 neighbours requested but the cloud has only 10"),
+    ({"preset": "paper", "use_color": False}, (_PLANES,), ValueError,
+     r"only 0 of 800 points survive the sparse filter.*preset='auto'"),
+    ({"use_color": False, "k": 3, "sparse_k": 10}, (_PLANES[:8],), ValueError,
+     r"only 0 of 8 points survive the sparse filter \(points with fewer than sparse_k=10 "
+     r"neighbours within the auto radius"),
+    ({"preset": "pcl"}, (_PLANES, _BLACK), ValueError,
+     r"unknown preset 'pcl'; choose one of 'paper', 'auto'"),
+    ({"theta_deg": 120, "use_color": False}, (_PLANES,), ValueError,
+     r"theta_deg == 120, must be <= 90.0"),
+    ({"k": 2, "use_color": False}, (_PLANES,), ValueError, "k == 2, must be >= 3"),
+    ({"min_size": True, "use_color": False}, (_PLANES,), TypeError,
+     "min_size must be an instance of int, not bool"),
+    ({"k": 15.0, "use_color": False}, (_PLANES,), TypeError,
+     "k must be an instance of int, not float"),
+    ({"merge_theta_deg": -1.0}, (_PLANES, _BLACK), ValueError,
+     r"merge_theta_deg == -1.0, must be >= 0.0"),
+    ({"sparse_radius": np.inf, "use_color": False}, (_PLANES,), ValueError,
+     "sparse_radius == inf, must be a finite number"),
+    ({"color_threshold": np.nan}, (_PLANES, _BLACK), ValueError,
+     "color_threshold == nan, must be a finite number"),
+    ({"use_color": "yes"}, (_PLANES, _BLACK), TypeError, "use_color must be True or False"),
+    ({}, (_PLANES[:, :2],), ValueError, r"xyz must have shape \(n_points, 3\), got \(800, 2\)"),
+    ({}, (np.full((3, 3), "a"),), TypeError, "xyz must be a numeric array"),
+]
+
+
+@pytest.mark.parametrize(("params", "args", "error", "match"), BAD_INPUTS)
+def test_bad_input_raises_clear_errors(params, args, error, match):
+    with pytest.raises(error, match=match):
+        RegionGrowing(**params).fit(*args)
+
+
+def test_functional_wrapper_rejects_unknown_parameters():
     with pytest.raises(ValueError, match=r"unknown parameter\(s\) thetadeg; valid: k, theta_deg"):
-        region_growing(xyz, thetadeg=5)
-    with pytest.raises(ValueError, match=r"xyz must have shape \(n_points, 3\), got \(800, 2\)"):
-        est.fit(xyz[:, :2])
-    with pytest.raises(TypeError, match="xyz must be a numeric array"):
-        est.fit(np.full((3, 3), "a"))
+        region_growing(_PLANES, thetadeg=5)
 
 
 def test_bad_colours_and_normals():

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from segmentation import knn
-from segmentation.growing import _grow
+from segmentation.seed_growth import _grow
 
 
 def reference_grow(nbr, normals, colors, curvature, theta_deg, d_th, c_th):

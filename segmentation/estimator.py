@@ -14,24 +14,24 @@ Stages (each timed in ``timings_``):
 from __future__ import annotations
 
 import logging
+import numbers
 import time
 from collections.abc import Mapping
-from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from pykdtree.kdtree import KDTree  # for annotations
+from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
 
 from segmentation._validation import (
     check_colors,
-    check_float,
-    check_int,
     check_normals,
+    check_param,
     check_points,
 )
 from segmentation.filtering import AUTO_RADIUS_FACTOR, _auto_radius, _within
 from segmentation.graph import _adjacency, _contract, _first_seen_ids, _segment_statistics
-from segmentation.growing import _grow
 from segmentation.merging import _merge_by_color, _merge_small, _orientation_features
 from segmentation.neighbors import (
     _build_tree,
@@ -41,6 +41,8 @@ from segmentation.neighbors import (
     _self_first,
 )
 from segmentation.normals import _normals
+from segmentation.presets import PARAMETERS, PRESETS
+from segmentation.seed_growth import _grow
 from segmentation.segmentation import Segmentation
 from segmentation.thinning import thin_to, voxel_thin
 
@@ -48,42 +50,19 @@ __all__ = ["RegionGrowing", "region_growing", "PRESETS"]
 
 logger = logging.getLogger(__name__)
 
-#: Parameter sets. ``paper`` is seed 001 (theta=7 deg, d=30, q=30, 40 neighbours within
-#: 1 cm); the paper gives no k, curvature or region-colour threshold, so those are PCL's
-#: usual values (30 neighbours, curvature 0.05) and a small colour threshold (10; PCL's
-#: tutorial uses 5). ``auto`` keeps the paper's thresholds but
-#:
-#: * derives the sparse-filter radius from the cloud (``sparse_radius=None``: 10 x the
-#:   median distance to the 4th neighbour, :func:`segmentation.auto_sparse_radius`),
-#:   because the paper's 40 within 1 cm deletes nearly every point below RGB-D-fusion
-#:   density (it keeps 0.6 % of a 100k-point and 4 % of a 1M-point synthetic office);
-#: * uses k=15: a neighbourhood of 30 at S3DIS-like spacing (~3 cm) spans ~10 cm, which
-#:   blurs the normals of thin steps (a board 3 cm in front of a wall merges into it:
-#:   ASA 0.944 vs 0.997 on the 100k-point office), and it halves the k-NN cost;
-#: * gates colour merging by normals (15 deg), so that equally white walls and
-#:   ceilings stay apart;
-#: * thins clouds of more than 1.5M points on a voxel grid back to about 1.5M
-#:   representatives (``voxel_size=None``, :mod:`segmentation.thinning`): finer
-#:   sampling resolves the range noise, not the surfaces.
-PRESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({
-    "paper": MappingProxyType({
-        "k": 30, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
-        "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": None,
-        "sparse_k": 40, "sparse_radius": 0.01, "voxel_size": 0.0,
-    }),
-    "auto": MappingProxyType({
-        "k": 15, "theta_deg": 7.0, "color_threshold": 30.0, "curvature_threshold": 0.05,
-        "min_size": 30, "merge_color_threshold": 10.0, "merge_theta_deg": 15.0,
-        "sparse_k": 4, "sparse_radius": None, "voxel_size": None,
-    }),
-})
-
-_PARAMS = ("k", "theta_deg", "color_threshold", "curvature_threshold", "min_size",
-           "merge_color_threshold", "merge_theta_deg", "sparse_k", "sparse_radius",
-           "voxel_size")
+#: (type, minimum, maximum) of every parameter; the bounds are inclusive.
+_RANGES: Mapping[str, tuple[type, float | None, float | None]] = {
+    "k": (numbers.Integral, 3, None), "theta_deg": (numbers.Real, 0.0, 90.0),
+    "color_threshold": (numbers.Real, 0.0, None),
+    "curvature_threshold": (numbers.Real, 0.0, None),
+    "min_size": (numbers.Integral, 0, None),
+    "merge_color_threshold": (numbers.Real, 0.0, None),
+    "merge_theta_deg": (numbers.Real, 0.0, 90.0), "sparse_k": (numbers.Integral, 0, None),
+    "sparse_radius": (numbers.Real, 0.0, None), "voxel_size": (numbers.Real, 0.0, None),
+}
 
 
-class RegionGrowing:
+class RegionGrowing(BaseEstimator):
     """Normal- and colour-based region-growing oversegmentation (seed 001, Algorithm 1).
 
     Every parameter left as None takes the value of ``preset`` (see :data:`PRESETS`).
@@ -175,39 +154,41 @@ class RegionGrowing:
         self.preset = preset
         self.use_color = use_color
 
-    def get_params(self) -> dict[str, Any]:
-        """The constructor parameters (scikit-learn convention)."""
-        return {name: getattr(self, name) for name in (*_PARAMS, "preset", "use_color")}
+    def _validate_params(self) -> dict[str, Any]:
+        """The parameters with the preset's values filled in, checked.
 
-    def __repr__(self) -> str:
-        given = {k: v for k, v in self.get_params().items()
-                 if v is not None and not (k == "preset" and v == "auto")
-                 and not (k == "use_color" and v)}
-        return f"RegionGrowing({', '.join(f'{k}={v!r}' for k, v in given.items())})"
+        Returns
+        -------
+        dict
+            Every name of :data:`segmentation.presets.PARAMETERS`; ``sparse_radius``
+            and ``voxel_size`` may be None (derived from the cloud in :meth:`fit`).
 
-    def _resolve_params(self) -> dict[str, Any]:
+        Raises
+        ------
+        ValueError
+            An unknown preset, or a value out of range.
+        TypeError
+            A value of the wrong type.
+        """
         if self.preset not in PRESETS:
             raise ValueError(
                 f"unknown preset {self.preset!r}; choose one of {', '.join(map(repr, PRESETS))}"
             )
-        p = {name: getattr(self, name) for name in _PARAMS}
-        p = {name: PRESETS[self.preset][name] if value is None else value
-             for name, value in p.items()}
-        p["k"] = check_int(p["k"], "k", 3)
-        p["theta_deg"] = check_float(p["theta_deg"], "theta_deg", 0.0, 90.0)
-        p["color_threshold"] = check_float(p["color_threshold"], "color_threshold")
-        p["curvature_threshold"] = check_float(p["curvature_threshold"], "curvature_threshold")
-        p["min_size"] = check_int(p["min_size"], "min_size", 0)
-        p["merge_color_threshold"] = check_float(p["merge_color_threshold"],
-                                                 "merge_color_threshold")
-        if p["merge_theta_deg"] is not None:
-            p["merge_theta_deg"] = check_float(p["merge_theta_deg"], "merge_theta_deg", 0.0, 90.0)
-        p["sparse_k"] = check_int(p["sparse_k"], "sparse_k", 0)
-        if p["sparse_radius"] is not None:
-            p["sparse_radius"] = check_float(p["sparse_radius"], "sparse_radius")
-        if p["voxel_size"] is not None:
-            p["voxel_size"] = check_float(p["voxel_size"], "voxel_size")
+        if not isinstance(self.use_color, bool | np.bool_):
+            raise TypeError(f"use_color must be True or False, got {self.use_color!r}")
+        p = {name: PRESETS[self.preset][name] if getattr(self, name) is None
+             else getattr(self, name) for name in PARAMETERS}
+        for name, (kind, low, high) in _RANGES.items():
+            if p[name] is not None:  # None: off (merge_theta_deg) or derived from the cloud
+                p[name] = check_param(p[name], name, kind, min_val=low, max_val=high)
         return p
+
+    def __getattr__(self, name: str) -> Any:
+        # reached only when normal lookup fails: a fitted attribute read before fit
+        if name.endswith("_") and not name.startswith("_"):
+            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
+                                 f"no {name}; call fit first")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit(self, xyz: np.ndarray, rgb: np.ndarray | None = None,
             normals: np.ndarray | None = None) -> RegionGrowing:
@@ -235,7 +216,7 @@ class RegionGrowing:
         """
         points = check_points(xyz)
         n = len(points)
-        params = self._resolve_params()
+        params = self._validate_params()
         if self.use_color and rgb is None:
             raise ValueError(
                 "rgb is None but use_color=True; pass colours (0-255) or "
@@ -246,12 +227,26 @@ class RegionGrowing:
         clock = _Stopwatch()
 
         # very large clouds: segment one representative per grid cell (segmentation.thinning)
-        all_points, all_colors = points, colors
-        cell_of_point, points, colors, given_normals = _thinned(points, colors, given_normals,
-                                                                params)
-        clock.lap("thinning", f"{n} points -> {len(points)} cells of "
+        cell_of_point, cells, cell_colors, cell_normals = _thinned(points, colors,
+                                                                   given_normals, params)
+        clock.lap("thinning", f"{n} points -> {len(cells)} cells of "
                   f"{params['voxel_size']:g} m" if cell_of_point is not None else "off")
+        regions = self._grow_regions(cells, cell_colors, cell_normals, params, clock)
+        if cell_of_point is not None:
+            regions = regions.spread(cell_of_point)
+        self.normals_, self.curvature_ = regions.normals, regions.curvature
+        self.segmentation_ = _segmentation(regions, points, colors)
+        clock.lap("graph", f"{self.segmentation_.n_segments} segments, "
+                  f"{len(self.segmentation_.edges)} edges")
+        self.timings_ = {**clock.timings, "total": sum(clock.timings.values())}
+        self.params_ = params
+        return self
 
+    def _grow_regions(self, points: np.ndarray, colors: np.ndarray | None,
+                      given_normals: np.ndarray | None, params: dict[str, Any],
+                      clock: _Stopwatch) -> _Regions:
+        """Neighbourhoods, sparse filter, normals, growing and merging of one cloud (the
+        representatives when thinned); validated arrays."""
         # Morton order and float32 coordinates from here on
         order = _morton_order(points)
         pts = points[order].astype(np.float32)
@@ -264,8 +259,7 @@ class RegionGrowing:
             point_normals = given_normals[kept]
         clock.lap("normals", "covariance normals and curvature")
 
-        kept_colors = None if colors is None else colors[kept]
-        grown_colors = kept_colors if self.use_color else None
+        grown_colors = colors[kept] if self.use_color else None
         by_curvature = np.argsort(curvature, kind="stable")
         labels, n_regions = _grow(neighbors, point_normals, grown_colors, curvature,
                                   params["theta_deg"], params["color_threshold"],
@@ -275,36 +269,14 @@ class RegionGrowing:
         mapping, edges, contact = _merge_regions(labels, n_regions, neighbors, pts,
                                                  point_normals, grown_colors, by_curvature,
                                                  params, clock)
-
-        # per point of the working cloud (the cells when thinned): segment, normal, curvature
-        work_segment = np.full(len(points), -1, np.int64)
-        work_segment[kept] = mapping[labels]
-        work_normals = np.full((len(points), 3), np.nan, np.float32)
-        work_normals[kept] = point_normals
-        work_curvature = np.full(len(points), np.nan, np.float32)
-        work_curvature[kept] = curvature
-        point_segment, self.normals_, self.curvature_ = work_segment, work_normals, work_curvature
-        if cell_of_point is not None:  # every point takes its cell's values
-            point_segment, self.normals_, self.curvature_ = (
-                values[cell_of_point] for values in (work_segment, work_normals, work_curvature))
-            kept = np.flatnonzero(point_segment >= 0)
-            by_curvature = np.argsort(self.curvature_[kept], kind="stable")
-            point_normals = self.normals_[kept]
-        n_segments = int(mapping.max()) + 1
-        canonical = _first_seen_ids(point_segment, n_segments)
-        renumber = np.empty(n_segments, np.int64)
-        renumber[point_segment[kept]] = canonical[kept]
-        edges, contact = _contract(edges, contact, renumber)
-        sizes, centroids, seg_normals, seg_colors = _segment_statistics(
-            canonical[kept], n_segments, all_points[kept], point_normals,
-            None if all_colors is None else all_colors[kept], by_curvature)
-        self.segmentation_ = Segmentation(
-            point_segment=canonical, sizes=sizes, centroids=centroids, normals=seg_normals,
-            colors=seg_colors, edges=edges, contact=contact)
-        clock.lap("graph", f"{n_segments} segments, {len(edges)} edges")
-        self.timings_ = {**clock.timings, "total": sum(clock.timings.values())}
-        self.params_ = params
-        return self
+        segment = np.full(len(points), -1, np.int64)
+        segment[kept] = mapping[labels]
+        all_normals = np.full((len(points), 3), np.nan, np.float32)
+        all_normals[kept] = point_normals
+        all_curvature = np.full(len(points), np.nan, np.float32)
+        all_curvature[kept] = curvature
+        return _Regions(segment, all_normals, all_curvature, kept, by_curvature,
+                        int(mapping.max()) + 1, edges, contact)
 
     def _neighborhoods(self, pts: np.ndarray, params: dict[str, Any],
                        clock: _Stopwatch) -> tuple[np.ndarray, np.ndarray]:
@@ -360,6 +332,44 @@ class _Stopwatch:
         self.timings[stage] = now - self._last
         self._last = now
         logger.info("%s: %s (%.2f s)", stage, detail, self.timings[stage])
+
+
+class _Regions(NamedTuple):
+    """Merged regions of a cloud, per point (-1 / NaN for points the filter removed)."""
+
+    segment: np.ndarray  # (n,) int64, merged region id (not yet canonical)
+    normals: np.ndarray  # (n, 3) float32
+    curvature: np.ndarray  # (n,) float32
+    kept: np.ndarray  # indices of the points in a region, in the order of by_curvature's ranks
+    by_curvature: np.ndarray  # order of the kept points by curvature (ties: kept order)
+    n_segments: int
+    edges: np.ndarray  # (n_edges, 2) region adjacency
+    contact: np.ndarray  # (n_edges,) k-NN contact counts
+
+    def spread(self, cell_of_point: np.ndarray) -> _Regions:
+        """Every point takes the values of its grid cell (undoes the thinning)."""
+        segment, normals, curvature = (values[cell_of_point] for values in
+                                       (self.segment, self.normals, self.curvature))
+        kept = np.flatnonzero(segment >= 0)
+        return _Regions(segment, normals, curvature, kept,
+                        np.argsort(curvature[kept], kind="stable"), self.n_segments,
+                        self.edges, self.contact)
+
+
+def _segmentation(regions: _Regions, points: np.ndarray,
+                  colors: np.ndarray | None) -> Segmentation:
+    """Canonical ids (in order of first point), the contracted graph and per-segment
+    statistics, which count points (not cells) and use every colour."""
+    kept = regions.kept
+    canonical = _first_seen_ids(regions.segment, regions.n_segments)
+    renumber = np.empty(regions.n_segments, np.int64)
+    renumber[regions.segment[kept]] = canonical[kept]
+    edges, contact = _contract(regions.edges, regions.contact, renumber)
+    sizes, centroids, seg_normals, seg_colors = _segment_statistics(
+        canonical[kept], regions.n_segments, points[kept], regions.normals[kept],
+        None if colors is None else colors[kept], regions.by_curvature)
+    return Segmentation(point_segment=canonical, sizes=sizes, centroids=centroids,
+                        normals=seg_normals, colors=seg_colors, edges=edges, contact=contact)
 
 
 def _thinned(points: np.ndarray, colors: np.ndarray | None, normals: np.ndarray | None,
@@ -456,10 +466,10 @@ def region_growing(xyz: np.ndarray, rgb: np.ndarray | None = None,
     -------
     Segmentation
     """
-    unknown = set(params) - set(_PARAMS)
+    unknown = set(params) - set(PARAMETERS)
     if unknown:
         raise ValueError(
-            f"unknown parameter(s) {', '.join(sorted(unknown))}; valid: {', '.join(_PARAMS)}"
+            f"unknown parameter(s) {', '.join(sorted(unknown))}; valid: {', '.join(PARAMETERS)}"
         )
     use = rgb is not None if use_color is None else use_color
     return RegionGrowing(preset=preset, use_color=use, **params).segment(xyz, rgb, normals)
