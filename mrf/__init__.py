@@ -18,7 +18,7 @@ per-point class probabilities (DetS3DMRF and Det3DMRF of seed 001). No torch, no
 
 from mrf._validation import check_graph
 from mrf.energy import energy, pairwise_weights, unary_from_point_probs
-from mrf.result import Move, MRFResult
+from mrf.result import Move, MRFLabeling, MRFResult
 from mrf.segment_mrf import SegmentMRF, segment_mrf
 from mrf.solvers import (
     SOLVERS,
@@ -32,6 +32,7 @@ from mrf.voxel import VoxelMRF, voxel_edges, voxel_mrf, voxelize
 
 __all__ = [
     "SOLVERS",
+    "MRFLabeling",
     "MRFResult",
     "Move",
     "SegmentMRF",

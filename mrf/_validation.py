@@ -7,8 +7,11 @@ Messages say what was given, what was expected and how to fix it.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike
+from sklearn.utils import check_scalar
 
 
 def _as_array(value: ArrayLike, name: str, dtype: type, shape: str, ndim: int,
@@ -135,19 +138,50 @@ def check_labels(labels: ArrayLike, n_nodes: int, n_labels: int, name: str = "la
     return labels
 
 
-def check_positive_int(value: int | None, name: str) -> int:
-    """Return ``value`` as a Python int >= 1."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
+def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
+                max_val: float | None = None, include_boundaries: str = "both") -> int | float:
+    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar`.
 
+    Bools are refused where a number is expected and reals must be finite (``check_scalar``
+    lets both through).
 
-def check_nonnegative(value: float, name: str) -> float:
-    """Return ``value`` as a finite float >= 0 (e.g. the smoothing constant ``lam``)."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number) or not (
-            np.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    Parameters
+    ----------
+    value : object
+        The value given.
+    name : str
+        The parameter's name, for messages.
+    target_type : {numbers.Integral, numbers.Real}
+        Expected type.
+    min_val, max_val : float, optional
+        Bounds.
+    include_boundaries : {"both", "left", "right", "neither"}, default="both"
+        Which bounds are allowed values.
+
+    Returns
+    -------
+    int or float
+        ``value`` as a Python ``int`` (Integral) or ``float`` (Real).
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not of ``target_type`` (or is a bool).
+    ValueError
+        ``value`` is out of bounds, NaN or infinite.
+    """
+    if isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
+    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
+                 include_boundaries=include_boundaries)
+    if target_type is numbers.Integral:
+        return int(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{name} == {value}, must be a finite number.")
     return float(value)
+
+
+_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}
 
 
 def check_coords(coords: ArrayLike) -> np.ndarray:
@@ -184,11 +218,11 @@ def check_probs(probs: ArrayLike, n_points: int | None = None) -> np.ndarray:
     return probs
 
 
-def check_segment_ids(segment_ids: ArrayLike, n_points: int, num_segments: int | None = None
+def check_segment_ids(segment_ids: ArrayLike, n_points: int, n_segments: int | None = None
                       ) -> tuple[np.ndarray, int]:
     """Return per-point segment ids (int64, shape (n_points,), -1 = ignored) and the count.
 
-    The number of segments is ``num_segments`` when given, else ``max id + 1``.
+    The number of segments is ``n_segments`` when given, else ``max id + 1``.
     """
     ids = _as_array(segment_ids, "segment_ids", np.int64, "(n_points,)", 1)
     if ids.shape[0] != n_points:
@@ -198,13 +232,13 @@ def check_segment_ids(segment_ids: ArrayLike, n_points: int, num_segments: int |
         raise ValueError(f"segment_ids must be >= 0, or -1 for ignored points, got minimum "
                          f"{ids.min()}")
     top = int(ids.max()) + 1 if ids.size else 0
-    if num_segments is None:
+    if n_segments is None:
         if top == 0:
             raise ValueError("segment_ids has no segment (all points are -1 or there are no "
-                             "points); pass num_segments to get empty segments")
+                             "points); pass n_segments to get empty segments")
         return ids, top
-    num_segments = check_positive_int(num_segments, "num_segments")
-    if top > num_segments:
-        raise ValueError(f"segment_ids go up to {top - 1} but num_segments is {num_segments}; "
-                         f"raise num_segments to at least {top}")
-    return ids, num_segments
+    n_segments = check_param(n_segments, "n_segments", numbers.Integral, min_val=1)
+    if top > n_segments:
+        raise ValueError(f"segment_ids go up to {top - 1} but n_segments is {n_segments}; "
+                         f"raise n_segments to at least {top}")
+    return ids, n_segments

@@ -11,6 +11,7 @@ segment's points and the pairwise weights ``w_ij = lam * c_ij * [|<n_i, n_j>| > 
 from __future__ import annotations
 
 import logging
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,7 +20,7 @@ from mrf._validation import (
     check_edges,
     check_graph,
     check_labels,
-    check_nonnegative,
+    check_param,
     check_probs,
     check_segment_ids,
     check_vectors,
@@ -30,7 +31,7 @@ logger = logging.getLogger(__name__)
 
 
 def unary_from_point_probs(probs: ArrayLike, segment_ids: ArrayLike, floor: float = 1e-6,
-                           num_segments: int | None = None) -> np.ndarray:
+                           n_segments: int | None = None) -> np.ndarray:
     """Per-segment data costs from per-point class probabilities (geometric mean).
 
     ``U[v, c] = -(1 / |Omega_v|) * sum_{x in Omega_v} log(max(p(c | x), floor))``, i.e. the
@@ -45,7 +46,7 @@ def unary_from_point_probs(probs: ArrayLike, segment_ids: ArrayLike, floor: floa
     floor : float, default=1e-6
         Probabilities are clipped to at least ``floor`` before the log, so a single
         zero cannot make a cost infinite. Must lie in (0, 1].
-    num_segments : int, optional
+    n_segments : int, optional
         Number of segments ``V``; default ``max(segment_ids) + 1``. Segments without
         points get a zero row (no preference among labels).
 
@@ -61,9 +62,9 @@ def unary_from_point_probs(probs: ArrayLike, segment_ids: ArrayLike, floor: floa
            [0.    , 1.3863]])
     """
     probs = check_probs(probs)
-    ids, n_segments = check_segment_ids(segment_ids, probs.shape[0], num_segments)
-    if not 0 < floor <= 1:
-        raise ValueError(f"floor must lie in (0, 1], got {floor!r}")
+    ids, n_segments = check_segment_ids(segment_ids, probs.shape[0], n_segments)
+    floor = check_param(floor, "floor", numbers.Real, min_val=0, max_val=1,
+                        include_boundaries="right")
     keep = ids >= 0
     ids = ids[keep]
     log_p = np.log(np.maximum(probs[keep], floor))
@@ -114,9 +115,8 @@ def pairwise_weights(normals: ArrayLike, edges: ArrayLike, lam: float = 0.5, eta
     """
     normals = check_vectors(normals, "normals", "(n_nodes, 3)")
     edges = check_edges(edges, normals.shape[0])
-    lam = check_nonnegative(lam, "lam")
-    if not 0 <= eta <= 1:
-        raise ValueError(f"eta must lie in [0, 1] (a threshold on |cos|), got {eta!r}")
+    lam = check_param(lam, "lam", numbers.Real, min_val=0)
+    eta = check_param(eta, "eta", numbers.Real, min_val=0, max_val=1)  # a threshold on |cos|
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     unit = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
     cosine = np.abs(np.einsum("ij,ij->i", unit[edges[:, 0]], unit[edges[:, 1]]))

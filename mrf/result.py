@@ -1,4 +1,5 @@
-"""The one result type every solver returns."""
+"""The result types: :class:`MRFResult` of every solver, :class:`MRFLabeling` of the
+function forms of the MRF estimators."""
 
 from __future__ import annotations
 
@@ -56,3 +57,18 @@ class Move(NamedTuple):
     beta: int | None
     cut: float
     constant: float
+
+
+class MRFLabeling(NamedTuple):
+    """What :func:`mrf.segment_mrf` and :func:`mrf.voxel_mrf` return.
+
+    Attributes
+    ----------
+    point_labels : ndarray of shape (n_points,), int64
+        Label of every point (-1 for points without a node).
+    result : MRFResult
+        The solver's result over the nodes (segments or voxels).
+    """
+
+    point_labels: np.ndarray
+    result: MRFResult

@@ -1,26 +1,19 @@
-"""DetS3DMRF of seed 001: an MRF whose nodes are segments of an oversegmentation."""
+"""DetS3DMRF of [DetSMRF]: an MRF whose nodes are segments of an oversegmentation."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mrf._estimator import PottsEstimator, labels_to_points
 from mrf._validation import check_vectors
 from mrf.energy import pairwise_weights, unary_from_point_probs
-from mrf.result import MRFResult
+from mrf.result import MRFLabeling
 from mrf.solvers import solve
 
 
-def labels_to_points(node_labels: np.ndarray, node_ids: np.ndarray) -> np.ndarray:
-    """Give every point its node's label; points with node id ``-1`` get ``-1``.
-
-    ``node_ids`` must be validated ids in ``[-1, len(node_labels))``.
-    """
-    return np.where(node_ids >= 0, node_labels[node_ids], -1)
-
-
-class SegmentMRF:
-    """Segment-level Potts MRF with the normal gate (seed 001, DetS3DMRF).
+class SegmentMRF(PottsEstimator):
+    """Segment-level Potts MRF with the normal gate ([DetSMRF], DetS3DMRF).
 
     Unaries are the negative log geometric-mean likelihoods of each segment's points
     (:func:`mrf.unary_from_point_probs`), pairwise weights are
@@ -30,15 +23,15 @@ class SegmentMRF:
     Parameters
     ----------
     lam : float, default=0.5
-        Smoothing constant ``lambda`` (seed 001).
+        Smoothing constant ``lambda`` ([DetSMRF]), >= 0.
     eta : float, default=0.8
-        Normal gate threshold on ``|<n_i, n_j>|`` (seed 001).
+        Normal gate threshold on ``|<n_i, n_j>|`` ([DetSMRF]), in [0, 1].
     floor : float, default=1e-6
-        Probability floor before the log.
+        Probability floor before the log, in (0, 1].
     method : str, default="expansion"
         Solver name in :data:`mrf.SOLVERS`.
     max_cycles : int, default=100
-        Most solver cycles.
+        Most solver cycles (>= 1).
 
     Attributes
     ----------
@@ -53,9 +46,11 @@ class SegmentMRF:
     --------
     >>> probs = np.array([[0.9, 0.1], [0.8, 0.2], [0.4, 0.6], [0.45, 0.55]])
     >>> normals = np.array([[0, 0, 1.0], [0, 0, 1.0]])
-    >>> mrf = SegmentMRF(lam=1.0).fit(probs, [0, 0, 1, 1], [[0, 1]], normals)
-    >>> mrf.point_labels_.tolist()
+    >>> model = SegmentMRF(lam=1.0).fit(probs, [0, 0, 1, 1], [[0, 1]], normals)
+    >>> model.point_labels_.tolist()
     [0, 0, 0, 0]
+    >>> model
+    SegmentMRF(lam=1.0)
     """
 
     def __init__(self, *, lam: float = 0.5, eta: float = 0.8, floor: float = 1e-6,
@@ -85,28 +80,24 @@ class SegmentMRF:
         -------
         self
         """
+        params = self._validate_params()
         normals = check_vectors(normals, "normals", "(n_segments, 3)")
-        self.unary_ = unary_from_point_probs(probs, segment_ids, self.floor,
-                                             num_segments=normals.shape[0])
-        self.weights_ = pairwise_weights(normals, edges, self.lam, self.eta, contact)
-        self.result_ = solve(self.unary_, edges, self.weights_, self.method,
-                             max_cycles=self.max_cycles)
+        self.unary_ = unary_from_point_probs(probs, segment_ids, params["floor"],
+                                             n_segments=normals.shape[0])
+        self.weights_ = pairwise_weights(normals, edges, params["lam"], params["eta"], contact)
+        self.result_ = solve(self.unary_, edges, self.weights_, params["method"],
+                             max_cycles=params["max_cycles"])
         self.labels_ = self.result_.labels
         self.point_labels_ = labels_to_points(self.labels_, np.asarray(segment_ids, np.int64))
         return self
 
-    def fit_predict(self, probs: ArrayLike, segment_ids: ArrayLike, edges: ArrayLike,
-                    normals: ArrayLike, contact: ArrayLike | None = None) -> np.ndarray:
-        """:meth:`fit`, then return ``point_labels_``."""
-        return self.fit(probs, segment_ids, edges, normals, contact).point_labels_
-
 
 def segment_mrf(probs: ArrayLike, segment_ids: ArrayLike, edges: ArrayLike, normals: ArrayLike,
-                contact: ArrayLike | None = None, **params) -> tuple[np.ndarray, MRFResult]:
-    """Functional :class:`SegmentMRF`: returns ``(point_labels, result)``.
+                contact: ArrayLike | None = None, **params: object) -> MRFLabeling:
+    """Functional :class:`SegmentMRF`: ``MRFLabeling(point_labels, result)``.
 
     ``params`` are :class:`SegmentMRF`'s (``lam``, ``eta``, ``floor``, ``method``,
     ``max_cycles``).
     """
     model = SegmentMRF(**params).fit(probs, segment_ids, edges, normals, contact)
-    return model.point_labels_, model.result_
+    return MRFLabeling(model.point_labels_, model.result_)

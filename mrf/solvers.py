@@ -7,6 +7,7 @@ initial labeling (default: the unary argmin) and returns an :class:`~mrf.result.
 from __future__ import annotations
 
 import logging
+import numbers
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 from numpy.typing import ArrayLike
 
 from mrf._graphcut import CycleFn, reordered
-from mrf._validation import check_graph, check_labels, check_positive_int
+from mrf._validation import check_graph, check_labels, check_param
 from mrf.energy import _energy
 from mrf.exact import exact_cycles
 from mrf.expansion import expansion_cycles
@@ -91,7 +92,7 @@ def solve(unary: ArrayLike, edges: ArrayLike, weights: ArrayLike, method: str = 
     if method not in SOLVERS:
         raise ValueError(f"unknown MRF method {method!r}; choose one of {sorted(SOLVERS)}")
     solver = SOLVERS[method]
-    max_cycles = check_positive_int(max_cycles, "max_cycles")
+    max_cycles = check_param(max_cycles, "max_cycles", numbers.Integral, min_val=1)
     if callback is not None and not solver.graph_cut:
         graph_cut = sorted(name for name, s in SOLVERS.items() if s.graph_cut)
         raise ValueError(f"method {method!r} makes no graph-cut moves, so it takes no "

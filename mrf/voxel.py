@@ -10,14 +10,15 @@ there is no normal gate: voxels do not follow object boundaries.
 from __future__ import annotations
 
 import itertools
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mrf._validation import check_coords, check_nonnegative, check_probs, check_vectors
+from mrf._estimator import PottsEstimator, labels_to_points
+from mrf._validation import check_coords, check_param, check_probs, check_vectors
 from mrf.energy import unary_from_point_probs
-from mrf.result import MRFResult
-from mrf.segment_mrf import labels_to_points
+from mrf.result import MRFLabeling
 from mrf.solvers import solve
 
 #: Neighbourhood name -> half of its offsets (the other half is the reverse direction).
@@ -26,12 +27,6 @@ _HALF_OFFSETS = {
     26: np.array([d for d in itertools.product((-1, 0, 1), repeat=3)
                   if d > (0, 0, 0)], dtype=np.int64),
 }
-
-
-def _check_voxel_size(voxel_size: float) -> float:
-    if not np.isfinite(voxel_size) or voxel_size <= 0:
-        raise ValueError(f"voxel_size must be a positive length in metres, got {voxel_size!r}")
-    return float(voxel_size)
 
 
 def _check_connectivity(connectivity: int) -> int:
@@ -64,7 +59,8 @@ def voxelize(xyz: ArrayLike, voxel_size: float) -> tuple[np.ndarray, np.ndarray]
     ([0, 0, 1], [[0, 0, 0], [1, 0, 0]])
     """
     xyz = check_vectors(xyz, "xyz")
-    voxel_size = _check_voxel_size(voxel_size)
+    voxel_size = check_param(voxel_size, "voxel_size", numbers.Real, min_val=0,
+                             include_boundaries="neither")
     if xyz.shape[0] == 0:
         raise ValueError("xyz has no points; voxelize needs at least one")
     grid = np.floor((xyz - xyz.min(axis=0)) / voxel_size).astype(np.int64)
@@ -128,23 +124,23 @@ def voxel_edges(coords: ArrayLike, connectivity: int = 6) -> np.ndarray:
     return edges[np.lexsort((edges[:, 1], edges[:, 0]))]
 
 
-class VoxelMRF:
-    """Voxel-grid Potts MRF on point probabilities (seed 001's Det3DMRF baseline).
+class VoxelMRF(PottsEstimator):
+    """Voxel-grid Potts MRF on point probabilities ([DetSMRF]'s Det3DMRF baseline).
 
     Parameters
     ----------
     voxel_size : float, default=0.05
-        Voxel edge in metres.
+        Voxel edge in metres (> 0).
     connectivity : {6, 26}, default=6
         Grid neighbourhood.
     lam : float, default=0.5
-        Potts weight of every voxel edge.
+        Potts weight of every voxel edge (>= 0).
     floor : float, default=1e-6
-        Probability floor before the log.
+        Probability floor before the log, in (0, 1].
     method : str, default="expansion"
         Solver name in :data:`mrf.SOLVERS`.
     max_cycles : int, default=100
-        Most solver cycles.
+        Most solver cycles (>= 1).
 
     Attributes
     ----------
@@ -155,6 +151,13 @@ class VoxelMRF:
     result_ : MRFResult
     labels_ : ndarray of shape (n_voxels,), int64
     point_labels_ : ndarray of shape (n_points,), int64
+
+    Examples
+    --------
+    >>> xyz = [[0.0, 0, 0], [0.01, 0, 0], [0.12, 0, 0]]
+    >>> probs = [[0.9, 0.1], [0.8, 0.2], [0.45, 0.55]]
+    >>> VoxelMRF(voxel_size=0.1, lam=1.0).fit(probs, xyz).point_labels_.tolist()
+    [0, 0, 0]
     """
 
     def __init__(self, *, voxel_size: float = 0.05, connectivity: int = 6, lam: float = 0.5,
@@ -166,33 +169,43 @@ class VoxelMRF:
         self.method = method
         self.max_cycles = max_cycles
 
-    def fit(self, xyz: ArrayLike, probs: ArrayLike) -> VoxelMRF:
-        """Voxelise ``xyz`` (n_points, 3), solve the voxel MRF on ``probs``
-        (n_points, n_classes) and label every point. Returns ``self``."""
+    def _validate_params(self) -> dict:
+        params = super()._validate_params()
+        params["connectivity"] = _check_connectivity(params["connectivity"])
+        return params
+
+    def fit(self, probs: ArrayLike, xyz: ArrayLike) -> VoxelMRF:
+        """Voxelise ``xyz``, solve the voxel MRF on ``probs`` and label every point.
+
+        Parameters
+        ----------
+        probs : array-like of shape (n_points, n_classes), float in [0, 1]
+        xyz : array-like of shape (n_points, 3), float, metres
+
+        Returns
+        -------
+        self
+        """
+        params = self._validate_params()
         xyz = check_vectors(xyz, "xyz")
         probs = check_probs(probs, xyz.shape[0])
-        lam = check_nonnegative(self.lam, "lam")
-        self.voxel_ids_, self.coords_ = voxelize(xyz, self.voxel_size)
-        self.edges_ = voxel_edges(self.coords_, self.connectivity)
-        self.unary_ = unary_from_point_probs(probs, self.voxel_ids_, self.floor,
-                                             num_segments=self.coords_.shape[0])
+        self.voxel_ids_, self.coords_ = voxelize(xyz, params["voxel_size"])
+        self.edges_ = voxel_edges(self.coords_, params["connectivity"])
+        self.unary_ = unary_from_point_probs(probs, self.voxel_ids_, params["floor"],
+                                             n_segments=self.coords_.shape[0])
         self.result_ = solve(self.unary_, self.edges_,
-                             np.full(self.edges_.shape[0], lam), self.method,
-                             max_cycles=self.max_cycles)
+                             np.full(self.edges_.shape[0], params["lam"]), params["method"],
+                             max_cycles=params["max_cycles"])
         self.labels_ = self.result_.labels
         self.point_labels_ = labels_to_points(self.labels_, self.voxel_ids_)
         return self
 
-    def fit_predict(self, xyz: ArrayLike, probs: ArrayLike) -> np.ndarray:
-        """:meth:`fit`, then return ``point_labels_``."""
-        return self.fit(xyz, probs).point_labels_
 
-
-def voxel_mrf(xyz: ArrayLike, probs: ArrayLike, **params) -> tuple[np.ndarray, MRFResult]:
-    """Functional :class:`VoxelMRF`: returns ``(point_labels, result)``.
+def voxel_mrf(probs: ArrayLike, xyz: ArrayLike, **params: object) -> MRFLabeling:
+    """Functional :class:`VoxelMRF`: ``MRFLabeling(point_labels, result)``.
 
     ``params`` are :class:`VoxelMRF`'s (``voxel_size``, ``connectivity``, ``lam``,
     ``floor``, ``method``, ``max_cycles``).
     """
-    model = VoxelMRF(**params).fit(xyz, probs)
-    return model.point_labels_, model.result_
+    model = VoxelMRF(**params).fit(probs, xyz)
+    return MRFLabeling(model.point_labels_, model.result_)

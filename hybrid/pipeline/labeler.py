@@ -179,12 +179,12 @@ class HybridLabeler:
             vox = mrf.VoxelMRF(voxel_size=self.config.voxel.voxel_size,
                                connectivity=self.config.voxel.connectivity, lam=cfg.lam,
                                floor=cfg.floor, method=cfg.method,
-                               max_cycles=cfg.max_cycles).fit(cloud.xyz, probs)
+                               max_cycles=cfg.max_cycles).fit(probs, cloud.xyz)
             return vox.point_labels_, MRFSummary.from_result(vox.result_, len(vox.coords_),
                                                              len(vox.edges_))
         if mode == "segment_argmax":
             unary = mrf.unary_from_point_probs(probs, seg.point_segment, cfg.floor,
-                                               num_segments=seg.n_segments)
+                                               n_segments=seg.n_segments)
             segment_labels = unary.argmin(axis=1)[seg.point_segment]
             summary = None
         else:

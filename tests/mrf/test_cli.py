@@ -92,7 +92,7 @@ def test_load_graph_rejects_non_npz(tmp_path):
     ({"unary": UNARY}, [], "lacks array(s) ['edges']"),
     ({"unary": UNARY, "edges": EDGES, "weights": -np.ones(3)}, [], "weights must be >= 0"),
     ({"unary": UNARY, "edges": EDGES, "normals": NORMALS}, ["--max-cycles", "0"],
-     "max_cycles must be a positive integer"),
+     "max_cycles == 0, must be >= 1"),
 ])
 def test_errors_are_one_line_and_exit_1(tmp_path, capsys, arrays, args, message):
     assert main(["mrf", str(_write(tmp_path, **arrays)), *args]) == 1

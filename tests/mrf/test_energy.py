@@ -38,7 +38,7 @@ def test_unary_is_negative_log_geometric_mean():
 
 def test_unary_floor_ignored_points_and_empty_segments():
     probs = np.array([[0.0, 1.0], [0.25, 0.75], [1.0, 0.0]])
-    got = mrf.unary_from_point_probs(probs, [0, -1, 2], floor=1e-3, num_segments=4)
+    got = mrf.unary_from_point_probs(probs, [0, -1, 2], floor=1e-3, n_segments=4)
     np.testing.assert_allclose(got, [[-np.log(1e-3), 0.0], [0, 0], [0, -np.log(1e-3)], [0, 0]])
     assert not np.signbit(got).any()  # no -0.0 in empty rows
 
@@ -53,10 +53,10 @@ def test_unary_floor_ignored_points_and_empty_segments():
     ([[0.5, 0.5]], [-2], {}, "or -1 for ignored points"),
     ([[0.5, 0.5]], [0.5], {}, "must hold integers"),
     ([[0.5, 0.5]], [-1], {}, "has no segment"),
-    ([[0.5, 0.5]], [3], {"num_segments": 2}, "raise num_segments to at least 4"),
-    ([[0.5, 0.5]], [0], {"num_segments": 0}, "num_segments must be a positive integer"),
-    ([[0.5, 0.5]], [0], {"floor": 0.0}, r"floor must lie in \(0, 1\]"),
-    ([[0.5, 0.5]], [0], {"floor": 2.0}, r"floor must lie in \(0, 1\]"),
+    ([[0.5, 0.5]], [3], {"n_segments": 2}, "raise n_segments to at least 4"),
+    ([[0.5, 0.5]], [0], {"n_segments": 0}, "n_segments == 0, must be >= 1"),
+    ([[0.5, 0.5]], [0], {"floor": 0.0}, "floor == 0.0, must be > 0"),
+    ([[0.5, 0.5]], [0], {"floor": 2.0}, "floor == 2.0, must be <= 1"),
     ([["a", "b"]], [0], {}, "probs must be numeric"),
 ])
 def test_unary_rejects_bad_input(probs, ids, kwargs, match):
@@ -89,9 +89,9 @@ def test_pairwise_contact_counts_are_normalised_to_mean_one():
     ([[0, 0, np.inf], [0, 0, 1]], [[0, 1]], {}, "normals has 1 NaN or infinite"),
     (np.ones((2, 3)), [[0, 2]], {}, r"edges index nodes in \[0, 2\] but there are 2 nodes"),
     (np.ones((2, 3)), [[1, 1]], {}, "self-loop"),
-    (np.ones((2, 3)), [[0, 1]], {"lam": -1.0}, "lam must be a finite number >= 0"),
-    (np.ones((2, 3)), [[0, 1]], {"lam": np.nan}, "lam must be a finite number >= 0"),
-    (np.ones((2, 3)), [[0, 1]], {"eta": 1.5}, r"eta must lie in \[0, 1\]"),
+    (np.ones((2, 3)), [[0, 1]], {"lam": -1.0}, "lam == -1.0, must be >= 0"),
+    (np.ones((2, 3)), [[0, 1]], {"lam": np.nan}, "lam == nan, must be a finite number"),
+    (np.ones((2, 3)), [[0, 1]], {"eta": 1.5}, "eta == 1.5, must be <= 1"),
     (np.ones((2, 3)), [[0, 1]], {"contact": [1, 2]}, "contact has 2 values but there are 1"),
     (np.ones((2, 3)), [[0, 1]], {"contact": [-1]}, "contact must be >= 0"),
 ])

@@ -41,7 +41,7 @@ def test_estimator_attributes_and_functional_form():
     model = mrf.SegmentMRF(lam=0.7, eta=0.5, method="swap").fit(probs, ids, edges, normals,
                                                                  contact)
     np.testing.assert_allclose(model.unary_, mrf.unary_from_point_probs(probs, ids,
-                                                                        num_segments=12))
+                                                                        n_segments=12))
     np.testing.assert_allclose(model.weights_, mrf.pairwise_weights(normals, edges, 0.7, 0.5,
                                                                     contact))
     assert model.result_.method == "swap" and model.labels_.shape == (12,)
@@ -68,7 +68,7 @@ def test_segment_mrf_input_checks():
     probs, ids, edges, normals = _two_segments([0.0, 0.0, 1.0])
     with pytest.raises(ValueError, match=r"normals must have shape \(n_segments, 3\)"):
         mrf.SegmentMRF().fit(probs, ids, edges, normals[:, :2])
-    with pytest.raises(ValueError, match="raise num_segments to at least 2"):
+    with pytest.raises(ValueError, match="raise n_segments to at least 2"):
         mrf.SegmentMRF().fit(probs, ids, edges, normals[:1])
     with pytest.raises(ValueError, match="unknown MRF method"):
         mrf.SegmentMRF(method="gibbs").fit(probs, ids, edges, normals)

@@ -122,9 +122,7 @@ def test_bad_graphs_are_rejected(method, graph, match):
 
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"method": "annealing"}, r"unknown MRF method 'annealing'; choose one of \['exact', "),
-    ({"max_cycles": 0}, "max_cycles must be a positive integer, got 0"),
-    ({"max_cycles": 2.5}, "max_cycles must be a positive integer"),
-    ({"max_cycles": True}, "max_cycles must be a positive integer"),
+    ({"max_cycles": 0}, "max_cycles == 0, must be >= 1"),
     ({"init": [0, 2]}, r"init must lie in \[0, 1\]"),
     ({"init": [0]}, "init has 1 entries but the graph has 2 nodes"),
     ({"method": "icm", "callback": print}, r"'icm' makes no graph-cut moves.*'expansion'"),
@@ -133,6 +131,12 @@ def test_bad_graphs_are_rejected(method, graph, match):
 def test_bad_options_are_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
         mrf.solve(np.ones((2, 2)), [[0, 1]], [1.0], **kwargs)
+
+
+@pytest.mark.parametrize(("max_cycles", "given"), [(2.5, "float"), (True, "bool")])
+def test_max_cycles_of_the_wrong_type_is_a_type_error(max_cycles, given):
+    with pytest.raises(TypeError, match=f"max_cycles must be an instance of int, not {given}"):
+        mrf.solve(np.ones((2, 2)), [[0, 1]], [1.0], max_cycles=max_cycles)
 
 
 def test_exact_refuses_large_graphs():

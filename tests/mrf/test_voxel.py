@@ -67,13 +67,13 @@ def _two_blocks(rng, n_per_block=600, flip=0.3):
 def test_two_block_scene_is_cleaned_up(connectivity, lam):
     xyz, probs, truth = _two_blocks(np.random.default_rng(0))
     argmax_acc = (probs.argmax(axis=1) == truth).mean()
-    model = mrf.VoxelMRF(voxel_size=0.1, connectivity=connectivity, lam=lam).fit(xyz, probs)
+    model = mrf.VoxelMRF(voxel_size=0.1, connectivity=connectivity, lam=lam).fit(probs, xyz)
     acc = (model.point_labels_ == truth).mean()
     assert argmax_acc < 0.75 and acc > 0.97
     assert model.coords_.shape[0] == 128  # an 8 x 4 x 4 grid, 4 x 4 x 4 per block
     assert model.result_.energy <= model.result_.history[0]
     np.testing.assert_array_equal(model.point_labels_, model.labels_[model.voxel_ids_])
-    labels, result = mrf.voxel_mrf(xyz, probs, voxel_size=0.1, connectivity=connectivity,
+    labels, result = mrf.voxel_mrf(probs, xyz, voxel_size=0.1, connectivity=connectivity,
                                    lam=lam)
     np.testing.assert_array_equal(labels, model.point_labels_)
     assert result.energy == pytest.approx(model.result_.energy)
@@ -81,25 +81,26 @@ def test_two_block_scene_is_cleaned_up(connectivity, lam):
 
 def test_zero_lambda_gives_voxel_geometric_mean_argmax():
     xyz, probs, _ = _two_blocks(np.random.default_rng(1), n_per_block=200)
-    model = mrf.VoxelMRF(voxel_size=0.1, lam=0.0).fit(xyz, probs)
+    model = mrf.VoxelMRF(voxel_size=0.1, lam=0.0).fit(probs, xyz)
     unary = mrf.unary_from_point_probs(probs, model.voxel_ids_)
     np.testing.assert_array_equal(model.labels_, unary.argmin(axis=1))
-    np.testing.assert_array_equal(model.fit_predict(xyz, probs), model.point_labels_)
+    np.testing.assert_array_equal(model.fit_predict(probs, xyz), model.point_labels_)
 
 
 @pytest.mark.parametrize(("call", "match"), [
-    (lambda: mrf.voxelize(np.ones((3, 3)), 0.0), "voxel_size must be a positive length"),
-    (lambda: mrf.voxelize(np.ones((3, 3)), np.nan), "voxel_size must be a positive length"),
+    (lambda: mrf.voxelize(np.ones((3, 3)), 0.0), "voxel_size == 0.0, must be > 0"),
+    (lambda: mrf.voxelize(np.ones((3, 3)), np.nan), "voxel_size == nan, must be a finite number"),
     (lambda: mrf.voxelize(np.ones((3, 2)), 0.1), r"xyz must have shape \(n_points, 3\)"),
     (lambda: mrf.voxelize(np.empty((0, 3)), 0.1), "xyz has no points"),
     (lambda: mrf.voxelize([[0, 0, np.nan]], 0.1), "xyz has 1 NaN"),
     (lambda: mrf.voxel_edges([[0, 0, 0]], 8), r"connectivity must be one of \[6, 26\]"),
     (lambda: mrf.voxel_edges([[0, 0, 0], [0, 0, 0]]), "coords has repeated voxels"),
     (lambda: mrf.voxel_edges([[0, 0, 0.5]]), "coords must hold integers"),
-    (lambda: mrf.VoxelMRF().fit(np.ones((3, 3)), np.ones((2, 2))),
+    (lambda: mrf.VoxelMRF().fit(np.ones((2, 2)), np.ones((3, 3))),
      "probs has 2 rows but there are 3 points"),
-    (lambda: mrf.VoxelMRF(lam=-1).fit(np.ones((2, 3)), np.ones((2, 2))),
-     "lam must be a finite number >= 0"),
+    (lambda: mrf.VoxelMRF(lam=-1).fit(np.ones((2, 2)), np.ones((2, 3))), "lam == -1, must be >= 0"),
+    (lambda: mrf.VoxelMRF(connectivity=8).fit(np.ones((2, 2)), np.ones((2, 3))),
+     r"connectivity must be one of \[6, 26\]"),
 ])
 def test_voxel_input_checks(call, match):
     with pytest.raises(ValueError, match=match):

@@ -32,7 +32,7 @@ def test_all_modes_label_every_point(labeler, room):
     probs = results["point_argmax"].point_probs
     np.testing.assert_array_equal(results["point_argmax"].labels, probs.argmax(1))
     seg = results["segment_argmax"].segment_ids
-    unary = mrf.unary_from_point_probs(probs, seg, 1e-6, num_segments=seg.max() + 1)
+    unary = mrf.unary_from_point_probs(probs, seg, 1e-6, n_segments=seg.max() + 1)
     expected = np.where(seg >= 0, unary.argmin(1)[seg], probs.argmax(1))
     np.testing.assert_array_equal(results["segment_argmax"].labels, expected)
 
@@ -46,7 +46,7 @@ def test_mrf_energy_not_above_segment_argmax(labeler, room):
     probs = results["segment_mrf"].point_probs
     seg = results["segment_mrf"].segment_ids
     n = seg.max() + 1
-    unary = mrf.unary_from_point_probs(probs, seg, 1e-6, num_segments=n)
+    unary = mrf.unary_from_point_probs(probs, seg, 1e-6, n_segments=n)
     rg = labeler._segment(room).segmentation_
     weights = mrf.pairwise_weights(rg.normals, rg.edges, 0.5, 0.8)
     assert mrf.energy(unary.argmin(1), unary, rg.edges, weights) == pytest.approx(
