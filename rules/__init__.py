@@ -1,8 +1,10 @@
-"""Scene-element association rules (seed 000 §3.3): occurrence statistics, the
+"""Scene-element association rules ([Dual-task] §3.3): occurrence statistics, the
 human-reviewable relationship sample, rule mining with mlxtend, scene correction with
 explanations, and versioned rules files.
 
-Knows nothing of torch or of :mod:`hybrid`; works on plain arrays and names.
+Knows nothing of torch or of :mod:`hybrid`; works on plain arrays and names. Names load
+on first use, so that reading :mod:`rules.defaults` (e.g. for a command line's help)
+does not load mlxtend, pandas or scikit-learn.
 
 Examples
 --------
@@ -14,33 +16,43 @@ Examples
 'office'
 """
 
-from rules._validation import RuleFileError
-from rules.correction import DEFAULT_DELTA, CandidateScore, Correction, correct
-from rules.miner import RuleMiner, mine_scene_rules
-from rules.mining import Rule, association_rules_kwargs, mine_rules, scene_item, sort_rules
-from rules.occurrence import occurrence_table, presence_matrix
-from rules.relationship import RelationshipSample, relationship_sample
-from rules.rulefile import RULES_VERSION, SUPPORTED_VERSIONS, RuleFile, load_rule_file
+import importlib
 
-__all__ = [
-    "DEFAULT_DELTA",
-    "RULES_VERSION",
-    "SUPPORTED_VERSIONS",
-    "CandidateScore",
-    "Correction",
-    "RelationshipSample",
-    "Rule",
-    "RuleFile",
-    "RuleFileError",
-    "RuleMiner",
-    "association_rules_kwargs",
-    "correct",
-    "load_rule_file",
-    "mine_rules",
-    "mine_scene_rules",
-    "occurrence_table",
-    "presence_matrix",
-    "relationship_sample",
-    "scene_item",
-    "sort_rules",
-]
+#: Public name -> the module of this package that defines it.
+_LAZY = {
+    "DEFAULT_DELTA": "defaults",
+    "MINER_DEFAULTS": "defaults",
+    "RULES_VERSION": "rulefile",
+    "SUPPORTED_VERSIONS": "rulefile",
+    "CandidateScore": "correction",
+    "Correction": "correction",
+    "RelationshipSample": "relationship",
+    "Rule": "association",
+    "RuleFile": "rulefile",
+    "RuleFileError": "_validation",
+    "RuleMiner": "miner",
+    "association_rules_kwargs": "association",
+    "correct": "correction",
+    "load_rule_file": "rulefile",
+    "mine_rules": "association",
+    "mine_scene_rules": "miner",
+    "occurrence_table": "occurrence",
+    "presence_matrix": "occurrence",
+    "relationship_sample": "relationship",
+    "scene_item": "association",
+    "sort_rules": "association",
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f"rules.{_LAZY[name]}"), name)
+        globals()[name] = value  # later reads skip this function
+        return value
+    raise AttributeError(f"module 'rules' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

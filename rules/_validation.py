@@ -12,6 +12,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+from sklearn.utils import check_scalar
 
 #: Prefix of the scene item in a transaction (``scene=office``).
 SCENE_ITEM_PREFIX = "scene="
@@ -90,26 +91,50 @@ def check_scene_labels(scene_labels: ArrayLike, n_samples: int, n_scenes: int) -
     return labels
 
 
-def check_fraction(value: float, name: str) -> float:
-    """Return ``value`` as a float in [0, 1]."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0 <= value <= 1:
-        raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
+def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
+                max_val: float | None = None, include_boundaries: str = "both") -> int | float:
+    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar`.
+
+    Bools are refused where a number is expected and reals must be finite (``check_scalar``
+    lets both through).
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+    name : str
+        The parameter's name, for messages.
+    target_type : {numbers.Integral, numbers.Real}
+        Expected type.
+    min_val, max_val : float, optional
+        Bounds.
+    include_boundaries : {"both", "left", "right", "neither"}, default="both"
+        Which bounds are allowed values.
+
+    Returns
+    -------
+    int or float
+        ``value`` as a Python ``int`` (Integral) or ``float`` (Real).
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not of ``target_type`` (or is a bool).
+    ValueError
+        ``value`` is out of bounds, NaN or infinite.
+    """
+    if isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
+    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
+                 include_boundaries=include_boundaries)
+    if target_type is numbers.Integral:
+        return int(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{name} == {value}, must be a finite number.")
     return float(value)
 
 
-def check_nonnegative(value: float, name: str) -> float:
-    """Return ``value`` as a finite float ≥ 0."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
-            np.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)
-
-
-def check_int(value: int, name: str, minimum: int) -> int:
-    """Return ``value`` as an int ≥ ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
+_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}
 
 
 def check_bool(value: bool, name: str) -> bool:
@@ -182,7 +207,7 @@ def check_rule_names(rules: Sequence, element_names: Sequence[str] | None,
                      scene_names: Sequence[str]) -> None:
     """Raise ``ValueError`` when a rule names a scene (or element) outside the vocabularies.
 
-    ``rules`` are :class:`rules.mining.Rule` objects (duck-typed: ``antecedent``, ``scene``).
+    ``rules`` are :class:`rules.association.Rule` objects (duck-typed: ``antecedent``, ``scene``).
     """
     scenes = set(scene_names)
     bad_scenes = sorted({r.scene for r in rules} - scenes)

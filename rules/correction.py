@@ -27,6 +27,7 @@ the final labels, the rules and a similarity threshold ``δ``:
 from __future__ import annotations
 
 import logging
+import numbers
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -34,18 +35,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rules._validation import (
-    check_fraction,
     check_names,
+    check_param,
     check_present,
     check_rule_names,
     check_scene_probs,
 )
-from rules.mining import Rule, sort_rules
+from rules.association import Rule, sort_rules
+from rules.defaults import DEFAULT_DELTA
 
 log = logging.getLogger(__name__)
 
-#: Default scene-similarity threshold δ (seed 000 leaves the value open).
-DEFAULT_DELTA = 0.1
 #: Decimals kept of a probability gap before comparing it with δ.
 _GAP_DECIMALS = 12
 
@@ -184,7 +184,7 @@ def correct(scene_probs: ArrayLike, elements_present: Iterable[str] | np.ndarray
         raise ValueError("rules must be rules.Rule objects (load a file with "
                          "RuleMiner.from_file or rules.load_rule_file)")
     check_rule_names(rules, element_names, scene_names)
-    delta = check_fraction(delta, "delta")
+    delta = check_param(delta, "delta", numbers.Real, min_val=0, max_val=1)
     return _correct(probs, present, rules, delta, scene_names)
 
 

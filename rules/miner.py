@@ -4,43 +4,46 @@ from per-scene element point counts, saved to and loaded from a rules file."""
 from __future__ import annotations
 
 import logging
+import numbers
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
 from rules._validation import (
     RuleFileError,
     check_counts,
-    check_fraction,
-    check_int,
     check_names,
+    check_param,
     check_scene_labels,
 )
-from rules.correction import DEFAULT_DELTA, Correction, correct
-from rules.mining import (
+from rules.association import Rule, _check_mining_params, _mine_onehot, _onehot_frame
+from rules.correction import Correction, correct
+from rules.defaults import (
+    DEFAULT_DELTA,
     DEFAULT_MAX_LEN,
     DEFAULT_MIN_CONFIDENCE,
+    DEFAULT_MIN_FRACTION,
     DEFAULT_MIN_LIFT,
+    DEFAULT_MIN_POINTS,
     DEFAULT_MIN_SUPPORT,
-    Rule,
-    _check_mining_params,
-    _mine_onehot,
-    _onehot_frame,
-)
-from rules.occurrence import DEFAULT_MIN_FRACTION, DEFAULT_MIN_POINTS, _occurrence, _presence
-from rules.relationship import (
     DEFAULT_OCCURRENCE_THRESHOLD,
-    RelationshipSample,
-    _relationship,
 )
+from rules.occurrence import _occurrence, _presence
+from rules.relationship import RelationshipSample, _relationship
 from rules.rulefile import RuleFile
 
 log = logging.getLogger(__name__)
+
+#: The parameters of :func:`rules.association._check_mining_params`, in its order.
+_MINING_PARAMS = ("min_support", "min_confidence", "min_lift", "max_len", "algorithm",
+                  "prune_redundant")
 
 
 class RuleMiner(BaseEstimator):
@@ -109,17 +112,41 @@ class RuleMiner(BaseEstimator):
         self.algorithm = algorithm
         self.prune_redundant = prune_redundant
 
-    def check_params(self) -> tuple[tuple, int, float, float]:
-        """Validate the parameters (``fit`` does it too); raises ``ValueError``.
+    def _validate_params(self) -> dict[str, Any]:
+        """The parameters, checked and normalised (``fit`` does it first).
 
-        Returns the validated ``(mining parameters, presence_min_points,
-        presence_min_fraction, occurrence_threshold)``.
+        Returns
+        -------
+        dict
+            :func:`~sklearn.base.BaseEstimator.get_params`'s keys, values as Python
+            int/float/str/bool.
+
+        Raises
+        ------
+        ValueError
+            A value out of range or an unknown algorithm.
+        TypeError
+            A value of the wrong type.
         """
-        return (_check_mining_params(self.min_support, self.min_confidence, self.min_lift,
-                                     self.max_len, self.algorithm, self.prune_redundant),
-                check_int(self.presence_min_points, "presence_min_points", 1),
-                check_fraction(self.presence_min_fraction, "presence_min_fraction"),
-                check_fraction(self.occurrence_threshold, "occurrence_threshold"))
+        mining = _check_mining_params(self.min_support, self.min_confidence, self.min_lift,
+                                      self.max_len, self.algorithm, self.prune_redundant)
+        return {**dict(zip(_MINING_PARAMS, mining, strict=True)),
+                "presence_min_points": check_param(self.presence_min_points,
+                                                   "presence_min_points", numbers.Integral,
+                                                   min_val=1),
+                "presence_min_fraction": check_param(self.presence_min_fraction,
+                                                     "presence_min_fraction", numbers.Real,
+                                                     min_val=0, max_val=1),
+                "occurrence_threshold": check_param(self.occurrence_threshold,
+                                                    "occurrence_threshold", numbers.Real,
+                                                    min_val=0, max_val=1)}
+
+    def __getattr__(self, name: str) -> Any:
+        # reached only when normal lookup fails: a fitted attribute read before fit
+        if name.endswith("_") and not name.startswith("_"):
+            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
+                                 f"no {name}; call fit first")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit(self, element_counts: ArrayLike, scene_labels: ArrayLike,
             element_names: Sequence[str], scene_names: Sequence[str],
@@ -142,7 +169,7 @@ class RuleMiner(BaseEstimator):
         -------
         self
         """
-        mining, min_points, min_fraction, threshold = self.check_params()
+        params = self._validate_params()
         element_names = check_names(element_names, "element_names")
         scene_names = check_names(scene_names, "scene_names")
         counts = check_counts(element_counts, len(element_names))
@@ -153,17 +180,19 @@ class RuleMiner(BaseEstimator):
                                  f"RelationshipSample.load(path)), got "
                                  f"{type(relationship).__name__}")
             relationship.check_names(element_names, scene_names)
-        present = _presence(counts, min_points, min_fraction)
+        present = _presence(counts, params["presence_min_points"],
+                            params["presence_min_fraction"])
         occurrence, n_per_scene = _occurrence(present, labels, len(scene_names))
         if relationship is None:
-            relationship = _relationship(occurrence, element_names, scene_names, threshold)
+            relationship = _relationship(occurrence, element_names, scene_names,
+                                         params["occurrence_threshold"])
         self.element_names_ = element_names
         self.scene_names_ = scene_names
         self.n_samples_ = n_per_scene
         self.occurrence_ = occurrence
         self.relationship_ = relationship
         self.rules_ = _mine_onehot(_onehot_frame(present, labels, element_names, scene_names),
-                                   *mining, relationship)
+                                   *(params[name] for name in _MINING_PARAMS), relationship)
         return self
 
     def present_elements(self, element_counts: ArrayLike) -> frozenset[str]:
@@ -220,7 +249,7 @@ class RuleMiner(BaseEstimator):
         contents = RuleFile.load(path)
         try:
             miner = cls(**contents.parameters)
-            miner.check_params()
+            miner._validate_params()
         except (TypeError, ValueError) as exc:
             raise RuleFileError(f"{path}: invalid mining parameters ({exc}); valid keys: "
                                 f"{', '.join(cls().get_params())}") from None

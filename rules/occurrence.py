@@ -8,17 +8,16 @@ subsampled clouds usable). A count of zero is never present.
 from __future__ import annotations
 
 import logging
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rules._validation import check_counts, check_fraction, check_int, check_scene_labels
+from rules._validation import check_counts, check_param, check_scene_labels
+from rules.defaults import DEFAULT_MIN_FRACTION, DEFAULT_MIN_POINTS
 
 log = logging.getLogger(__name__)
 
-#: Default presence thresholds: 50 points, or 0.5 % of the scene's labeled points.
-DEFAULT_MIN_POINTS = 50
-DEFAULT_MIN_FRACTION = 0.005
 
 
 def presence_matrix(element_counts: ArrayLike, *, min_points: int = DEFAULT_MIN_POINTS,
@@ -46,8 +45,8 @@ def presence_matrix(element_counts: ArrayLike, *, min_points: int = DEFAULT_MIN_
     [[True, False, False], [True, False, False]]
     """
     counts = check_counts(element_counts)
-    return _presence(counts, check_int(min_points, "min_points", 1),
-                     check_fraction(min_fraction, "min_fraction"))
+    return _presence(counts, check_param(min_points, "min_points", numbers.Integral, min_val=1),
+                     check_param(min_fraction, "min_fraction", numbers.Real, min_val=0, max_val=1))
 
 
 def occurrence_table(element_counts: ArrayLike, scene_labels: ArrayLike, *,
@@ -81,10 +80,10 @@ def occurrence_table(element_counts: ArrayLike, scene_labels: ArrayLike, *,
     labels = np.asarray(scene_labels)
     if n_scenes is None:
         n_scenes = int(labels.max()) + 1 if labels.size and labels.ndim == 1 else 1
-    n_scenes = check_int(n_scenes, "n_scenes", 1)
+    n_scenes = check_param(n_scenes, "n_scenes", numbers.Integral, min_val=1)
     labels = check_scene_labels(labels, len(counts), n_scenes)
-    present = _presence(counts, check_int(min_points, "min_points", 1),
-                        check_fraction(min_fraction, "min_fraction"))
+    present = _presence(counts, check_param(min_points, "min_points", numbers.Integral, min_val=1),
+                        check_param(min_fraction, "min_fraction", numbers.Real, min_val=0, max_val=1))
     return _occurrence(present, labels, n_scenes)[0]
 
 

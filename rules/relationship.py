@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import logging
+import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -34,14 +35,13 @@ import yaml
 from numpy.typing import ArrayLike
 
 from rules._io import write_text_atomic
-from rules._validation import RuleFileError, check_fraction, check_names
+from rules._validation import RuleFileError, check_names, check_param
+from rules.defaults import DEFAULT_OCCURRENCE_THRESHOLD
 
 log = logging.getLogger(__name__)
 
 RELATIONSHIP_FORMAT = "scene-element-relationship"
 RELATIONSHIP_VERSION = 1
-#: Occurrence threshold of seed 000 step (i): keep elements with P(present | scene) > 0.85.
-DEFAULT_OCCURRENCE_THRESHOLD = 0.85
 
 _HEADER = """\
 # Scene-element relationship sample (seed 000, section 3.3, steps i-ii).
@@ -85,7 +85,8 @@ class RelationshipSample:
             normalised[scene] = check_names(names, f"elements of scene {scene!r}") if names else ()
         object.__setattr__(self, "elements", normalised)
         if self.threshold is not None:
-            object.__setattr__(self, "threshold", check_fraction(self.threshold, "threshold"))
+            object.__setattr__(self, "threshold", check_param(self.threshold, "threshold", numbers.Real,
+                                                         min_val=0, max_val=1))
 
     def elements_of(self, scene: str) -> tuple[str, ...]:
         """The characteristic elements of ``scene`` (empty when the scene is not listed)."""
@@ -201,7 +202,7 @@ def relationship_sample(occurrence: ArrayLike, element_names: Sequence[str],
     """
     element_names = check_names(element_names, "element_names")
     scene_names = check_names(scene_names, "scene_names")
-    threshold = check_fraction(threshold, "threshold")
+    threshold = check_param(threshold, "threshold", numbers.Real, min_val=0, max_val=1)
     table = np.asarray(occurrence, dtype=np.float64)
     if table.shape != (len(scene_names), len(element_names)):
         raise ValueError(f"occurrence must have shape (n_scenes, n_elements) = "

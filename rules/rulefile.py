@@ -36,7 +36,7 @@ import numpy as np
 
 from rules._io import write_text_atomic
 from rules._validation import RuleFileError, check_names, check_rule_names
-from rules.mining import Rule
+from rules.association import Rule
 from rules.relationship import RelationshipSample
 
 RULES_FORMAT = "hybrid-scene-rules"

@@ -18,6 +18,7 @@ import numpy as np
 
 from hybrid.assets import DEFAULT_RULES  # what `default` means
 from hybrid.errors import InputError
+from rules.defaults import DEFAULT_DELTA, MINER_DEFAULTS  # plain values: `--help` stays fast
 
 if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and scikit-learn,
     from hybrid.data.cloud import LabeledCloud  # hybrid.data numba
@@ -26,13 +27,6 @@ if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and sciki
 
 log = logging.getLogger(__name__)
 
-# RuleMiner's defaults, spelled out so that `hybrid --help` need not import mlxtend and
-# scikit-learn; tests/rules/test_cli.py checks that they equal RuleMiner().get_params().
-MINER_DEFAULTS = {"min_support": 0.05, "min_confidence": 0.5, "min_lift": 1.0,
-                  "presence_min_points": 50,
-                  "presence_min_fraction": 0.005, "occurrence_threshold": 0.85,
-                  "max_len": 3, "algorithm": "fpgrowth", "prune_redundant": True}
-DEFAULT_DELTA = 0.1  # rules.DEFAULT_DELTA, checked by the same test
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -67,10 +61,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help=f"keep rules with lift above it (default: {d['min_lift']})")
     mine.add_argument("--max-len", type=int, default=d["max_len"],
                       help=f"maximum elements in an antecedent (default: {d['max_len']})")
-    mine.add_argument("--min-points", type=int, default=d["presence_min_points"],
+    mine.add_argument("--presence-min-points", type=int, default=d["presence_min_points"],
                       help="an element with at least this many points is present "
                       f"(default: {d['presence_min_points']})")
-    mine.add_argument("--min-fraction", type=float, default=d["presence_min_fraction"],
+    mine.add_argument("--presence-min-fraction", type=float,
+                      default=d["presence_min_fraction"],
                       help="... or with at least this fraction of the room's labeled points "
                       f"(default: {d['presence_min_fraction']})")
     mine.add_argument("--occurrence-threshold", type=float, default=d["occurrence_threshold"],
@@ -78,9 +73,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       f"(default: {d['occurrence_threshold']})")
     mine.add_argument("--algorithm", choices=("fpgrowth", "apriori"), default=d["algorithm"],
                       help=f"frequent-itemset algorithm (default: {d['algorithm']})")
-    mine.add_argument("--keep-redundant", action="store_true",
-                      help="keep rules A -> s that a rule on a subset of A matches in "
-                      "confidence (pruned by default)")
+    mine.add_argument("--prune-redundant", action=argparse.BooleanOptionalAction,
+                      default=d["prune_redundant"],
+                      help="drop rules A -> s that a rule on a subset of A matches in "
+                      "confidence (default: pruned; --no-prune-redundant keeps them)")
     mine.add_argument("--relationship", type=Path, metavar="SAMPLE.yaml",
                       help="mine under this reviewed relationship sample instead of the "
                       "computed one (seed 000 step ii)")
@@ -130,11 +126,11 @@ def _mine(args: argparse.Namespace) -> int:
         raise InputError(f"{', '.join(existing)} already exist(s); pass --overwrite to replace")
     miner = RuleMiner(min_support=args.min_support, min_confidence=args.min_confidence,
                       min_lift=args.min_lift,
-                      presence_min_points=args.min_points,
-                      presence_min_fraction=args.min_fraction,
+                      presence_min_points=args.presence_min_points,
+                      presence_min_fraction=args.presence_min_fraction,
                       occurrence_threshold=args.occurrence_threshold, max_len=args.max_len,
-                      algorithm=args.algorithm, prune_redundant=not args.keep_redundant)
-    miner.check_params()  # fail on bad parameters before reading the data
+                      algorithm=args.algorithm, prune_redundant=args.prune_redundant)
+    miner._validate_params()  # fail on bad parameters before reading the data
     relationship = RelationshipSample.load(args.relationship) if args.relationship else None
     dataset = S3DISDataset(args.data, split=None if args.split == "all" else args.split,
                            cache_dir=args.cache_dir)

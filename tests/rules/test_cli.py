@@ -28,7 +28,7 @@ ROOMS = {
     "Area_2/office_4": {"wall": 40, "sofa": 40},
 }
 TEST_ROOMS = ["Area_2/office_4"]
-MINE = ["--min-points", "10", "--min-support", "0.2", "--min-confidence", "0.5"]
+MINE = ["--presence-min-points", "10", "--min-support", "0.2", "--min-confidence", "0.5"]
 SCENES = DEFAULT_TAXONOMY.scenes  # bedroom, conference, hospital, office, restaurant, parlor
 
 
@@ -83,7 +83,7 @@ def test_mine_output_and_overwrite(data_dir, tmp_path, capsys):
     assert "P(present | office) = 1.000" in sample.read_text()
     assert main(args) == 1
     assert "already exist(s); pass --overwrite" in capsys.readouterr().err
-    assert main([*args, "--overwrite", "--keep-redundant"]) == 0
+    assert main([*args, "--overwrite", "--no-prune-redundant"]) == 0
     assert rules.RuleMiner.from_file(out).prune_redundant is False
 
 
@@ -107,7 +107,7 @@ def test_mine_all_rooms_and_bad_parameters(data_dir, tmp_path, capsys):
     assert any(cache.rglob("*.npz"))
     assert main(["rules", "mine", "--data", str(data_dir), "--out", str(out), "--overwrite",
                  "--min-support", "0"]) == 1
-    assert "min_support must be > 0" in capsys.readouterr().err
+    assert "min_support == 0.0, must be > 0" in capsys.readouterr().err
 
 
 def test_mine_without_usable_rooms(tmp_path, capsys):
@@ -205,8 +205,8 @@ def test_apply_needs_labels(rules_file, tmp_path, capsys):
 
 
 def test_cli_defaults_match_the_library():
-    assert cli_rules.MINER_DEFAULTS == rules.RuleMiner().get_params()
-    assert cli_rules.DEFAULT_DELTA == rules.DEFAULT_DELTA
+    assert dict(cli_rules.MINER_DEFAULTS) == rules.RuleMiner().get_params()
+    assert cli_rules.DEFAULT_DELTA == rules.DEFAULT_DELTA == 0.1
 
 
 def test_subprocess_round_trip(rules_file):

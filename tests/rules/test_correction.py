@@ -162,7 +162,7 @@ def test_invariants(hand_rules, scenes, raw, present, delta):
      "unknown scene.*kitchen"),
     (([0.25] * 4, set(), [Rule({"desk"}, "office", 0.1, 0.5, 1.0)]),
      {"element_names": ["chair"]}, "unknown element.*desk"),
-    (([0.25] * 4, set(), [], 1.5), {}, r"delta must be a number in \[0, 1\]"),
+    (([0.25] * 4, set(), [], 1.5), {}, "delta == 1.5, must be <= 1"),
 ])
 def test_errors(scenes, args, kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -94,19 +94,19 @@ def test_get_params_round_trip():
     assert RuleMiner(**miner.get_params()).get_params() == miner.get_params()
 
 
-@pytest.mark.parametrize("params, match", [
-    ({"min_support": 0}, "min_support must be > 0"),
-    ({"min_confidence": 2}, "min_confidence must be a number"),
-    ({"min_lift": "1"}, "min_lift must be a finite number >= 0"),
-    ({"max_len": 0}, "max_len must be an integer >= 1"),
-    ({"algorithm": "eclat"}, "algorithm must be one of"),
-    ({"presence_min_points": 0}, "presence_min_points must be an integer >= 1"),
-    ({"presence_min_fraction": -0.1}, "presence_min_fraction must be a number"),
-    ({"occurrence_threshold": 1.1}, "occurrence_threshold must be a number"),
+@pytest.mark.parametrize("params, error, match", [
+    ({"min_support": 0}, ValueError, "min_support == 0, must be > 0"),
+    ({"min_confidence": 2}, ValueError, "min_confidence == 2, must be <= 1"),
+    ({"min_lift": "1"}, TypeError, "min_lift must be an instance of float, not str"),
+    ({"max_len": 0}, ValueError, "max_len == 0, must be >= 1"),
+    ({"algorithm": "eclat"}, ValueError, "algorithm must be one of"),
+    ({"presence_min_points": 0}, ValueError, "presence_min_points == 0, must be >= 1"),
+    ({"presence_min_fraction": -0.1}, ValueError, "presence_min_fraction == -0.1, must be >= 0"),
+    ({"occurrence_threshold": 1.1}, ValueError, "occurrence_threshold == 1.1, must be <= 1"),
 ])
-def test_bad_parameters(params, match):
+def test_bad_parameters(params, error, match):
     counts, labels = _rooms(per_scene=2)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(error, match=match):
         RuleMiner(**params).fit(counts, labels, ELEMENTS, SCENES)
 
 

@@ -72,13 +72,13 @@ def test_bad_counts(counts, match):
         presence_matrix(counts)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"min_points": 0}, "min_points must be an integer >= 1"),
-    ({"min_points": True}, "min_points must be an integer >= 1"),
-    ({"min_fraction": 1.5}, r"min_fraction must be a number in \[0, 1\]"),
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"min_points": 0}, ValueError, "min_points == 0, must be >= 1"),
+    ({"min_points": True}, TypeError, "min_points must be an instance of int, not bool"),
+    ({"min_fraction": 1.5}, ValueError, "min_fraction == 1.5, must be <= 1"),
 ])
-def test_bad_thresholds(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+def test_bad_thresholds(kwargs, error, match):
+    with pytest.raises(error, match=match):
         presence_matrix([[1, 2]], **kwargs)
 
 
@@ -87,7 +87,7 @@ def test_bad_thresholds(kwargs, match):
     ([0, 2], {"n_scenes": 2}, r"scene_labels must lie in \[0, 1\]"),
     ([0, -1], {"n_scenes": 2}, "drop samples of unknown scene"),
     ([0.5, 1], {"n_scenes": 2}, "must be integer scene indices"),
-    ([0, 1], {"n_scenes": 0}, "n_scenes must be an integer >= 1"),
+    ([0, 1], {"n_scenes": 0}, "n_scenes == 0, must be >= 1"),
 ])
 def test_bad_scene_labels(labels, kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -69,7 +69,7 @@ def test_hand_written_file_loads(tmp_path):
     ("format: scene-element-relationship\nversion: 1\nscenes:\n  7: [chair]\n",
      "scene names must be non-empty strings"),
     ("format: scene-element-relationship\nversion: 1\nthreshold: 2\nscenes: {}\n",
-     r"threshold must be a number in \[0, 1\]"),
+     "threshold == 2, must be <= 1"),
 ])
 def test_malformed_files_rejected(tmp_path, text, match):
     path = tmp_path / "bad.yaml"

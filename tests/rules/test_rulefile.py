@@ -86,7 +86,7 @@ def _mutations():
         (set_(["occurrence", "office"], {"wall": 2.0}), "each occurrence entry must be null"),
         (set_(["rules"], {"a": 1}), "'rules' must be a list"),
         (set_(["rules", 0], "bed -> bedroom"), r"rules\[0\]: expected a mapping"),
-        (set_(["rules", 0, "confidence"], 1.5), r"rules\[0\]: confidence must be a number"),
+        (set_(["rules", 0, "confidence"], 1.5), r"rules\[0\]: confidence == 1.5, must be <= 1"),
         (set_(["rules", 0, "antecedent"], []), r"rules\[0\]: antecedent must hold"),
         (set_(["rules", 0, "why"], "x"), r"rules\[0\]: missing key\(s\) \[\], unknown"),
         (lambda d: d["rules"][0].pop("lift"), r"rules\[0\]: missing key\(s\) \['lift'\]"),
@@ -110,7 +110,7 @@ def test_malformed_files_rejected(data, tmp_path, mutate, match):
 
 @pytest.mark.parametrize("parameters, match", [
     ({"min_suport": 0.1}, "invalid mining parameters.*valid keys: algorithm"),
-    ({"min_support": 5}, r"invalid mining parameters \(min_support must be a number"),
+    ({"min_support": 5}, r"invalid mining parameters \(min_support == 5, must be <= 1"),
 ])
 def test_bad_parameters_rejected(data, tmp_path, parameters, match):
     data["parameters"] = parameters

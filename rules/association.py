@@ -24,7 +24,7 @@ from __future__ import annotations
 import inspect
 import itertools
 import logging
-import math
+import numbers
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -38,9 +38,13 @@ from rules._validation import (
     RuleFileError,
     check_bool,
     check_choice,
-    check_fraction,
-    check_int,
-    check_nonnegative,
+    check_param,
+)
+from rules.defaults import (
+    DEFAULT_MAX_LEN,
+    DEFAULT_MIN_CONFIDENCE,
+    DEFAULT_MIN_LIFT,
+    DEFAULT_MIN_SUPPORT,
 )
 from rules.relationship import RelationshipSample
 
@@ -48,12 +52,6 @@ log = logging.getLogger(__name__)
 
 #: Frequent-itemset algorithms of mlxtend, by name.
 ALGORITHMS: dict[str, Callable[..., pd.DataFrame]] = {"fpgrowth": fpgrowth, "apriori": apriori}
-DEFAULT_MIN_SUPPORT = 0.05
-DEFAULT_MIN_CONFIDENCE = 0.5
-#: Rules need lift > 1: an antecedent independent of the scene carries no evidence.
-DEFAULT_MIN_LIFT = 1.0
-#: Default maximum number of elements in an antecedent.
-DEFAULT_MAX_LEN = 3
 
 _RULE_KEYS = ("antecedent", "scene", "support", "confidence", "lift")
 
@@ -94,12 +92,9 @@ class Rule:
             raise ValueError(f"scene must be a scene name, got {self.scene!r}")
         object.__setattr__(self, "antecedent", antecedent)
         for name in ("support", "confidence"):
-            object.__setattr__(self, name, check_fraction(getattr(self, name), name))
-        lift = self.lift
-        if isinstance(lift, bool) or not isinstance(lift, int | float) or not (
-                math.isfinite(lift) and lift >= 0):
-            raise ValueError(f"lift must be a finite number >= 0, got {lift!r}")
-        object.__setattr__(self, "lift", float(lift))
+            object.__setattr__(self, name, check_param(getattr(self, name), name, numbers.Real,
+                                                       min_val=0, max_val=1))
+        object.__setattr__(self, "lift", check_param(self.lift, "lift", numbers.Real, min_val=0))
 
     def __str__(self) -> str:
         return f"{{{', '.join(sorted(self.antecedent))}}} → {self.scene}"
@@ -207,7 +202,7 @@ def _check_transaction(transaction: Iterable[str], index: int) -> list[str]:
     if len(scenes) != 1:
         raise ValueError(f"transaction {index} must hold exactly one scene item "
                          f"'{SCENE_ITEM_PREFIX}<name>', got {scenes or 'none'}; add the "
-                         "scene with rules.mining.scene_item(name)")
+                         "scene with rules.association.scene_item(name)")
     return items
 
 
@@ -215,13 +210,12 @@ def _check_mining_params(min_support: float, min_confidence: float, min_lift: fl
                          max_len: int, algorithm: str, prune_redundant: bool
                          ) -> tuple[float, float, float, int, str, bool]:
     """Validated mining parameters (shared by :func:`mine_rules` and :class:`RuleMiner`)."""
-    if check_fraction(min_support, "min_support") == 0:
-        raise ValueError("min_support must be > 0 (0 would enumerate every itemset); use a "
-                         "small positive value such as 0.01")
-    return (float(min_support),
-            check_fraction(min_confidence, "min_confidence"),
-            check_nonnegative(min_lift, "min_lift"),
-            check_int(max_len, "max_len", 1),
+    # 0 would enumerate every itemset
+    return (check_param(min_support, "min_support", numbers.Real, min_val=0, max_val=1,
+                        include_boundaries="right"),
+            check_param(min_confidence, "min_confidence", numbers.Real, min_val=0, max_val=1),
+            check_param(min_lift, "min_lift", numbers.Real, min_val=0),
+            check_param(max_len, "max_len", numbers.Integral, min_val=1),
             check_choice(algorithm, "algorithm", tuple(ALGORITHMS)),
             check_bool(prune_redundant, "prune_redundant"))
 

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from mlxtend.frequent_patterns import association_rules as real_association_rules
 
-import rules.mining as mining
+import rules.association as mining
 from rules import RelationshipSample, Rule, association_rules_kwargs, mine_rules, scene_item
 
 # Eight hand-built transactions. Item counts: chair 6, table 5, board 3, bed 2, sofa 1;
@@ -94,7 +94,7 @@ def test_relationship_sample_restricts_rules():
 
 
 def test_no_frequent_itemset_gives_no_rule(caplog):
-    with caplog.at_level(logging.WARNING, logger="rules.mining"):
+    with caplog.at_level(logging.WARNING, logger="rules.association"):
         mined = mine_rules([{"a", "scene=x"}, {"b", "scene=y"}], min_support=0.9)
     assert mined == []
     assert "no itemset reaches min_support=0.9" in caplog.text
@@ -221,20 +221,20 @@ def test_rule_round_trip_and_str():
     assert rule.to_dict()["antecedent"] == ["chair", "table"]
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"antecedent": "chair"}, "wrap it in a list"),
-    ({"antecedent": []}, "at least one element name"),
-    ({"antecedent": [1]}, "at least one element name"),
-    ({"scene": ""}, "scene must be a scene name"),
-    ({"support": 1.5}, r"support must be a number in \[0, 1\]"),
-    ({"confidence": -0.1}, r"confidence must be a number in \[0, 1\]"),
-    ({"lift": float("inf")}, "lift must be a finite number >= 0"),
-    ({"lift": "2"}, "lift must be a finite number >= 0"),
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"antecedent": "chair"}, ValueError, "wrap it in a list"),
+    ({"antecedent": []}, ValueError, "at least one element name"),
+    ({"antecedent": [1]}, ValueError, "at least one element name"),
+    ({"scene": ""}, ValueError, "scene must be a scene name"),
+    ({"support": 1.5}, ValueError, "support == 1.5, must be <= 1"),
+    ({"confidence": -0.1}, ValueError, "confidence == -0.1, must be >= 0"),
+    ({"lift": float("inf")}, ValueError, "lift == inf, must be a finite number"),
+    ({"lift": "2"}, TypeError, "lift must be an instance of float, not str"),
 ])
-def test_rule_rejects_bad_fields(kwargs, match):
+def test_rule_rejects_bad_fields(kwargs, error, match):
     fields = {"antecedent": ["chair"], "scene": "office", "support": 0.1,
               "confidence": 0.5, "lift": 1.0, **kwargs}
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(error, match=match):
         Rule(**fields)
 
 
@@ -250,17 +250,17 @@ def test_bad_transactions(transactions, match):
         mine_rules(transactions)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"min_support": 0}, "min_support must be > 0"),
-    ({"min_support": 2}, r"min_support must be a number in \[0, 1\]"),
-    ({"min_confidence": -1}, r"min_confidence must be a number in \[0, 1\]"),
-    ({"min_lift": -1}, "min_lift must be a finite number >= 0"),
-    ({"min_lift": float("nan")}, "min_lift must be a finite number >= 0"),
-    ({"max_len": 0}, "max_len must be an integer >= 1"),
-    ({"max_len": 1.5}, "max_len must be an integer >= 1"),
-    ({"algorithm": "eclat"}, "algorithm must be one of 'fpgrowth', 'apriori'"),
-    ({"prune_redundant": "yes"}, "prune_redundant must be True or False"),
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"min_support": 0}, ValueError, "min_support == 0, must be > 0"),
+    ({"min_support": 2}, ValueError, "min_support == 2, must be <= 1"),
+    ({"min_confidence": -1}, ValueError, "min_confidence == -1, must be >= 0"),
+    ({"min_lift": -1}, ValueError, "min_lift == -1, must be >= 0"),
+    ({"min_lift": float("nan")}, ValueError, "min_lift == nan, must be a finite number"),
+    ({"max_len": 0}, ValueError, "max_len == 0, must be >= 1"),
+    ({"max_len": 1.5}, TypeError, "max_len must be an instance of int, not float"),
+    ({"algorithm": "eclat"}, ValueError, "algorithm must be one of 'fpgrowth', 'apriori'"),
+    ({"prune_redundant": "yes"}, ValueError, "prune_redundant must be True or False"),
 ])
-def test_bad_parameters(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+def test_bad_parameters(kwargs, error, match):
+    with pytest.raises(error, match=match):
         mine_rules(TRANSACTIONS, **kwargs)
