@@ -225,8 +225,8 @@ def check_neighbors(neighbors: object, n_points: int) -> np.ndarray:
 
 
 def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
-                max_val: float | None = None) -> int | float:
-    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar` (bounds inclusive).
+                max_val: float | None = None, include_boundaries: str = "both") -> int | float:
+    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar`.
 
     Bools are refused where a number is expected and reals must be finite (``check_scalar``
     lets both through).
@@ -240,7 +240,9 @@ def check_param(value: object, name: str, target_type: type, *, min_val: float |
     target_type : {numbers.Integral, numbers.Real}
         Expected type.
     min_val, max_val : float, optional
-        Inclusive bounds.
+        Bounds.
+    include_boundaries : {"both", "left", "right", "neither"}, default="both"
+        Which bounds are allowed values.
 
     Returns
     -------
@@ -253,7 +255,6 @@ def check_param(value: object, name: str, target_type: type, *, min_val: float |
         ``value`` is not of ``target_type`` (or is a bool).
     ValueError
         ``value`` is out of bounds, NaN or infinite.
-
     Examples
     --------
     >>> check_param(7, "theta_deg", numbers.Real, min_val=0, max_val=90)
@@ -265,7 +266,8 @@ def check_param(value: object, name: str, target_type: type, *, min_val: float |
     """
     if isinstance(value, bool | np.bool_):
         raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
-    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val)
+    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
+                 include_boundaries=include_boundaries)
     if target_type is numbers.Integral:
         return int(value)
     if not np.isfinite(value):

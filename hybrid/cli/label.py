@@ -14,16 +14,12 @@ from typing import TYPE_CHECKING
 from tqdm import tqdm
 
 from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
-from hybrid.data.formats import SUPPORTED_EXTENSIONS
+from hybrid.data.formats import CLOUD_FORMATS, SUPPORTED_EXTENSIONS
 from hybrid.errors import HybridError, InputError
 from hybrid.pipeline import PipelineConfig
 
 if TYPE_CHECKING:  # the labeler loads torch; `hybrid --help` should not
     from hybrid.pipeline import HybridLabeler
-
-#: Point-cloud formats --format accepts (hybrid.report.outputs.CLOUD_FORMATS, which
-#: imports the plotting stack; kept equal by a test)
-CLOUD_FORMATS = ("ply", "npz", "las")
 
 logger = logging.getLogger(__name__)
 

@@ -1,4 +1,4 @@
-"""`hybrid segment`: region-growing oversegmentation of a point-cloud file (seed 001,
+"""`hybrid segment`: region-growing oversegmentation of a point-cloud file ([DetSMRF],
 Algorithm 1; the `segmentation` package).
 
 Writes the cloud with a ``segment`` field (-1 = removed by the sparse filter) and a
@@ -18,18 +18,10 @@ import numpy as np
 from tqdm import tqdm
 
 from hybrid.errors import InputError
+from segmentation.presets import PARAMETERS, PRESETS  # plain values: `--help` stays fast
 
 #: Colour of points outside every segment (removed by the sparse filter).
 UNASSIGNED_COLOR = (0, 0, 0)
-
-#: (auto, paper) value of every parameter, spelled out so that `hybrid --help` need not
-#: import numba; tests/segmentation/test_cli.py checks them against segmentation.PRESETS.
-PRESET_VALUES = {
-    "k": (15, 30), "theta_deg": (7.0, 7.0), "color_threshold": (30.0, 30.0),
-    "curvature_threshold": (0.05, 0.05), "min_size": (30, 30),
-    "merge_color_threshold": (10.0, 10.0), "merge_theta_deg": (15.0, None),
-    "sparse_k": (4, 40), "sparse_radius": (None, 0.01), "voxel_size": (None, 0.0),
-}
 
 
 def _shown(name: str, value: float | None) -> str:
@@ -40,20 +32,20 @@ def _shown(name: str, value: float | None) -> str:
 
 
 def _default(name: str) -> str:
-    auto, paper = (_shown(name, value) for value in PRESET_VALUES[name])
+    auto, paper = (_shown(name, PRESETS[preset][name]) for preset in ("auto", "paper"))
     return auto if auto == paper else f"auto: {auto}, paper: {paper}"
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "segment", help="oversegment a point cloud by region growing",
-        description="Oversegment IN by normal- and colour-based region growing (seed 001, "
+        description="Oversegment IN by normal- and colour-based region growing ([DetSMRF], "
         "Algorithm 1): sparse-point filter, normals and curvature, curvature-ordered growing, "
         "colour and small-region merging. Writes OUT with a 'segment' field and one colour "
         "per segment; prints segment count, stage timings and, if IN has labels, the ASA. "
         "Unset parameters come from --preset: 'auto' (density-aware sparse filter) or "
         "'paper' (40 neighbours within 1 cm, for dense RGB-D fusion only).",
-        epilog="example: hybrid segment room.ply --out room_segments.ply --theta 10")
+        epilog="example: hybrid segment room.ply --out room_segments.ply --theta-deg 10")
     parser.add_argument("input", type=Path, metavar="IN",
                         help="point cloud (.ply .pcd .txt .xyz .npy .npz .las .laz)")
     parser.add_argument("--out", required=True, type=Path, metavar="OUT",
@@ -62,7 +54,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="source of unset parameters (default: auto)")
     parser.add_argument("--k", type=int,
                         help=f"neighbours per point, itself included ({_default('k')})")
-    parser.add_argument("--theta", type=float, dest="theta_deg", metavar="DEG",
+    parser.add_argument("--theta-deg", type=float, metavar="DEG",
                         help="normal-angle threshold in degrees, sign ignored "
                         f"({_default('theta_deg')})")
     parser.add_argument("--color-threshold", type=float, metavar="D",
@@ -77,7 +69,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--merge-color-threshold", type=float, metavar="D",
                         help="adjacent regions with closer mean colours merge "
                         f"({_default('merge_color_threshold')})")
-    parser.add_argument("--merge-theta", type=float, dest="merge_theta_deg", metavar="DEG",
+    parser.add_argument("--merge-theta-deg", type=float, metavar="DEG",
                         help="colour merging also needs mean normals within DEG "
                         f"({_default('merge_theta_deg')})")
     parser.add_argument("--sparse-k", type=int, metavar="N",
@@ -88,9 +80,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--voxel-size", type=float, metavar="V",
                         help="segment one point per grid cell of V metres, every point taking "
                         f"its cell's segment ({_default('voxel_size')}; 0 turns it off)")
-    parser.add_argument("--no-color", action="store_true",
+    parser.add_argument("--no-use-color", dest="use_color", action="store_false",
                         help="grow on normals only (needed when IN has no colours)")
-    parser.add_argument("--file-normals", action="store_true",
+    parser.add_argument("--use-input-normals", action="store_true",
                         help="use the normals stored in IN instead of estimating them")
     parser.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     parser.set_defaults(func=_run)
@@ -157,20 +149,21 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.out} exists; pass --overwrite to replace it")
     if args.out.resolve() == args.input.resolve():
         raise InputError(f"--out {args.out} is the input file; inputs are never modified")
-    estimator = RegionGrowing(preset=args.preset, use_color=not args.no_color,
-                              **{name: getattr(args, name) for name in PRESET_VALUES})
+    estimator = RegionGrowing(preset=args.preset, use_color=args.use_color,
+                              **{name: getattr(args, name) for name in PARAMETERS})
+    estimator._validate_params()  # bad parameters fail before the cloud is read
     with tqdm(total=8, desc=f"segment {args.input.name}", unit="stage", disable=None) as bar:
         bar.set_postfix_str("read")
         cloud = read_cloud(args.input)
         bar.update()
-        if not args.no_color and cloud.rgb is None:
-            raise InputError(f"{args.input} has no colours; pass --no-color to grow on "
+        if args.use_color and cloud.rgb is None:
+            raise InputError(f"{args.input} has no colours; pass --no-use-color to grow on "
                              "normals only")
-        if args.file_normals and cloud.normals is None:
-            raise InputError(f"{args.input} has no normals; drop --file-normals to "
+        if args.use_input_normals and cloud.normals is None:
+            raise InputError(f"{args.input} has no normals; drop --use-input-normals to "
                              "estimate them")
         with _stage_progress(bar):
-            estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.file_normals else None)
+            estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.use_input_normals else None)
         seg = estimator.segmentation_
         bar.set_postfix_str("write")
         out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name)

@@ -1,17 +1,21 @@
 """The one configuration of `hybrid label`, saved beside every output.
 
-Defaults are SPEC.md's (λ = 0.5, η = 0.8, w_ij = 1, probability floor 1e-6). Every field
-can be set from a YAML/JSON file (``--config``) or ``key=value`` overrides
-(``mrf.lam=0.7``) through :func:`hybrid.config.load_config`.
+Defaults are the papers' (λ = 0.5, η = 0.8, w_ij = 1, probability floor 1e-6). Every
+field can be set from a YAML/JSON file (``--config``) or ``key=value`` overrides
+(``mrf.lam=0.7``) through :func:`hybrid.config.load_config`. A config checks every
+stage's parameters when it is built, with the checks of the estimators that will use
+them, so a bad value fails before a model is loaded or a cloud is read.
 """
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import asdict, dataclass, field
 
+from hybrid.config import check_number
 from hybrid.engine.precision import check_matmul_precision
 
-#: Labelings of seed 001 Table 2, by the names the CLI and reports use.
+#: Labelings of [DetSMRF] Table 2, by the names the CLI and reports use.
 MODES: dict[str, str] = {
     "point_argmax": "argmax of the interpolated point probabilities (DetOnly)",
     "segment_argmax": "argmax of each segment's geometric-mean likelihood (DetSOnly)",
@@ -43,7 +47,7 @@ class SegmentationConfig:
 
 @dataclass
 class MRFConfig:
-    """Segment MRF: E = Σ Ψ_v + λ Σ w_ij [y_i≠y_j][|<n_i,n_j>| > η] (SPEC data flow)."""
+    """Segment MRF: E = Σ Ψ_v + λ Σ w_ij [y_i≠y_j][|<n_i,n_j>| > η] ([DetSMRF])."""
 
     lam: float = 0.5
     eta: float = 0.8
@@ -103,12 +107,61 @@ class PipelineConfig:
         if self.mrf.edge_weights not in ("uniform", "contact"):
             raise ValueError(f"mrf.edge_weights must be 'uniform' or 'contact', "
                              f"got {self.mrf.edge_weights!r}")
-        if not 0.0 <= self.rules.delta <= 1.0:
-            raise ValueError(f"rules.delta must lie in [0, 1], got {self.rules.delta}")
         check_matmul_precision(self.inference.matmul_precision, "inference.matmul_precision")
+        self._validate_stages()
+
+    def _validate_stages(self) -> None:
+        """Every stage's parameters, by the checks of the estimators that use them.
+
+        Raises
+        ------
+        ValueError, TypeError
+            The first bad value, its message prefixed with the config section.
+        """
+        # imported here: building a config for `--help` must not load numba or sklearn
+        import mrf
+        import segmentation
+
+        checks = {
+            "segmentation": lambda: segmentation.RegionGrowing(
+                **self.region_growing_params())._validate_params(),
+            "mrf": lambda: mrf.SegmentMRF(**self.segment_mrf_params())._validate_params(),
+            "voxel": lambda: mrf.VoxelMRF(**self.voxel_mrf_params())._validate_params(),
+            "inference": lambda: [check_number(value, name, numbers.Integral, min_val=low)
+                                  for name, value, low in self._inference_counts()],
+            "rules": lambda: check_number(self.rules.delta, "delta", numbers.Real, min_val=0.0,
+                                          max_val=1.0),
+        }
+        for section, check in checks.items():
+            try:
+                check()
+            except (TypeError, ValueError) as exc:
+                # "theta_deg == 120, ..." -> "segmentation.theta_deg == 120, ..."
+                name = str(exc).split(" ", 1)[0]
+                known = name in asdict(getattr(self, section))
+                raise type(exc)(f"{section}{'.' if known else ': '}{exc}") from None
+
+    def _inference_counts(self) -> list[tuple[str, object, int]]:
+        # (name, value, minimum) of the integer inference options
+        inf = self.inference
+        counts = [("votes", inf.votes, 1), ("n_points", inf.n_points, 1),
+                  ("batch_size", inf.batch_size, 1), ("seed", inf.seed, 0)]
+        return counts + ([] if inf.max_points is None else [("max_points", inf.max_points, 1)])
 
     def region_growing_params(self) -> dict:
         """Keyword arguments for :class:`segmentation.RegionGrowing`."""
         params = asdict(self.segmentation)
         del params["use_input_normals"]
         return params
+
+    def segment_mrf_params(self) -> dict:
+        """Keyword arguments for :class:`mrf.SegmentMRF`."""
+        params = asdict(self.mrf)
+        del params["edge_weights"]
+        return params
+
+    def voxel_mrf_params(self) -> dict:
+        """Keyword arguments for :class:`mrf.VoxelMRF` (λ, floor and solver from ``mrf``)."""
+        params = self.segment_mrf_params()
+        del params["eta"]
+        return {**asdict(self.voxel), **params}

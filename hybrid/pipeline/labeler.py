@@ -176,10 +176,7 @@ class HybridLabeler:
         if mode == "point_argmax":
             return point_argmax, None
         if mode == "voxel_mrf":
-            vox = mrf.VoxelMRF(voxel_size=self.config.voxel.voxel_size,
-                               connectivity=self.config.voxel.connectivity, lam=cfg.lam,
-                               floor=cfg.floor, method=cfg.method,
-                               max_cycles=cfg.max_cycles).fit(probs, cloud.xyz)
+            vox = mrf.VoxelMRF(**self.config.voxel_mrf_params()).fit(probs, cloud.xyz)
             return vox.point_labels_, MRFSummary.from_result(vox.result_, len(vox.coords_),
                                                              len(vox.edges_))
         if mode == "segment_argmax":
@@ -189,8 +186,7 @@ class HybridLabeler:
             summary = None
         else:
             contact = seg.contact if cfg.edge_weights == "contact" else None
-            model = mrf.SegmentMRF(lam=cfg.lam, eta=cfg.eta, floor=cfg.floor,
-                                   method=cfg.method, max_cycles=cfg.max_cycles)
+            model = mrf.SegmentMRF(**self.config.segment_mrf_params())
             model.fit(probs, seg.point_segment, seg.edges, seg.normals, contact)
             segment_labels = model.point_labels_
             summary = MRFSummary.from_result(model.result_, seg.n_segments, len(seg.edges))

@@ -13,14 +13,12 @@ from pathlib import Path
 
 from hybrid.config import save_config
 from hybrid.data.cloud import LabeledCloud
+from hybrid.data.formats import CLOUD_FORMATS
 from hybrid.data.io import write_cloud
 from hybrid.fileio import write_json
 from hybrid.pipeline.result import LabelingResult
 from hybrid.report.html import write_html
 from hybrid.report.views import render, segment_colors, write_png
-
-#: Point-cloud formats `hybrid label --format` accepts.
-CLOUD_FORMATS: tuple[str, ...] = ("ply", "npz", "las")
 
 
 def output_stem(source: str | os.PathLike) -> str:

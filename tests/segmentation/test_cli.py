@@ -6,7 +6,7 @@ import pytest
 from seg_scenes import make_room
 
 from hybrid.cli.main import main
-from hybrid.cli.segment import PRESET_VALUES, UNASSIGNED_COLOR, segment_colors
+from hybrid.cli.segment import UNASSIGNED_COLOR, segment_colors
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.io import read_fields, write_cloud
 from segmentation import PRESETS
@@ -23,7 +23,7 @@ def room_file(tmp_path_factory):
 def test_segment_writes_ids_colours_and_reports(room_file, tmp_path, capsys):
     out = tmp_path / "segments.ply"
     before = room_file.read_bytes()
-    assert main(["segment", str(room_file), "--out", str(out), "--theta", "8"]) == 0
+    assert main(["segment", str(room_file), "--out", str(out), "--theta-deg", "8"]) == 0
     text = capsys.readouterr().out
     fields = read_fields(out)
     ids = fields["segment"]
@@ -59,11 +59,11 @@ def test_segment_refuses_to_overwrite_and_needs_colours(room_file, tmp_path, cap
     bare = tmp_path / "bare.ply"
     write_cloud(bare, LabeledCloud(make_room(2000)[0]))
     assert main(["segment", str(bare), "--out", str(tmp_path / "b.ply")]) == 1
-    assert "has no colours; pass --no-color" in capsys.readouterr().err
-    assert main(["segment", str(bare), "--out", str(tmp_path / "b.ply"), "--file-normals",
-                 "--no-color"]) == 1
-    assert "has no normals; drop --file-normals" in capsys.readouterr().err
-    assert main(["segment", str(bare), "--out", str(tmp_path / "b.ply"), "--no-color",
+    assert "has no colours; pass --no-use-color" in capsys.readouterr().err
+    assert main(["segment", str(bare), "--out", str(tmp_path / "b.ply"), "--use-input-normals",
+                 "--no-use-color"]) == 1
+    assert "has no normals; drop --use-input-normals" in capsys.readouterr().err
+    assert main(["segment", str(bare), "--out", str(tmp_path / "b.ply"), "--no-use-color",
                  "--sparse-k", "0"]) == 0
     out_text = capsys.readouterr().out
     assert "filter off" in out_text and "ASA" not in out_text
@@ -77,12 +77,13 @@ def test_paper_preset_on_a_sparse_room_fails_with_advice(room_file, tmp_path, ca
     assert not (tmp_path / "p.ply").exists()
 
 
-def test_help_defaults_match_the_presets(capsys):
-    assert PRESET_VALUES == {name: (PRESETS["auto"][name], PRESETS["paper"][name])
-                             for name in PRESETS["auto"]}
+def test_help_defaults_come_from_the_presets(capsys):
     with pytest.raises(SystemExit):
         main(["segment", "--help"])
-    assert "(auto: 15, paper: 30)" in " ".join(capsys.readouterr().out.split())
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"(auto: {PRESETS['auto']['k']}, paper: {PRESETS['paper']['k']})" in text
+    assert "(auto: 15, paper: 30)" in text and "--theta-deg DEG" in text
+    assert "--merge-theta-deg DEG" in text and "--no-use-color" in text
 
 
 def test_segment_colours_are_fixed_per_id():

@@ -13,6 +13,7 @@ import yaml
 
 from hybrid.cli import label as label_cli
 from hybrid.cli.main import main
+from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.data.io import read_fields
 from hybrid.report import outputs
 
@@ -110,7 +111,7 @@ def test_mismatched_checkpoint_is_one_line(capsys, tmp_path, room_file, rules_fi
 def test_impossible_parameter(capsys, room_file, checkpoint, tmp_path):
     code, cap = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", checkpoint,
                           "--set", "rules.delta=3")
-    assert code == 1 and "rules.delta must lie in [0, 1]" in cap.err
+    assert code == 1 and "rules.delta == 3.0, must be <= 1.0" in cap.err
     code, cap = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", checkpoint,
                           "--set", "inference.matmul_precision=low")
     assert code == 1 and cap.err.count("\n") == 1
@@ -135,8 +136,9 @@ def test_jobs_label_files_in_parallel(capsys, tmp_path, room, checkpoint, rules_
     assert reports[0]["classes"] == reports[1]["classes"]  # same cloud, same labels
 
 
-def test_cli_formats_match_writer():
-    assert label_cli.CLOUD_FORMATS == outputs.CLOUD_FORMATS
+def test_every_label_format_is_a_cloud_format():
+    assert outputs.CLOUD_FORMATS is label_cli.CLOUD_FORMATS
+    assert {f".{name}" for name in outputs.CLOUD_FORMATS} <= set(SUPPORTED_EXTENSIONS)
 
 
 def test_label_help_runs_as_a_program():
