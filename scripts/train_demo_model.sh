@@ -22,7 +22,7 @@
 # pillows, boards) that plain cross-entropy leaves at IoU 0; DEMO_FT_EPOCHS=0 skips it.
 # The paper's storage strategy (single-task optimum) picks best.pt of the last stage.
 # Every knob is an environment variable; DEMO_EXTRA / DEMO_FT_EXTRA add `hybrid train`
-# key=value options to a stage (e.g. storage=full-task); DEMO_REUSE=1 keeps stages
+# options to a stage (e.g. "--set storage=full_task"); DEMO_REUSE=1 keeps stages
 # already done (packages existing runs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -53,16 +53,17 @@ SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$DATA" --rooms "$ROOMS" --points 
            --seed "$SEED" --overwrite)
 # shellcheck disable=SC2206  # DEMO_EXTRA is split into words on purpose
 TRAIN_CMD=("${BIN}hybrid" train --data "$DATA" --out "$BASE_RUN" --overwrite
-           "model=dual_task_pointnet2" "epochs=$EPOCHS" "n_points=$N_POINTS"
-           "batch_size=$BATCH" "samples_per_room=$SAMPLES" "seed=$SEED" "device=auto"
-           "lr_step=$LR_STEP" "lr_gamma=0.5"
-           "cache_dir=$OUT/cache" $EXTRA)
+           --set "model=dual_task_pointnet2" --set "epochs=$EPOCHS"
+           --set "n_points=$N_POINTS" --set "batch_size=$BATCH"
+           --set "samples_per_room=$SAMPLES" --set "seed=$SEED" --set "device=auto"
+           --set "lr_step=$LR_STEP" --set "lr_gamma=0.5" --set "cache_dir=$OUT/cache" $EXTRA)
 # shellcheck disable=SC2206
 FT_CMD=("${BIN}hybrid" train --data "$DATA" --out "$FT_RUN" --overwrite
-        "model=dual_task_pointnet2" "init_weights=$BASE_RUN/last.pt" "epochs=$FT_EPOCHS"
-        "n_points=$N_POINTS" "batch_size=$BATCH" "samples_per_room=2" "seed=$SEED"
-        "device=auto" "lr=5e-4" "lr_step=12" "lr_gamma=0.5" "seg_weights=balanced_cbrt"
-        "cache_dir=$OUT/cache" $FT_EXTRA)
+        --set "model=dual_task_pointnet2" --set "init_weights=$BASE_RUN/last.pt"
+        --set "epochs=$FT_EPOCHS" --set "n_points=$N_POINTS" --set "batch_size=$BATCH"
+        --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
+        --set "lr_step=12" --set "lr_gamma=0.5" --set "seg_weights=balanced_cbrt"
+        --set "cache_dir=$OUT/cache" $FT_EXTRA)
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$DATA" --split test
           --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache"
           --out "$RUN/test_report.json")

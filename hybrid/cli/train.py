@@ -1,5 +1,5 @@
 """`hybrid train`: train the dual-task PointNet++ (or a baseline) on rooms in the S3DIS
-layout (seed 000 §3-4; :mod:`hybrid.engine.trainer`).
+layout ([Dual-task] §3-4; :mod:`hybrid.engine.trainer`).
 
 Multi-GPU / multi-node: launch the same command through ``torchrun``, e.g.
 ``torchrun --nproc_per_node=4 -m hybrid.cli.main train --data D --out R``.
@@ -23,23 +23,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "Defaults are the paper's setup (4096 points per sample, batch 24, Adam lr 1e-3, "
         "weight decay 1e-4, 50 epochs, single-task-optimum storage). RUN_DIR receives "
         "config.yaml, metrics.csv/.json, best.pt, last.pt and epoch_XXXX.pt. Options are set "
-        "in a YAML/JSON file (--config) and/or as key=value overrides, e.g. epochs=10 "
-        "n_points=2048 storage=full-task model.tasks=[seg] augment.scale_low=0.9 "
-        "seg_weights=balanced_cbrt; init_weights=CHECKPOINT fine-tunes another run's weights "
-        "(e.g. hybrid/assets/demo_model.pt); matmul_precision=medium multiplies in bfloat16 "
+        "in a YAML/JSON file (--config) and/or as --set key=value overrides, e.g. --set epochs=10 "
+        "--set n_points=2048 --set storage=full_task --set model.tasks=[seg] --set "
+        "augment.scale_low=0.9 --set seg_weights=balanced_cbrt; --set init_weights=CHECKPOINT "
+        "fine-tunes another run's weights (e.g. hybrid/assets/demo_model.pt); --set "
+        "matmul_precision=medium multiplies in bfloat16 "
         "(about 1.25x faster steps on CPUs with AMX). Under torchrun it trains with "
         "DistributedDataParallel (nccl on GPUs, gloo on CPUs); docs/training.md has more.",
     )
-    parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
-                        help="config overrides (TrainConfig fields; nested with dots)")
     parser.add_argument("--data", metavar="DIR",
                         help="data folder (S3DIS layout with splits.json); sets data_root "
                         "(optional with --resume)")
     parser.add_argument("--out", required=True, metavar="RUN_DIR", help="run folder")
     parser.add_argument("--config", metavar="FILE", help="YAML/JSON config file")
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                        help="override any TrainConfig value, nested with dots, e.g. --set "
+                        "epochs=10 --set augment.scale_low=0.9 (repeatable)")
     parser.add_argument("--resume", action="store_true",
                         help="continue the run in RUN_DIR from last.pt (its config.yaml is the "
-                        "base config; overrides such as epochs=80 apply on top)")
+                        "base config; overrides such as --set epochs=80 apply on top)")
     parser.add_argument("--overwrite", action="store_true",
                         help="start again even if RUN_DIR already holds a run")
     parser.set_defaults(func=_run)
@@ -55,7 +57,7 @@ def _run(args: argparse.Namespace) -> int:
     base = args.config
     if base is None and args.resume and (out / "config.yaml").is_file():
         base = out / "config.yaml"
-    overrides = list(args.overrides)
+    overrides = list(args.set)
     if args.data is not None:
         overrides.append(f"data_root={args.data}")
     config = load_config(TrainConfig, base, overrides)

@@ -26,7 +26,7 @@ from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
 from hybrid.engine.precision import MATMUL_PRECISIONS
 
 #: Storage strategies of seed 000 §3.2 (4): which validation results save ``best.pt``.
-STORAGE_STRATEGIES: tuple[str, ...] = ("single-task", "full-task")
+STORAGE_STRATEGIES: tuple[str, ...] = ("single_task", "full_task")
 #: Loading modes of seed 000 §3.1: one scene label per sample, or one per point.
 LOADING_MODES: tuple[str, ...] = ("scene", "point")
 
@@ -93,7 +93,7 @@ default="none"
         Fine-tuning: a checkpoint whose model weights start the run (its model config
         and taxonomy must match this run's); the optimiser, schedule and epochs start
         afresh. Empty: random initialisation from ``seed``.
-    storage : {"single-task", "full-task"}, default="single-task"
+    storage : {"single_task", "full_task"}, default="single_task"
         When ``best.pt`` is saved: when any active task's validation mIoU beats its own
         best so far (single-task optimum), or only when all of them do (full-task).
     save_every : int, default=5
@@ -138,7 +138,7 @@ default="none"
     seg_weights: Any = "none"
     scene_weights: Any = "none"
     init_weights: str = ""
-    storage: str = "single-task"
+    storage: str = "single_task"
     save_every: int = 5
     seed: int = 0
     val_seed: int = 12345

@@ -15,9 +15,9 @@ Files in the run folder (written by rank 0, each atomically):
     scene oAcc/mIoU and segmentation oAcc/mIoU, whether ``best.pt`` was saved, seconds.
 ``best.pt``
     Saved by the storage strategy (seed 000 §3.2 (4), Fig. 4). Both tasks' best
-    validation mIoU start at 0 and are running maxima over the epochs. ``single-task``
+    validation mIoU start at 0 and are running maxima over the epochs. ``single_task``
     (single-task optimum) saves when *any* active task's mIoU beats its own best;
-    ``full-task`` (full-task optimum) only when *every* active task's does.
+    ``full_task`` (full-task optimum) only when *every* active task's does.
 ``epoch_XXXX.pt``
     Every ``save_every`` epochs.
 ``last.pt``
@@ -121,8 +121,8 @@ def storage_decision(mious: dict[str, float], best: dict[str, float],
         Validation mIoU of each active task this epoch, e.g. ``{"scene": .6, "seg": .7}``.
     best : dict
         Best mIoU of each task so far (0 before the first epoch).
-    strategy : {"single-task", "full-task"}
-        ``single-task``: save when any task beats its own best; ``full-task``: only when
+    strategy : {"single_task", "full_task"}
+        ``single_task``: save when any task beats its own best; ``full_task``: only when
         every active task does. Either way each best is the running maximum.
 
     Returns
@@ -133,13 +133,13 @@ def storage_decision(mious: dict[str, float], best: dict[str, float],
 
     Examples
     --------
-    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "single-task")
+    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "single_task")
     (True, {'scene': 0.6, 'seg': 0.4})
-    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "full-task")
+    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "full_task")
     (False, {'scene': 0.6, 'seg': 0.4})
     """
     improved = [value > best[task] for task, value in mious.items()]
-    save = bool(improved) and (any(improved) if strategy == "single-task" else all(improved))
+    save = bool(improved) and (any(improved) if strategy == "single_task" else all(improved))
     new = dict(best)
     for task, value in mious.items():
         new[task] = max(best[task], value) if not math.isnan(value) else best[task]

@@ -124,7 +124,8 @@ def test_help_lists_every_solver_without_importing_them():
     code = ("import sys\nfrom hybrid.cli.main import main\ntry:\n    main(['--help'])\n"
             "except SystemExit:\n    pass\n"
             "print(sorted(m for m in ('numba', 'torch', 'pandas', 'maxflow', 'scipy', 'mrf',"
-            " 'segmentation', 'laspy') if m in sys.modules))")
+            " 'sklearn', 'mlxtend', 'segmentation.estimator', 'rules.miner', 'laspy')"
+            " if m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0, done.stderr

@@ -9,7 +9,8 @@ import yaml
 from hybrid.cli.main import main
 from hybrid.data.loaders.s3dis import write_s3dis_room
 
-TINY = ["model=tiny_dual_test", "n_points=64", "batch_size=4", "save_every=0"]
+TINY = ["--set", "model=tiny_dual_test", "--set", "n_points=64", "--set", "batch_size=4",
+        "--set", "save_every=0"]
 
 
 @pytest.fixture(scope="module")
@@ -30,9 +31,9 @@ def data(tmp_path_factory):
 def test_train_resume_evaluate(tmp_path, data, capsys):
     run = tmp_path / "run"
     assert main(["--quiet", "train", "--data", str(data), "--out", str(run), *TINY,
-                 "epochs=1"]) == 0
+                 "--set", "epochs=1"]) == 0
     assert "trained 1 epochs into" in capsys.readouterr().out
-    assert main(["--quiet", "train", "--out", str(run), "--resume", "epochs=2"]) == 0
+    assert main(["--quiet", "train", "--out", str(run), "--resume", "--set", "epochs=2"]) == 0
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved["epochs"] == 2 and saved["data_root"] == str(data) and saved["n_points"] == 64
     history = json.loads((run / "metrics.json").read_text())["history"]
@@ -55,17 +56,17 @@ def test_train_from_config_file(tmp_path, data):
     cfg.write_text(yaml.safe_dump({"model": {"type": "tiny_dual_test", "width": 8},
                                    "n_points": 32, "epochs": 1, "batch_size": 4}))
     assert main(["--quiet", "train", "--data", str(data), "--out", str(tmp_path / "r"),
-                 "--config", str(cfg), "storage=full-task"]) == 0
+                 "--config", str(cfg), "--set", "storage=full_task"]) == 0
     saved = yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())
-    assert saved["model"]["width"] == 8 and saved["storage"] == "full-task"
+    assert saved["model"]["width"] == 8 and saved["storage"] == "full_task"
 
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["train", "--out", "{tmp}/r", *TINY], "no data: pass --data DIR"),
-    (["train", "--data", "{data}", "--out", "{tmp}/r", "epoch=3"],
+    (["train", "--data", "{data}", "--out", "{tmp}/r", "--set", "epoch=3"],
      "unknown option 'epoch'; valid: model, data_root"),
-    (["train", "--data", "{data}", "--out", "{tmp}/r", "storage=best"],
-     "storage must be one of single-task, full-task"),
+    (["train", "--data", "{data}", "--out", "{tmp}/r", "--set", "storage=best"],
+     "storage must be one of single_task, full_task"),
     (["train", "--data", "{tmp}", "--out", "{tmp}/r", *TINY], "no rooms under"),
     (["train", "--data", "{data}", "--out", "{tmp}/r", "--resume", *TINY],
      "cannot resume: "),
@@ -91,7 +92,7 @@ def test_empty_split(data, tmp_path):
 
 
 def test_existing_run_needs_resume_or_overwrite(tmp_path, data, capsys):
-    argv = ["--quiet", "train", "--data", str(data), "--out", str(tmp_path), *TINY, "epochs=1"]
+    argv = ["--quiet", "train", "--data", str(data), "--out", str(tmp_path), *TINY, "--set", "epochs=1"]
     assert main(argv) == 0
     assert main(argv) == 1
     assert "already holds a run" in capsys.readouterr().err
@@ -99,7 +100,7 @@ def test_existing_run_needs_resume_or_overwrite(tmp_path, data, capsys):
 
 
 def test_help(capsys):
-    for command, flag in (("train", "--resume"), ("evaluate", "--checkpoint CKPT")):
+    for command, flag in (("train", "--set KEY=VALUE"), ("evaluate", "--checkpoint CKPT")):
         with pytest.raises(SystemExit) as exc:
             main([command, "--help"])
         assert exc.value.code == 0

@@ -11,7 +11,7 @@ def test_paper_defaults():
     assert (cfg.n_points, cfg.batch_size, cfg.epochs) == (4096, 24, 50)
     assert (cfg.lr, cfg.weight_decay) == (1e-3, 1e-4)
     assert (cfg.k1, cfg.k2, cfg.loss) == (1.0, 1.0, "ce")
-    assert (cfg.storage, cfg.save_every, cfg.loading) == ("single-task", 5, "scene")
+    assert (cfg.storage, cfg.save_every, cfg.loading) == ("single_task", 5, "scene")
     assert cfg.model_spec() == {"type": "dual_task_pointnet2"}
     assert cfg.input_spec() == InputSpec(features=("rgb", "room_xyz"))
 

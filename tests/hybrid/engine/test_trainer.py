@@ -27,21 +27,21 @@ def _same_state(a, b):
 @pytest.mark.parametrize(
     ("mious", "best", "strategy", "save", "new_best"),
     [
-        ({"scene": 0.1, "seg": 0.1}, {"scene": 0.0, "seg": 0.0}, "single-task", True,
+        ({"scene": 0.1, "seg": 0.1}, {"scene": 0.0, "seg": 0.0}, "single_task", True,
          {"scene": 0.1, "seg": 0.1}),
-        ({"scene": 0.1, "seg": 0.1}, {"scene": 0.0, "seg": 0.0}, "full-task", True,
+        ({"scene": 0.1, "seg": 0.1}, {"scene": 0.0, "seg": 0.0}, "full_task", True,
          {"scene": 0.1, "seg": 0.1}),
-        ({"scene": 0.5, "seg": 0.2}, {"scene": 0.4, "seg": 0.3}, "single-task", True,
+        ({"scene": 0.5, "seg": 0.2}, {"scene": 0.4, "seg": 0.3}, "single_task", True,
          {"scene": 0.5, "seg": 0.3}),
-        ({"scene": 0.5, "seg": 0.2}, {"scene": 0.4, "seg": 0.3}, "full-task", False,
+        ({"scene": 0.5, "seg": 0.2}, {"scene": 0.4, "seg": 0.3}, "full_task", False,
          {"scene": 0.5, "seg": 0.3}),
-        ({"scene": 0.4, "seg": 0.3}, {"scene": 0.4, "seg": 0.3}, "single-task", False,
+        ({"scene": 0.4, "seg": 0.3}, {"scene": 0.4, "seg": 0.3}, "single_task", False,
          {"scene": 0.4, "seg": 0.3}),  # equal is not better
-        ({"seg": 0.2}, {"scene": 0.0, "seg": 0.1}, "full-task", True,
+        ({"seg": 0.2}, {"scene": 0.0, "seg": 0.1}, "full_task", True,
          {"scene": 0.0, "seg": 0.2}),  # only the active task counts
-        ({"seg": float("nan")}, {"scene": 0.0, "seg": 0.1}, "single-task", False,
+        ({"seg": float("nan")}, {"scene": 0.0, "seg": 0.1}, "single_task", False,
          {"scene": 0.0, "seg": 0.1}),
-        ({}, {"scene": 0.0, "seg": 0.0}, "single-task", False, {"scene": 0.0, "seg": 0.0}),
+        ({}, {"scene": 0.0, "seg": 0.0}, "single_task", False, {"scene": 0.0, "seg": 0.0}),
     ],
 )
 def test_storage_decision(mious, best, strategy, save, new_best):
@@ -52,7 +52,7 @@ def test_storage_decision(mious, best, strategy, save, new_best):
 
 def test_storage_decision_does_not_mutate():
     best = {"scene": 0.0, "seg": 0.0}
-    storage_decision({"scene": 1.0, "seg": 1.0}, best, "single-task")
+    storage_decision({"scene": 1.0, "seg": 1.0}, best, "single_task")
     assert best == {"scene": 0.0, "seg": 0.0}
 
 
@@ -176,7 +176,7 @@ def test_init_weights_refuses_other_model(tmp_path, tiny_config, rooms, val_room
 
 
 def test_storage_strategies_in_runs(tmp_path, tiny_config, rooms, val_rooms):
-    for strategy, rule in (("single-task", any), ("full-task", all)):
+    for strategy, rule in (("single_task", any), ("full_task", all)):
         cfg = dataclasses.replace(tiny_config, epochs=4, storage=strategy, save_every=0)
         history = train(cfg, tmp_path / strategy, train_rooms=rooms,
                         val_rooms=val_rooms).history_
@@ -271,7 +271,7 @@ def test_matmul_precision_scopes_the_run(tmp_path, tiny_config, rooms, val_rooms
 
 
 def test_config_validation():
-    with pytest.raises(ValueError, match="storage must be one of single-task, full-task"):
+    with pytest.raises(ValueError, match="storage must be one of single_task, full_task"):
         TrainConfig(storage="best")
     with pytest.raises(ValueError, match="matmul_precision must be one of highest, high, medium"):
         TrainConfig(matmul_precision="bf16")
