@@ -83,6 +83,7 @@ def solve(unary: ArrayLike, edges: ArrayLike, weights: ArrayLike, method: str = 
 
     Examples
     --------
+    >>> import numpy as np
     >>> unary = np.array([[0.0, 1.0], [0.6, 0.0], [0.0, 1.0]])
     >>> result = solve(unary, [[0, 1], [1, 2]], [0.5, 0.5])
     >>> result.labels.tolist(), result.history  # the last cycle finds no improvement

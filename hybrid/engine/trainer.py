@@ -170,8 +170,16 @@ class Trainer:
 
     Examples
     --------
-    >>> Trainer(TrainConfig(epochs=2), "runs/a", train_rooms=rooms,
-    ...         val_rooms=val).fit()  # doctest: +SKIP
+    One epoch of the small PointNet baseline on two synthetic rooms:
+
+    >>> import tempfile
+    >>> from hybrid.data.synthetic import generate_room
+    >>> rooms = [generate_room(scene, 0, points=2000) for scene in ("office", "bedroom")]
+    >>> config = TrainConfig(model="pointnet_seg", epochs=1, n_points=64, batch_size=2,
+    ...                      save_every=0)
+    >>> trainer = Trainer(config, tempfile.mkdtemp(), train_rooms=rooms, val_rooms=rooms).fit()
+    >>> len(trainer.history_), trainer.best_path_.name
+    (1, 'best.pt')
     """
 
     def __init__(self, config: TrainConfig, out_dir: str | os.PathLike, *,

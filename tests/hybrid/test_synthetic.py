@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import filecmp
 import json
 import shutil
@@ -494,13 +493,6 @@ def test_docs_show_the_current_element_table() -> None:
     for spec in SCENES.values():
         assert all(el.kind in furniture.BUILDERS and el.placement in layouts.PLACEMENTS
                    and el.label in CLASSES for el in spec.elements)
-
-
-@pytest.mark.parametrize("module", [layouts, meshes, scanner, benchmark,
-                                    sys.modules["hybrid.data.synthetic"]])
-def test_docstring_examples(module: object) -> None:
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
-    assert result.failed == 0 and result.attempted > 0
 
 
 def test_cli_writes_a_data_set_and_prints_a_summary(tmp_path: Path,

@@ -1,9 +1,6 @@
-import doctest
-
 import pytest
 import torch
 
-from hybrid.engine import precision
 from hybrid.engine.precision import MATMUL_PRECISIONS, check_matmul_precision, matmul_precision
 from hybrid.errors import InputError
 
@@ -43,8 +40,3 @@ def test_rejects_unknown_values():
         check_matmul_precision("bf16")
     with pytest.raises(InputError), matmul_precision("low"):
         pass
-
-
-def test_docstring_example():
-    failed, attempted = doctest.testmod(precision)
-    assert attempted > 0 and failed == 0

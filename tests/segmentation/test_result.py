@@ -1,20 +1,7 @@
-import doctest
-import importlib
-
 import numpy as np
 import pytest
 
 from segmentation import Segmentation
-
-MODULES = ["segmentation", "segmentation.neighbors", "segmentation.normals", "segmentation.filtering",
-           "segmentation.graph", "segmentation.metrics", "segmentation.region_growing",
-           "segmentation.segmentation", "segmentation.thinning"]
-
-
-@pytest.mark.parametrize("name", MODULES)
-def test_docstring_examples_run(name):
-    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
-    assert result.failed == 0
 
 
 def _small():
