@@ -204,12 +204,20 @@ def test_input_errors():
 
 
 def test_dense_reference_runs_the_same_model():
+    # the dense reference ops (those of the widely used public PyTorch port of PointNet++)
+    # and the default fast ops give the same outputs on the same weights and points, up
+    # to float32 rounding (the dense ops run in float32 only)
     torch.manual_seed(0)
     model = build_model({"type": "dual_task_pointnet2"}).eval()
     x = points(2, 64, seed=3)
-    with torch.no_grad(), ops.use_backend("dense"):
-        out = model(x)
-    check_shapes(out, 2, 64, 15, 6)
+    with torch.no_grad():
+        fast = model(x)
+        with ops.use_backend("dense"):
+            dense = model(x)
+    check_shapes(dense, 2, 64, 15, 6)
+    assert set(dense) == set(fast)
+    for key in fast:
+        torch.testing.assert_close(dense[key], fast[key], rtol=1e-4, atol=1e-5)
 
 
 def test_copy_and_train_mode_fused_path_match_plain():
