@@ -1,6 +1,6 @@
-"""Segmentation scores from a confusion matrix (SPEC §6).
+"""Segmentation scores from a confusion matrix ([Dual-task] §4.2, [DetSMRF] §4).
 
-Seed 000 prints its formulas (2)-(4) garbled; these are the standard definitions, with
+[Dual-task] prints its formulas (2)-(4) garbled; these are the standard definitions, with
 the confusion matrix ``M`` (rows = truth, columns = prediction), ``TP_c = M[c, c]``,
 ``FN_c = sum_j M[c, j] - TP_c`` and ``FP_c = sum_i M[i, c] - TP_c``:
 
@@ -134,7 +134,7 @@ def confusion_matrix(
 def segmentation_scores(
     confusion: np.ndarray, class_names: Sequence[str] | None = None
 ) -> SegmentationScores:
-    """All scores of SPEC §6 from a confusion matrix (rows = truth).
+    """All the scores of this module from a confusion matrix (rows = truth).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Potts MRFs over segment, voxel or point graphs, solved with graph cuts (seed 001 §3).
+"""Potts MRFs over segment, voxel or point graphs, solved with graph cuts ([DetSMRF] §3).
 
 The energy of a labeling ``y`` of a graph with nodes ``v`` and edges ``(i, j)`` is
 
@@ -7,7 +7,7 @@ The energy of a labeling ``y`` of a graph with nodes ``v`` and edges ``(i, j)`` 
 with plain arrays: ``unary`` (n_nodes, n_labels), ``edges`` (n_edges, 2), ``weights``
 (n_edges,). :func:`solve` minimises it with alpha-expansion (default), alpha-beta swap,
 ICM or brute force; :class:`SegmentMRF` and :class:`VoxelMRF` build the energy from
-per-point class probabilities (DetS3DMRF and Det3DMRF of seed 001). No torch, no
+per-point class probabilities (DetS3DMRF and Det3DMRF of [DetSMRF]). No torch, no
 ``hybrid``: the package stands alone.
 
 >>> import numpy as np, mrf

@@ -1,4 +1,4 @@
-"""Energy terms of the segment MRF (seed 001, eqs. 1, 6-8).
+"""Energy terms of the segment MRF ([DetSMRF], eqs. 1, 6-8).
 
 .. math::
 
@@ -35,7 +35,7 @@ def unary_from_point_probs(probs: ArrayLike, segment_ids: ArrayLike, floor: floa
     """Per-segment data costs from per-point class probabilities (geometric mean).
 
     ``U[v, c] = -(1 / |Omega_v|) * sum_{x in Omega_v} log(max(p(c | x), floor))``, i.e. the
-    negative log of the geometric-mean likelihood of seed 001, eq. (6).
+    negative log of the geometric-mean likelihood of [DetSMRF], eq. (6).
 
     Parameters
     ----------
@@ -80,7 +80,7 @@ def unary_from_point_probs(probs: ArrayLike, segment_ids: ArrayLike, floor: floa
 
 def pairwise_weights(normals: ArrayLike, edges: ArrayLike, lam: float = 0.5, eta: float = 0.8,
                      contact: ArrayLike | None = None) -> np.ndarray:
-    """Potts weights with seed 001's normal gate: ``lam * c_ij * [|<n_i, n_j>| > eta]``.
+    """Potts weights with [DetSMRF]'s normal gate: ``lam * c_ij * [|<n_i, n_j>| > eta]``.
 
     Label changes are expected at sharp edges, so neighbouring segments whose normals
     differ (``|cos| <= eta``) pay no penalty for different labels. Normals are

@@ -1,4 +1,4 @@
-"""Det3DMRF, the voxel-MRF baseline of seed 001 (after Lai et al., ICRA 2012).
+"""Det3DMRF, the voxel-MRF baseline of [DetSMRF] (after Lai et al., ICRA 2012).
 
 Points are binned into a regular voxel grid; every occupied voxel is a node whose
 unary is the negative log geometric-mean likelihood of its points, neighbouring

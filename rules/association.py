@@ -1,4 +1,4 @@
-"""Scene-element association rules mined with mlxtend (seed 000 §3.3 (1), step iii).
+"""Scene-element association rules mined with mlxtend ([Dual-task] §3.3 (1), step iii).
 
 Every labeled scene is a transaction: the names of the elements present in it plus one
 scene item ``scene=<name>``. Frequent itemsets come from mlxtend's ``fpgrowth`` (or
@@ -168,7 +168,7 @@ def mine_rules(transactions: Iterable[Iterable[str]], *,
         improvement > 0). Lift is confidence / P(s), so it never improves either.
     relationship : RelationshipSample, optional
         When given, a rule ``A → s`` is kept only if every element of ``A`` is listed
-        under ``s`` (seed 000 step iii mines the reviewed sample).
+        under ``s`` ([Dual-task] step iii mines the reviewed sample).
 
     Returns
     -------

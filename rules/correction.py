@@ -1,4 +1,4 @@
-"""Scene correction by scene-element rules, with an explanation (seed 000 §3.3 (2)).
+"""Scene correction by scene-element rules, with an explanation ([Dual-task] §3.3 (2)).
 
 The scoring rule
 ----------------
@@ -13,7 +13,7 @@ the final labels, the rules and a similarity threshold ``δ``:
    of ``A`` is present.
 3. **Exclusive elements.** For candidate ``c``, an element is exclusive when it belongs
    to the antecedent of a rule of ``c`` that fired and to no antecedent of any rule
-   (fired or not) of the other candidates. This is seed 000's parlor/office case: the
+   (fired or not) of the other candidates. This is [Dual-task]'s parlor/office case: the
    parlor's elements also occur in offices, but a board or a bookshelf occurs only in
    the office's rules, so seeing one decides for the office.
 4. **Score.** Each candidate gets the key ``(number of exclusive elements, best

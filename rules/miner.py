@@ -47,7 +47,7 @@ _MINING_PARAMS = ("min_support", "min_confidence", "min_lift", "max_len", "algor
 
 
 class RuleMiner(BaseEstimator):
-    """Mine scene-element association rules from labeled scenes (seed 000 §3.3).
+    """Mine scene-element association rules from labeled scenes ([Dual-task] §3.3).
 
     Parameters
     ----------
@@ -63,7 +63,7 @@ class RuleMiner(BaseEstimator):
         ... or with at least this fraction of the scene's labeled points.
     occurrence_threshold : float in [0, 1], default=0.85
         Elements with occurrence probability strictly above it form the relationship
-        sample (seed 000 step i).
+        sample ([Dual-task] step i).
     max_len : int ≥ 1, default=3
         Maximum number of elements in a rule's antecedent.
     algorithm : {"fpgrowth", "apriori"}, default="fpgrowth"
@@ -162,7 +162,7 @@ class RuleMiner(BaseEstimator):
         element_names : sequence of str, length n_elements
         scene_names : sequence of str
         relationship : RelationshipSample, optional
-            A reviewed sample (seed 000 step ii) to mine under instead of the one
+            A reviewed sample ([Dual-task] step ii) to mine under instead of the one
             computed with ``occurrence_threshold``.
 
         Returns

@@ -1,4 +1,4 @@
-"""Occurrence statistics: P(element present | scene) over labeled scenes (seed 000 §3.3 (1)).
+"""Occurrence statistics: P(element present | scene) over labeled scenes ([Dual-task] §3.3 (1)).
 
 An element is *present* in a scene when it has at least ``min_points`` points, or at
 least ``min_fraction`` of the scene's labeled points (the fraction rule keeps small or

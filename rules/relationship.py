@@ -1,4 +1,4 @@
-"""The scene-element relationship sample (seed 000 §3.3 (1), steps i-ii).
+"""The scene-element relationship sample ([Dual-task] §3.3 (1), steps i-ii).
 
 Step (i) keeps, for every scene type, the elements whose occurrence probability is
 *strictly* greater than a threshold (0.85 in the paper). Step (ii) is a person's review:
@@ -44,7 +44,7 @@ RELATIONSHIP_FORMAT = "scene-element-relationship"
 RELATIONSHIP_VERSION = 1
 
 _HEADER = """\
-# Scene-element relationship sample (seed 000, section 3.3, steps i-ii).
+# Scene-element relationship sample ([Dual-task], section 3.3, steps i-ii).
 # Under each scene: the elements whose occurrence probability P(present | scene) in the
 # training scenes was greater than `threshold` (the value is in the comment).
 # Review it: delete an element a person would not use to recognise the scene, or add

@@ -1,4 +1,4 @@
-"""`RegionGrowing`: seed 001's Algorithm 1 as an estimator, plus `region_growing(...)`.
+"""`RegionGrowing`: [DetSMRF]'s Algorithm 1 as an estimator, plus `region_growing(...)`.
 
 Stages (each timed in ``timings_``):
 
@@ -63,7 +63,7 @@ _RANGES: Mapping[str, tuple[type, float | None, float | None]] = {
 
 
 class RegionGrowing(BaseEstimator):
-    """Normal- and colour-based region-growing oversegmentation (seed 001, Algorithm 1).
+    """Normal- and colour-based region-growing oversegmentation ([DetSMRF], Algorithm 1).
 
     Every parameter left as None takes the value of ``preset`` (see :data:`PRESETS`).
 
@@ -417,7 +417,7 @@ def _merge_regions(labels: np.ndarray, n_regions: int, neighbors: np.ndarray, pt
                    point_normals: np.ndarray, colors: np.ndarray | None,
                    by_curvature: np.ndarray, params: Mapping[str, Any],
                    clock: _Stopwatch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Region adjacency, colour merging, small-region merging (seed 001, step 4).
+    """Region adjacency, colour merging, small-region merging ([DetSMRF], step 4).
 
     Returns the mapping grown region -> merged region and the merged graph (edges,
     contact). ``colors`` is None when the colour test is off; then small regions pick

@@ -1,4 +1,4 @@
-"""Sparse-point filter (step 1 of seed 001's Algorithm 1) and its density-aware radius.
+"""Sparse-point filter (step 1 of [DetSMRF]'s Algorithm 1) and its density-aware radius.
 
 A point is *sparse* when fewer than ``min_neighbors`` other points lie within
 ``radius`` of it, i.e. when its ``min_neighbors``-th nearest other point is farther
@@ -38,7 +38,7 @@ def sparse_filter(xyz: np.ndarray, min_neighbors: int, radius: float) -> np.ndar
         Coordinates, metres.
     min_neighbors : int
         Neighbours required (the point itself not counted); 0 keeps every point.
-        Paper (seed 001): 40.
+        Paper ([DetSMRF]): 40.
     radius : float
         Ball radius in the units of ``xyz``, inclusive. Paper: 0.01 (1 cm).
 

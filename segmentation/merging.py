@@ -1,4 +1,4 @@
-"""Region merging (step 4 of seed 001's Algorithm 1), on the region adjacency graph.
+"""Region merging (step 4 of [DetSMRF]'s Algorithm 1), on the region adjacency graph.
 
 1. *Colour merging*: adjacent regions whose mean colours (RGB 0-255, Euclidean) differ
    by less than a threshold are merged, transitively (connected components of the

@@ -1,4 +1,4 @@
-"""Curvature-ordered seeded region growing (step 3 of seed 001's Algorithm 1).
+"""Curvature-ordered seeded region growing (step 3 of [DetSMRF]'s Algorithm 1).
 
 Regions start, one after another, at the unlabelled point of minimum curvature. Each
 seed ``s`` of the current region visits its k nearest neighbours; an unlabelled

@@ -15,8 +15,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "ablate", help="score the four labelings and the rules on a labeled split",
         description="Label every room of a split (S3DIS layout with splits.json, e.g. from "
         "`hybrid synth`) once, derive the point-argmax, segment-argmax, segment-MRF and "
-        "voxel-MRF labelings (seed 001 Table 2) and score them (oAcc, mAcc, mIoU, micro and "
-        "macro F), plus scene accuracy of the model alone and with the rules (seed 000).")
+        "voxel-MRF labelings ([DetSMRF] Table 2) and score them (oAcc, mAcc, mIoU, micro and "
+        "macro F), plus scene accuracy of the model alone and with the rules ([Dual-task]).")
     parser.add_argument("--data", required=True, help="data set root (S3DIS layout)")
     parser.add_argument("--split", default="test", help="split to score (default test)")
     parser.add_argument("--modes", default=",".join(MODES),

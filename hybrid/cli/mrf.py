@@ -49,9 +49,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help=f"solver (default: expansion). {methods}")
     parser.add_argument("--lam", type=float, default=None,
                         help="smoothing constant lambda when weights come from normals "
-                             "(default: 0.5, seed 001)")
+                             "(default: 0.5, [DetSMRF])")
     parser.add_argument("--eta", type=float, default=None,
-                        help="normal gate threshold on |<n_i, n_j>| (default: 0.8, seed 001)")
+                        help="normal gate threshold on |<n_i, n_j>| (default: 0.8, [DetSMRF])")
     parser.add_argument("--max-cycles", type=int, default=100,
                         help="most solver cycles (default: 100)")
     parser.add_argument("--out", type=Path, default=None, metavar="LABELS.npz",

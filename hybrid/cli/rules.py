@@ -1,5 +1,5 @@
 """`hybrid rules`: mine scene-element rules from a labeled data set, show a rules file,
-apply rules to a labeled cloud's scene probabilities (seed 000 §3.3).
+apply rules to a labeled cloud's scene probabilities ([Dual-task] §3.3).
 
 ``RULES`` arguments accept ``default`` for the rules file shipped with the toolkit
 (``hybrid/assets/rules_default.json``, mined from the synthetic benchmark).
@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "rules", help="mine, show and apply scene-element association rules",
-        description="Scene-element association rules (seed 000 §3.3): mine them from a "
+        description="Scene-element association rules ([Dual-task] §3.3): mine them from a "
         "labeled data set, show a rules file, or correct a scene prediction with them.")
     commands = parser.add_subparsers(dest="rules_command", metavar="SUBCOMMAND", required=True)
 
@@ -79,7 +79,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       "confidence (default: pruned; --no-prune-redundant keeps them)")
     mine.add_argument("--relationship", type=Path, metavar="SAMPLE.yaml",
                       help="mine under this reviewed relationship sample instead of the "
-                      "computed one (seed 000 step ii)")
+                      "computed one ([Dual-task] step ii)")
     mine.add_argument("--relationship-out", type=Path, metavar="SAMPLE.yaml",
                       help="also write the relationship sample as commented YAML to review")
     mine.add_argument("--overwrite", action="store_true", help="replace existing outputs")

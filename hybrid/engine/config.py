@@ -1,7 +1,7 @@
 """Training configuration: :class:`TrainConfig` (its nested :class:`AugmentConfig` lives in
 :mod:`hybrid.engine.dataset`, beside the code it configures).
 
-Defaults are the paper's training setup (seed 000 §4.1, SPEC §2): 4096 points per
+Defaults are the paper's training setup ([Dual-task] §4.1): 4096 points per
 sample, batch 24, Adam with learning rate 1e-3 and weight decay 1e-4, 50 epochs, loss
 ``k1·CE(scene) + k2·CE(seg)`` with ``k1 = k2 = 1``, the single-task-optimum storage
 strategy, a checkpoint every 5 epochs and scene-based loading.
@@ -25,9 +25,9 @@ from hybrid.engine.dataset import AugmentConfig, InputSpec
 from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
 from hybrid.engine.precision import MATMUL_PRECISIONS
 
-#: Storage strategies of seed 000 §3.2 (4): which validation results save ``best.pt``.
+#: Storage strategies of [Dual-task] §3.2 (4): which validation results save ``best.pt``.
 STORAGE_STRATEGIES: tuple[str, ...] = ("single_task", "full_task")
-#: Loading modes of seed 000 §3.1: one scene label per sample, or one per point.
+#: Loading modes of [Dual-task] §3.1: one scene label per sample, or one per point.
 LOADING_MODES: tuple[str, ...] = ("scene", "point")
 
 
@@ -167,7 +167,7 @@ default="none"
             )
         for name in ("k1", "k2"):
             if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"{name} must lie in [0, 1] (seed 000 eq. 1), got "
+                raise ValueError(f"{name} must lie in [0, 1] ([Dual-task] eq. 1), got "
                                  f"{getattr(self, name)}")
         for name in ("seg_weights", "scene_weights"):
             value = getattr(self, name)

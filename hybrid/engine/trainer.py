@@ -14,7 +14,7 @@ Files in the run folder (written by rank 0, each atomically):
     One row per epoch: learning rate, training losses (total and per task), validation
     scene oAcc/mIoU and segmentation oAcc/mIoU, whether ``best.pt`` was saved, seconds.
 ``best.pt``
-    Saved by the storage strategy (seed 000 §3.2 (4), Fig. 4). Both tasks' best
+    Saved by the storage strategy ([Dual-task] §3.2 (4), Fig. 4). Both tasks' best
     validation mIoU start at 0 and are running maxima over the epochs. ``single_task``
     (single-task optimum) saves when *any* active task's mIoU beats its own best;
     ``full_task`` (full-task optimum) only when *every* active task's does.

@@ -1,4 +1,4 @@
-"""The hybrid labeling pipeline (SPEC.md data flow): model + region growing + segment
+"""The hybrid labeling pipeline (the data flow of [Dual-task] and [DetSMRF]): model + region growing + segment
 MRF + scene rules, with switchable stages for the ablations.
 
 The configuration imports nothing heavy, so the command line can build its options

@@ -1,4 +1,4 @@
-"""The labelings of seed 001 Table 2 and the scene accuracy of seed 000, with and
+"""The labelings of [DetSMRF] Table 2 and the scene accuracy of [Dual-task], with and
 without rules, over a data split: one inference and one segmentation per room, every
 mode scored from its own confusion matrix."""
 

@@ -1,11 +1,11 @@
-"""`HybridLabeler`: the data flow of SPEC.md, stage by stage.
+"""`HybridLabeler`: the hybrid data flow, stage by stage.
 
 cloud -> inference (dual-task PointNet++, V votes, 3-NN interpolation: P (N,C), s (S))
       -> region growing (segments, adjacency, segment normals)
       -> unaries (geometric mean) + Potts/normal pairwise -> alpha-expansion
       -> point labels -> elements present -> rules correct s when top-2 are close.
 
-The four labelings of seed 001 Table 2 share the inference and segmentation stages, so
+The four labelings of [DetSMRF] Table 2 share the inference and segmentation stages, so
 :meth:`HybridLabeler.label_modes` computes all of them from one pass.
 """
 
@@ -48,7 +48,7 @@ class HybridLabeler:
     rules : rules.RuleMiner, optional
         Fitted scene-element rules; None turns scene correction off.
     config : PipelineConfig, optional
-        Defaults: SPEC.md's values.
+        Defaults: the papers' values.
 
     Examples
     --------

@@ -1,4 +1,4 @@
-"""Region growing against a plain-Python transcription of Algorithm 1 (seed 001)."""
+"""Region growing against a plain-Python transcription of Algorithm 1 ([DetSMRF])."""
 
 from collections import deque
 

@@ -16,7 +16,7 @@ from hybrid.engine.dataset import InputSpec
 from hybrid.errors import CheckpointError
 from hybrid.models.registry import build_model
 
-SPEC = InputSpec(features=("rgb", "room_xyz"))
+INPUT_SPEC = InputSpec(features=("rgb", "room_xyz"))
 
 
 @pytest.fixture
@@ -26,7 +26,7 @@ def model():
 
 
 def _save(path, model, **kw):
-    return save_checkpoint(path, model, taxonomy=DEFAULT_TAXONOMY, input_spec=SPEC, **kw)
+    return save_checkpoint(path, model, taxonomy=DEFAULT_TAXONOMY, input_spec=INPUT_SPEC, **kw)
 
 
 def test_roundtrip_with_training_state(tmp_path, model):
@@ -41,7 +41,7 @@ def test_roundtrip_with_training_state(tmp_path, model):
     raw = torch.load(path, weights_only=True)  # plain tensors and containers only
     assert raw["format"] == "hybrid-checkpoint"
     ckpt = load_checkpoint(path, model_config=model.config, taxonomy=DEFAULT_TAXONOMY)
-    assert ckpt.epoch == 3 and ckpt.input_spec == SPEC and ckpt.taxonomy == DEFAULT_TAXONOMY
+    assert ckpt.epoch == 3 and ckpt.input_spec == INPUT_SPEC and ckpt.taxonomy == DEFAULT_TAXONOMY
     assert ckpt.train_config == {"lr": 1e-3, "t": [1, 2]} and ckpt.metrics == {"miou": 0.5}
     assert ckpt.extra == {"history": [{"a": 1}]}
     opt2 = torch.optim.Adam(build_model(ckpt.model_config).parameters(), lr=1e-3)
@@ -54,7 +54,7 @@ def test_roundtrip_with_training_state(tmp_path, model):
 def test_load_model(tmp_path, model):
     _save(tmp_path / "c.pt", model)
     loaded = load_model(tmp_path / "c.pt")
-    assert not loaded.training and loaded.input_spec == SPEC
+    assert not loaded.training and loaded.input_spec == INPUT_SPEC
     assert loaded.taxonomy == DEFAULT_TAXONOMY and loaded.config == model.config
     model.eval()
     x = torch.randn(2, 32, 9)

@@ -1,5 +1,6 @@
-"""PointNet++ layers: the exact rewrites against the port's computation, and the fused CPU
-kernel against the plain modules (values, gradients, BatchNorm running statistics)."""
+"""PointNet++ layers: the exact rewrites against the computation of the widely used public
+PyTorch port of PointNet++ (dense ops), and the fused CPU kernel against the plain
+modules (values, gradients, BatchNorm running statistics)."""
 
 from __future__ import annotations
 
