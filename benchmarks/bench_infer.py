@@ -16,12 +16,11 @@ import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as
 
 # isort: split
 import argparse
-import resource
-import sys
 import time
 
 import numpy as np
 import torch
+from _common import peak_rss_mb
 
 from hybrid.data.cloud import LabeledCloud
 from hybrid.infer import predict
@@ -46,9 +45,6 @@ def room(n: int, seed: int = 0) -> LabeledCloud:
                         rgb=rng.integers(0, 256, (n, 3)))
 
 
-def peak_rss_mb() -> float:
-    scale = 1 if sys.platform == "darwin" else 1024  # bytes on macOS, KiB on Linux
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * scale / 2**20
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -13,13 +13,13 @@ Usage: ``python benchmarks/bench_io.py [--sizes 10000 100000 1000000]``
 from __future__ import annotations
 
 import argparse
-import resource
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _common import peak_rss_mb
 
 from hybrid.data import LabeledCloud, read_cloud, write_cloud
 from hybrid.data.io import format_rows
@@ -38,8 +38,6 @@ def make_cloud(n: int, seed: int = 0) -> LabeledCloud:
     )
 
 
-def peak_rss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def timed(func, *args, **kwargs) -> tuple[float, object]:
@@ -53,7 +51,7 @@ def report(what: str, n: int, seconds: float, path: Path | None = None) -> None:
         if path is not None and path.is_dir() else (
             f"{path.stat().st_size / 2**20:8.1f}" if path is not None else "       -")
     print(f"{what:<28} {n:>9} {seconds:8.3f} {n / seconds / 1e6:8.2f} {size} "
-          f"{peak_rss_mib():9.0f}", flush=True)
+          f"{peak_rss_mb():9.0f}", flush=True)
 
 
 def main() -> None:

@@ -38,7 +38,6 @@ import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as
 import argparse
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -46,6 +45,7 @@ import time
 
 import torch
 import torch.nn.functional as F
+from _common import peak_rss_mb
 
 from hybrid.engine.precision import matmul_precision
 from hybrid.models import build_model, ops
@@ -57,8 +57,6 @@ MODES = {"fast": (None, "highest"), "fast-bf16": (None, "medium"),
 PASSES = ("forward", "step", "infer")
 
 
-def _peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def measure(mode: str, batch: int, n_points: int, pass_: str, repeats: int, warmup: int,
@@ -72,7 +70,7 @@ def measure(mode: str, batch: int, n_points: int, pass_: str, repeats: int, warm
     seg = torch.randint(0, model.num_classes, (batch, n_points), generator=g)
     scene = torch.randint(0, model.num_scenes, (batch,), generator=g)
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3, weight_decay=1e-4)
-    base_rss = _peak_rss_mb()
+    base_rss = peak_rss_mb()
 
     def run() -> None:
         if pass_ == "infer":
@@ -98,7 +96,7 @@ def measure(mode: str, batch: int, n_points: int, pass_: str, repeats: int, warm
     median = statistics.median(times)
     return {"mode": mode, "batch": batch, "n_points": n_points, "pass": pass_,
             "median_s": median, "min_s": min(times), "points_per_s": batch * n_points / median,
-            "peak_rss_mb": _peak_rss_mb(), "base_rss_mb": base_rss,
+            "peak_rss_mb": peak_rss_mb(), "base_rss_mb": base_rss,
             "threads": torch.get_num_threads()}
 
 
@@ -121,7 +119,7 @@ def infer_room(n_points: int = 1_000_000, votes: int = 1, sample_points: int = 4
     return {"n_points": len(cloud.xyz), "votes": votes, "batch_size": batch_size,
             "precision": precision,
             "seconds": seconds, "points_per_s": len(cloud.xyz) / seconds,
-            "samples": pred.num_samples, "peak_rss_mb": _peak_rss_mb(),
+            "samples": pred.num_samples, "peak_rss_mb": peak_rss_mb(),
             "threads": torch.get_num_threads()}
 
 

@@ -22,10 +22,10 @@ Usage: ``python benchmarks/bench_mrf.py [--sizes 1000 10000 100000] [--labels 15
 from __future__ import annotations
 
 import argparse
-import resource
 import time
 
 import numpy as np
+from _common import peak_rss_mb
 from scipy.spatial import cKDTree
 
 import mrf
@@ -78,8 +78,6 @@ def run_ours(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray, method: 
     return result, time.process_time() - cpu
 
 
-def peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def main() -> None:

@@ -20,11 +20,12 @@ import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as
 # isort: split
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
 import time
+
+from _common import peak_rss_mb
 
 
 def child(size: int) -> None:
@@ -38,13 +39,13 @@ def child(size: int) -> None:
     cloud = generate_room("office", 11, points=size)
     labeler = HybridLabeler.from_files()
     labeler.label(generate_room("office", 12, points=20_000))  # warm-up: numba caches, threads
-    start_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    start_rss = peak_rss_mb()
     clock = time.perf_counter()
     result = labeler.label(cloud)
     wall = time.perf_counter() - clock
     report = result.to_report(cloud)
     print(json.dumps({"points": size, "wall": wall, "timings": result.timings,
-                      "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                      "peak_mb": peak_rss_mb(),
                       "before_mb": start_rss, "segments": result.n_segments,
                       "miou": report["metrics"]["miou"], "oacc": report["metrics"]["oacc"],
                       "scene": report["scene"]["corrected"]}))

@@ -10,11 +10,10 @@ the fit time, scenes/s, the number of rules, the correction throughput and the p
 from __future__ import annotations
 
 import argparse
-import resource
-import sys
 import time
 
 import numpy as np
+from _common import peak_rss_mb
 
 from rules import RuleMiner
 
@@ -33,9 +32,6 @@ def scene_counts(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return present * rng.integers(20, 5000, size=present.shape), labels
 
 
-def peak_rss_mib() -> float:
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux, bytes on macOS
-    return rss / 2**20 if sys.platform == "darwin" else rss / 1024
 
 
 def main() -> None:
@@ -60,7 +56,7 @@ def main() -> None:
             miner.correct(p, e, delta=0.2)
         corr_s = time.perf_counter() - start
         print(f"{n:>8} {fit_s:>8.3f} {n / fit_s:>10.0f} {len(miner.rules_):>6} "
-              f"{args.corrections / corr_s:>14.0f} {peak_rss_mib():>13.1f}")
+              f"{args.corrections / corr_s:>14.0f} {peak_rss_mb():>13.1f}")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
@@ -27,10 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-
-def _peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+from _common import peak_rss_mb
 
 
 def child(path: str, preset: str, repeat: int) -> None:
@@ -42,7 +38,7 @@ def child(path: str, preset: str, repeat: int) -> None:
     xyz, rgb, labels = data["xyz"], data["rgb"], data["labels"]
     rng = np.random.default_rng(0)
     RegionGrowing(preset="auto").segment(rng.random((2000, 3)), rng.integers(0, 255, (2000, 3)))
-    loaded_mb = _peak_rss_mb()
+    loaded_mb = peak_rss_mb()
     best = None
     for _ in range(repeat):
         estimator = RegionGrowing(preset=preset)
@@ -53,7 +49,7 @@ def child(path: str, preset: str, repeat: int) -> None:
             best = estimator, cpu
     estimator, cpu = best
     seg = estimator.segmentation_
-    peak_mb = _peak_rss_mb()
+    peak_mb = peak_rss_mb()
     paper_kept = float(sparse_filter(xyz, 40, 0.01).mean()) if len(xyz) <= 1_000_000 else None
     print(json.dumps({
         "points": len(xyz), "timings": estimator.timings_, "cpu": cpu,

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _common import peak_rss_mb
 
 
 def _measure(points: int, scene: str, write: bool, seed: int) -> dict:
@@ -35,7 +36,7 @@ def _measure(points: int, scene: str, write: bool, seed: int) -> dict:
             started = time.perf_counter()
             write_s3dis_room(Path(tmp) / f"{cloud.name}", cloud)
             write_s = time.perf_counter() - started
-    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    peak_mib = peak_rss_mb()
     return {"scene": scene, "points": len(cloud), "generate_s": generate_s,
             "write_s": write_s, "peak_rss_mib": peak_mib}
 
