@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
-import numbers
 import os
 import types
 import typing
@@ -27,38 +25,16 @@ T = TypeVar("T")
 
 def check_number(value: object, name: str, target_type: type, *, min_val: float | None = None,
                  max_val: float | None = None, include_boundaries: str = "both") -> int | float:
-    """A numeric option, checked by :func:`sklearn.utils.check_scalar`.
+    """A numeric option, checked as the classical packages check their parameters.
 
-    The same check as the ``check_param`` of :mod:`segmentation`, :mod:`mrf` and
-    :mod:`rules` (which stand alone, so each keeps its own): bools are refused where a
-    number is expected and reals must be finite, which ``check_scalar`` lets through.
-
-    Parameters
-    ----------
-    value : object
-        The value given.
-    name : str
-        The option's name, for messages.
-    target_type : {numbers.Integral, numbers.Real}
-        Expected type.
-    min_val, max_val : float, optional
-        Bounds.
-    include_boundaries : {"both", "left", "right", "neither"}, default="both"
-        Which bounds are allowed values.
-
-    Returns
-    -------
-    int or float
-
-    Raises
-    ------
-    TypeError
-        Not of ``target_type``, or a bool.
-    ValueError
-        Out of bounds, NaN or infinite.
+    The ``check_param`` of :mod:`segmentation` (same arguments, same errors):
+    :func:`sklearn.utils.check_scalar` with bools and NaN/inf refused, returning an
+    ``int`` or ``float``. It loads on the first call, so that ``hybrid --help`` does not
+    import scikit-learn.
 
     Examples
     --------
+    >>> import numbers
     >>> check_number(3, "votes", numbers.Integral, min_val=1)
     3
     >>> check_number(0, "votes", numbers.Integral, min_val=1)
@@ -66,20 +42,10 @@ def check_number(value: object, name: str, target_type: type, *, min_val: float 
     ...
     ValueError: votes == 0, must be >= 1.
     """
-    from sklearn.utils import check_scalar  # here: `hybrid --help` does not load sklearn
+    from segmentation._validation import check_param
 
-    if isinstance(value, bool):
-        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
-    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
-                 include_boundaries=include_boundaries)
-    if target_type is numbers.Integral:
-        return int(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} == {value}, must be a finite number.")
-    return float(value)
-
-
-_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}
+    return check_param(value, name, target_type, min_val=min_val, max_val=max_val,
+                       include_boundaries=include_boundaries)
 
 
 def config_to_dict(config: Any) -> dict:

@@ -29,10 +29,13 @@ recall (never true) is 0, as scikit-learn's ``zero_division=0``; so ``macro_f`` 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from hybrid.config import check_number
 
 
 @dataclass(frozen=True)
@@ -116,9 +119,7 @@ def confusion_matrix(
     if y_true.shape != y_pred.shape:
         raise ValueError(f"y_true and y_pred must have the same length, got {len(y_true)} "
                          f"and {len(y_pred)}")
-    if int(num_classes) != num_classes or num_classes < 1:
-        raise ValueError(f"num_classes must be a positive integer, got {num_classes!r}")
-    num_classes = int(num_classes)
+    num_classes = check_number(num_classes, "num_classes", numbers.Integral, min_val=1)
     keep = y_true != ignore_index
     y_true, y_pred = y_true[keep], y_pred[keep]
     for what, labels in (("y_true", y_true), ("y_pred", y_pred)):

@@ -51,7 +51,8 @@ class PottsEstimator(BaseEstimator):
         return params
 
     def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit
+        # reached only when normal lookup fails: a fitted attribute read before fit (a
+        # deliberate twin of the estimators' of segmentation and rules, which stand alone)
         if name.endswith("_") and not name.startswith("_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
                                  f"no {name}; call fit first")

@@ -145,6 +145,9 @@ def check_param(value: object, name: str, target_type: type, *, min_val: float |
     Bools are refused where a number is expected and reals must be finite (``check_scalar``
     lets both through).
 
+    A deliberate twin of the ``check_param`` of :mod:`segmentation` and :mod:`rules`: the three
+    packages stand alone, so none imports another's.
+
     Parameters
     ----------
     value : object

@@ -46,6 +46,7 @@ _LAZY = {
 __all__ = list(_LAZY)
 
 
+# PEP 562 lazy names: a deliberate twin of segmentation/__init__.py (the packages stand alone)
 def __getattr__(name: str) -> object:
     if name in _LAZY:
         value = getattr(importlib.import_module(f"rules.{_LAZY[name]}"), name)

@@ -142,7 +142,8 @@ class RuleMiner(BaseEstimator):
                                                     min_val=0, max_val=1)}
 
     def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit
+        # reached only when normal lookup fails: a fitted attribute read before fit (a
+        # deliberate twin of the estimators' of segmentation and mrf, which stand alone)
         if name.endswith("_") and not name.startswith("_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
                                  f"no {name}; call fit first")

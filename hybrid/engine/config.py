@@ -18,9 +18,11 @@ and saved beside the checkpoints as ``config.yaml``.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
+from hybrid.config import check_number
 from hybrid.engine.dataset import AugmentConfig, InputSpec
 from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
 from hybrid.engine.precision import MATMUL_PRECISIONS
@@ -154,21 +156,9 @@ default="none"
         _choice("loss", self.loss, LOSS_VARIANTS)
         _choice("storage", self.storage, STORAGE_STRATEGIES)
         _choice("matmul_precision", self.matmul_precision, MATMUL_PRECISIONS)
-        for name in ("n_points", "samples_per_room", "batch_size", "epochs"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("lr_step", "save_every", "num_workers"):
-            if int(getattr(self, name)) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.lr <= 0 or self.weight_decay < 0 or self.lr_gamma <= 0:
-            raise ValueError(
-                f"need lr > 0, weight_decay >= 0, lr_gamma > 0; got lr={self.lr}, "
-                f"weight_decay={self.weight_decay}, lr_gamma={self.lr_gamma}"
-            )
-        for name in ("k1", "k2"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"{name} must lie in [0, 1] ([Dual-task] eq. 1), got "
-                                 f"{getattr(self, name)}")
+        for name, (kind, low, high, bounds) in _RANGES.items():
+            setattr(self, name, check_number(getattr(self, name), name, kind, min_val=low,
+                                             max_val=high, include_boundaries=bounds))
         for name in ("seg_weights", "scene_weights"):
             value = getattr(self, name)
             if isinstance(value, str):
@@ -191,6 +181,19 @@ default="none"
         """How rooms become network inputs (stored in checkpoints, used by inference)."""
         return InputSpec(features=tuple(self.features), normalize=self.normalize,
                          scale=self.scale)
+
+
+#: (type, minimum, maximum, included bounds) of the numeric options; k1, k2 weight the
+#: two losses of [Dual-task] eq. 1.
+_RANGES: dict[str, tuple[type, float, float | None, str]] = {
+    **{name: (numbers.Integral, 1, None, "both")
+       for name in ("n_points", "samples_per_room", "batch_size", "epochs")},
+    **{name: (numbers.Integral, 0, None, "both")
+       for name in ("lr_step", "save_every", "num_workers", "seed", "val_seed")},
+    "lr": (numbers.Real, 0.0, None, "neither"), "lr_gamma": (numbers.Real, 0.0, None, "neither"),
+    "weight_decay": (numbers.Real, 0.0, None, "both"),
+    "k1": (numbers.Real, 0.0, 1.0, "both"), "k2": (numbers.Real, 0.0, 1.0, "both"),
+}
 
 
 def _choice(name: str, value: str, options: tuple[str, ...]) -> None:

@@ -158,8 +158,7 @@ def test_score_invariants(pairs):
     ("args", "match"),
     [
         (([0, 1], [0], 2), "same length"),
-        (([0, 1], [0, 1], 0), "positive integer"),
-        (([0, 1], [0, 1], 1.5), "positive integer"),
+        (([0, 1], [0, 1], 0), "num_classes == 0, must be >= 1"),
         (([0, 3], [0, 1], 3), r"y_true holds labels in \[0, 3\].*num_classes=3"),
         (([0, 1], [0, -1], 3), r"y_pred holds labels in \[-1, 0\]"),
         (([0.5, 1], [0, 1], 2), "y_true must hold integer"),
@@ -170,6 +169,11 @@ def test_score_invariants(pairs):
 def test_confusion_matrix_rejects_bad_input(args, match):
     with pytest.raises(ValueError, match=match):
         confusion_matrix(*args)
+
+
+def test_confusion_matrix_needs_an_integer_class_count():
+    with pytest.raises(TypeError, match="num_classes must be an instance of int, not float"):
+        confusion_matrix([0, 1], [0, 1], 1.5)
 
 
 @pytest.mark.parametrize(

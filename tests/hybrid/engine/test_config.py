@@ -50,10 +50,12 @@ def test_exponent_without_dot_is_a_float(tmp_path):
 @pytest.mark.parametrize(("override", "match"), [
     ("loading=voxel", "loading must be one of scene, point; got 'voxel'"),
     ("loss=mse", "loss must be one of ce, nll, ce\\+nll"),
-    ("n_points=0", "n_points must be >= 1, got 0"),
-    ("save_every=-1", "save_every must be >= 0, got -1"),
-    ("lr=0", "need lr > 0"),
-    ("k2=-0.5", r"k2 must lie in \[0, 1\]"),
+    ("n_points=0", "n_points == 0, must be >= 1"),
+    ("epochs=2.5", "epochs must be an instance of int, not float"),
+    ("save_every=-1", "save_every == -1, must be >= 0"),
+    ("lr=0", "lr == 0.0, must be > 0.0"),
+    ("lr=.nan", "lr == nan, must be a finite number"),
+    ("k2=-0.5", "k2 == -0.5, must be >= 0.0"),
     ("seg_weights=inverse", "seg_weights must be one of none, balanced, balanced_cbrt; got "
                             "'inverse'"),
     ("scene_weights=3", "scene_weights must be one of none, balanced, balanced_cbrt or a list"),
