@@ -149,19 +149,27 @@ class PipelineConfig:
         return counts + ([] if inf.max_points is None else [("max_points", inf.max_points, 1)])
 
     def region_growing_params(self) -> dict:
-        """Keyword arguments for :class:`segmentation.RegionGrowing`."""
-        params = asdict(self.segmentation)
-        del params["use_input_normals"]
-        return params
+        """Keyword arguments for :class:`segmentation.RegionGrowing`: the ``segmentation``
+        options it has a parameter of."""
+        import segmentation
+
+        return _params_of(segmentation.RegionGrowing(), asdict(self.segmentation))
 
     def segment_mrf_params(self) -> dict:
-        """Keyword arguments for :class:`mrf.SegmentMRF`."""
-        params = asdict(self.mrf)
-        del params["edge_weights"]
-        return params
+        """Keyword arguments for :class:`mrf.SegmentMRF`: the ``mrf`` options it has a
+        parameter of."""
+        import mrf
+
+        return _params_of(mrf.SegmentMRF(), asdict(self.mrf))
 
     def voxel_mrf_params(self) -> dict:
-        """Keyword arguments for :class:`mrf.VoxelMRF` (λ, floor and solver from ``mrf``)."""
-        params = self.segment_mrf_params()
-        del params["eta"]
-        return {**asdict(self.voxel), **params}
+        """Keyword arguments for :class:`mrf.VoxelMRF`: the ``voxel`` options, and λ,
+        floor and solver from ``mrf``."""
+        import mrf
+
+        return _params_of(mrf.VoxelMRF(), {**asdict(self.mrf), **asdict(self.voxel)})
+
+
+def _params_of(estimator: object, options: dict) -> dict:
+    # the options named as one of the estimator's parameters (get_params lists them)
+    return {name: options[name] for name in estimator.get_params() if name in options}
