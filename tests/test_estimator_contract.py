@@ -109,3 +109,15 @@ def test_validate_params_returns_normalised_values(case):
     for name, value in given.items():
         if name in params and value is not None:
             assert params[name] == value and type(params[name]) in (int, float, str, bool)
+
+
+def test_pickle_round_trip_keeps_parameters_and_fitted_attributes(case):
+    import pickle
+
+    estimator, args, _, _, attribute = case
+    unfitted = pickle.loads(pickle.dumps(estimator))
+    assert unfitted.get_params() == estimator.get_params() and not hasattr(unfitted, attribute)
+    estimator.fit(*args)
+    fitted = pickle.loads(pickle.dumps(estimator))
+    assert fitted.get_params() == estimator.get_params()
+    assert repr(getattr(fitted, attribute)) == repr(getattr(estimator, attribute))
