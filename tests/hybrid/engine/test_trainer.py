@@ -275,5 +275,5 @@ def test_config_validation():
         TrainConfig(storage="best")
     with pytest.raises(ValueError, match="matmul_precision must be one of highest, high, medium"):
         TrainConfig(matmul_precision="bf16")
-    with pytest.raises(ValueError, match=r"k1 must lie in \[0, 1\]"):
+    with pytest.raises(ValueError, match="k1 == 2.0, must be <= 1.0"):
         TrainConfig(k1=2.0)
