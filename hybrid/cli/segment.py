@@ -14,13 +14,10 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from hybrid.errors import InputError
-
-#: Colour of points outside every segment (removed by the sparse filter).
-UNASSIGNED_COLOR = (0, 0, 0)
+from hybrid.report.colors import segment_colors
 
 #: (auto, paper) value of every parameter, spelled out so that `hybrid --help` need not
 #: import numba; tests/segmentation/test_cli.py checks them against segmentation.PRESETS.
@@ -94,28 +91,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="use the normals stored in IN instead of estimating them")
     parser.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     parser.set_defaults(func=_run)
-
-
-def segment_colors(point_segment: np.ndarray) -> np.ndarray:
-    """A fixed pseudo-random colour per segment id (same id, same colour, any cloud).
-
-    Parameters
-    ----------
-    point_segment : ndarray of shape (n_points,), int
-        Segment ids, -1 = unassigned (gets :data:`UNASSIGNED_COLOR`).
-
-    Returns
-    -------
-    ndarray of shape (n_points, 3), uint8
-        Channels in 48-255 for segments, so none is confused with unassigned black.
-    """
-    ids = np.asarray(point_segment, np.int64)
-    with np.errstate(over="ignore"):
-        h = (ids.astype(np.uint64) + np.uint64(1)) * np.uint64(0x9E3779B97F4A7C15)
-    channels = [(h >> np.uint64(shift)) & np.uint64(0xFF) for shift in (40, 48, 56)]
-    rgb = (48 + np.stack(channels, axis=1) * 207 // 255).astype(np.uint8)
-    rgb[ids < 0] = UNASSIGNED_COLOR
-    return rgb
 
 
 class _StageBar(logging.Handler):

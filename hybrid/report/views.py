@@ -1,7 +1,13 @@
 """PNG views of a labeled cloud: top-down and perspective, rendered by z-buffer splatting.
 
 Rendering is vectorised numpy (no GL context needed, so it works on headless servers).
-The ceiling would hide the room from above, so both views cut away the top of the room.
+Two cut-aways open the room to the viewer:
+
+* the ceiling would hide the room from above, so both views drop the top of the room
+  (points above :data:`CUT_FRACTION` of its height range);
+* the walls nearest the camera would hide the furniture in the perspective view, so the
+  points of :data:`CUTAWAY_CLASSES` that lie on the camera's side of the room centre
+  (a vertical plane through the centre, facing the camera) are dropped too.
 """
 
 from __future__ import annotations
@@ -11,23 +17,93 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from hybrid.data.taxonomy import Taxonomy
 from hybrid.fileio import atomic_path
 
 #: Fraction of the room's height range kept by the cut-away (drops ceiling and beams).
 CUT_FRACTION = 0.85
+#: Classes removed between the perspective camera and the room centre.
+CUTAWAY_CLASSES: tuple[str, ...] = ("wall", "ceiling")
+#: Perspective camera position, relative to the room centre, in units of the room's
+#: largest extent: above one corner, looking at the centre.
+PERSPECTIVE_EYE = (-0.9, -1.1, 0.9)
+VIEWS: tuple[str, ...] = ("top", "perspective")
 
 
-def segment_colors(point_segment: np.ndarray, seed: int = 0) -> np.ndarray:
-    """A deterministic random colour per segment id, shape (N, 3) uint8; -1 is black."""
-    n_segments = int(point_segment.max()) + 1 if point_segment.size else 0
-    palette = np.random.default_rng(seed).integers(40, 256, size=(max(n_segments, 1), 3))
-    colors = palette[np.clip(point_segment, 0, None)].astype(np.uint8)
-    colors[point_segment < 0] = 0
-    return colors
+def structure_mask(taxonomy: Taxonomy, predicted: np.ndarray,
+                   truth: np.ndarray | None = None) -> np.ndarray:
+    """Points of :data:`CUTAWAY_CLASSES`, the ones the perspective cut-away may drop.
+
+    Parameters
+    ----------
+    taxonomy : Taxonomy
+        Classes of ``CUTAWAY_CLASSES`` it lacks are ignored.
+    predicted : ndarray of shape (n_points,), int
+        Predicted class per point.
+    truth : ndarray of shape (n_points,), int, optional
+        True class per point (-1 = unlabelled).
+
+    Returns
+    -------
+    ndarray of shape (n_points,), bool
+        By the true class where a point has one, else by the predicted class: a true
+        window predicted as wall stays in the view, so the error it carries is seen.
+    """
+    wanted = [taxonomy.classes.index(c) for c in CUTAWAY_CLASSES if c in taxonomy.classes]
+    label = np.asarray(predicted)
+    if truth is not None:
+        label = np.where(np.asarray(truth) >= 0, truth, label)
+    return np.isin(label, wanted)
+
+
+def _frame(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Height cut-away mask, and the centre (3,) and largest extent of what it keeps."""
+    z_lo, z_hi = xyz[:, 2].min(), xyz[:, 2].max()
+    keep = (xyz[:, 2] <= z_lo + CUT_FRACTION * (z_hi - z_lo) if z_hi > z_lo
+            else np.ones(len(xyz), bool))
+    kept = xyz[keep]
+    centre = (kept.min(0) + kept.max(0)) / 2
+    extent = float(np.max(kept.max(0) - kept.min(0))) or 1.0
+    return keep, centre, extent
+
+
+def cutaway_mask(xyz: np.ndarray, view: str = "perspective",
+                 structure: np.ndarray | None = None) -> np.ndarray:
+    """Points a view draws (see the module docstring for the two cut-aways).
+
+    Parameters
+    ----------
+    xyz : ndarray of shape (n_points, 3), metres
+        At least one point.
+    view : {"top", "perspective"}
+    structure : ndarray of shape (n_points,), bool, optional
+        Points that may be cut away in front of the perspective camera, e.g. from
+        :func:`structure_mask`; None keeps all walls.
+
+    Returns
+    -------
+    ndarray of shape (n_points,), bool
+    """
+    xyz = np.asarray(xyz, dtype=np.float64)
+    return _cut(xyz, view, structure, _frame(xyz))
+
+
+def _cut(xyz: np.ndarray, view: str, structure: np.ndarray | None,
+         frame: tuple[np.ndarray, np.ndarray, float]) -> np.ndarray:
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r}; expected one of {', '.join(VIEWS)}")
+    keep, centre, _ = frame
+    keep = keep.copy()
+    if view == "perspective" and structure is not None:
+        towards_eye = np.array(PERSPECTIVE_EYE[:2]) / np.hypot(*PERSPECTIVE_EYE[:2])
+        near = (xyz[:, :2] - centre[:2]) @ towards_eye > 0
+        keep &= ~(near & np.asarray(structure, bool))
+    return keep
 
 
 def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
-           size: tuple[int, int] = (800, 600), background: int = 255) -> np.ndarray:
+           size: tuple[int, int] = (800, 600), background: int = 255,
+           structure: np.ndarray | None = None) -> np.ndarray:
     """Render points to an RGB image.
 
     Parameters
@@ -38,26 +114,32 @@ def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
         ``top`` is an orthographic view from above; ``perspective`` looks from above one
         corner towards the room centre.
     size : (width, height) in pixels
+    background : int, default=255
+        Grey level of empty pixels.
+    structure : ndarray of shape (n_points,), bool, optional
+        Points cut away when they stand between the perspective camera and the room
+        centre (:func:`cutaway_mask`); the camera does not move with the cut.
 
     Returns
     -------
     image : ndarray of shape (height, width, 3), uint8, RGB
     """
     width, height = size
-    xyz = np.asarray(xyz, dtype=np.float64)
-    z_lo, z_hi = xyz[:, 2].min(), xyz[:, 2].max()
-    keep = xyz[:, 2] <= z_lo + CUT_FRACTION * (z_hi - z_lo) if z_hi > z_lo else np.ones(len(xyz), bool)
-    xyz, colors = xyz[keep], colors[keep]
     image = np.full((height, width, 3), background, dtype=np.uint8)
     if len(xyz) == 0:
         return image
-    centre = (xyz.min(0) + xyz.max(0)) / 2
-    extent = float(np.max(xyz.max(0) - xyz.min(0))) or 1.0
+    xyz = np.asarray(xyz, dtype=np.float64)
+    frame = _frame(xyz)
+    keep = _cut(xyz, view, structure, frame)
+    _, centre, extent = frame
+    xyz, colors = xyz[keep], np.asarray(colors)[keep]
+    if len(xyz) == 0:
+        return image
     if view == "top":
         u, v, depth = xyz[:, 0] - centre[0], -(xyz[:, 1] - centre[1]), -xyz[:, 2]
         scale = 0.92 * min(width, height) / extent
-    elif view == "perspective":
-        eye = centre + np.array([-0.9, -1.1, 0.9]) * extent
+    else:  # perspective (_cut has rejected other names)
+        eye = centre + np.array(PERSPECTIVE_EYE) * extent
         forward = centre - eye
         forward /= np.linalg.norm(forward)
         right = np.cross(forward, [0.0, 0.0, 1.0])
@@ -71,8 +153,6 @@ def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
         u, v = u - (u.min() + u.max()) / 2, v - (v.min() + v.max()) / 2
         spread = max(np.ptp(u), np.ptp(v)) or 1.0
         scale = 0.95 * min(width, height) / spread
-    else:
-        raise ValueError(f"unknown view {view!r}; expected 'top' or 'perspective'")
     px = np.rint(u * scale + width / 2).astype(np.int64)
     py = np.rint(v * scale + height / 2).astype(np.int64)
     # nearest point wins each pixel: sort far-to-near, later writes overwrite earlier ones;
@@ -84,6 +164,32 @@ def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
         inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
         image[y[inside], x[inside]] = colors[inside]
     return image
+
+
+def render_panels(xyz: np.ndarray, panels: list[tuple[str, np.ndarray]],
+                  view: str = "perspective", size: tuple[int, int] = (800, 600),
+                  structure: np.ndarray | None = None) -> np.ndarray:
+    """Several colourings of one cloud side by side, from the same camera, each titled.
+
+    Parameters
+    ----------
+    xyz : ndarray of shape (n_points, 3), metres
+    panels : list of (title, colors)
+        ``colors`` of shape (n_points, 3), uint8, one panel each, left to right.
+    view, size, structure
+        As for :func:`render` (``size`` is one panel's).
+
+    Returns
+    -------
+    image : ndarray of shape (height, width * len(panels), 3), uint8, RGB
+    """
+    images = []
+    for title, colors in panels:
+        image = render(xyz, colors, view, size, structure=structure)
+        cv2.putText(image, title, (12, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (30, 30, 30), 2,
+                    cv2.LINE_AA)
+        images.append(image)
+    return np.concatenate(images, axis=1)
 
 
 def write_png(path: str | Path, image: np.ndarray) -> Path:

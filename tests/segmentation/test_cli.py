@@ -6,9 +6,10 @@ import pytest
 from seg_scenes import make_room
 
 from hybrid.cli.main import main
-from hybrid.cli.segment import PRESET_VALUES, UNASSIGNED_COLOR, segment_colors
+from hybrid.cli.segment import PRESET_VALUES
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.io import read_fields, write_cloud
+from hybrid.report.colors import UNASSIGNED_COLOR, segment_colors
 from segmentation import PRESETS
 
 
