@@ -7,14 +7,18 @@ import argparse
 
 from hybrid.engine.precision import MATMUL_PRECISIONS
 
+#: How `hybrid evaluate --confusion` prints the matrices.
+CONFUSION_STYLES: tuple[str, ...] = ("percent", "counts", "none")
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "evaluate", help="score a checkpoint on a split of a labelled data set",
         description="Predict every point of every room of SPLIT with whole-scene voting "
-        "(hybrid.infer.predict) and print point-level segmentation oAcc/mAcc/mIoU with "
-        "per-class IoU, and scene oAcc/mIoU; --out writes the full report (confusion "
-        "matrices, per-room results) as JSON.",
+        "(hybrid.infer.predict) and print point-level segmentation oAcc/mAcc/mIoU, a "
+        "per-class table (IoU, accuracy, points) and the confusion matrix (rows = truth), "
+        "and scene oAcc/mIoU with its confusion matrix; --out writes the full report "
+        "(confusion matrices as counts and row percentages, per-room results) as JSON.",
     )
     parser.add_argument("--checkpoint", required=True, metavar="CKPT",
                         help="checkpoint written by `hybrid train` (best.pt, last.pt, ...)")
@@ -35,6 +39,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="float32 matrix-product precision (medium: bfloat16 products, "
                         "faster on CPUs with AMX; default: highest)")
     parser.add_argument("--cache-dir", default=None, help="cache parsed rooms here (npz)")
+    parser.add_argument("--confusion", choices=CONFUSION_STYLES, default="percent",
+                        help="print the confusion matrices as row percentages (each true "
+                        "class's points over the predicted classes), counts, or not at all "
+                        "(default: percent)")
     parser.add_argument("--out", default=None, metavar="FILE", help="write the JSON report")
     parser.set_defaults(func=_run)
 
@@ -48,24 +56,67 @@ def _run(args: argparse.Namespace) -> int:
         params["n_points"] = args.n_points
     report = evaluate_checkpoint(args.checkpoint, args.data, args.split, out=args.out,
                                  device=args.device, cache_dir=args.cache_dir, **params)
-    print(format_report(report))
+    print(format_report(report, confusion=args.confusion))
     if args.out:
         print(f"report: {args.out}")
     return 0
 
 
-def format_report(report: dict) -> str:
-    """The printed summary of an evaluation report."""
+def format_report(report: dict, confusion: str = "percent") -> str:
+    """The printed summary of an evaluation report.
+
+    Parameters
+    ----------
+    report : dict
+        As returned by :func:`hybrid.engine.evaluate.evaluate_checkpoint`.
+    confusion : {"percent", "counts", "none"}, default="percent"
+        How the confusion matrices are shown (rows = truth, columns = prediction; only
+        classes present in the truth or the prediction).
+    """
     lines = [f"{report['split']}: {len(report['rooms'])} rooms, {report['points']} points, "
              f"{report['seconds']:.1f} s"]
-    if "seg" in report:
-        seg = report["seg"]
-        lines.append(f"segmentation  oAcc {seg['oacc']:.4f}  mAcc {seg['macc']:.4f}  "
-                     f"mIoU {seg['miou']:.4f}")
-        lines += [f"  {name:<12} IoU {iou:.4f}" for name, iou in seg["iou"].items()
-                  if iou is not None]
-    if "scene" in report:
-        scene = report["scene"]
-        lines.append(f"scene         oAcc {scene['oacc']:.4f}  mAcc {scene['macc']:.4f}  "
-                     f"mIoU {scene['miou']:.4f}")
+    for task, title in (("seg", "segmentation"), ("scene", "scene")):
+        if task not in report:
+            continue
+        scores = report[task]
+        lines.append(f"{title:<13} oAcc {scores['oacc']:.4f}  mAcc {scores['macc']:.4f}  "
+                     f"mIoU {scores['miou']:.4f}")
+        if task == "seg":
+            lines += _class_table(scores)
+        if confusion != "none":
+            lines += _confusion_lines(scores, confusion)
     return "\n".join(lines)
+
+
+def _class_table(scores: dict) -> list[str]:
+    # classes absent from truth and prediction have no scores: left out
+    rows = [f"  {'class':<12} {'IoU':>6} {'acc':>6} {'points':>10}"]
+    for name in scores["class_names"]:
+        iou = scores["iou"][name]
+        if iou is not None:
+            rows.append(f"  {name:<12} {iou:6.4f} {scores['acc'][name]:6.4f} "
+                        f"{scores['support'][name]:>10}")
+    return rows
+
+
+def _confusion_lines(scores: dict, style: str) -> list[str]:
+    names = scores["class_names"]
+    shown = [i for i, name in enumerate(names) if scores["present"][name]]
+    matrix = scores["confusion_percent"] if style == "percent" else scores["confusion"]
+    unit = "% of the true class's points" if style == "percent" else "points"
+    width = max([6] + [len(str(scores["confusion"][i][j])) + 1 for i in shown for j in shown])
+    lines = [f"  confusion (rows = truth, columns = prediction, {unit})",
+             f"  {'':<12}" + "".join(f"{names[j][:width - 1]:>{width}}" for j in shown)]
+    for i in shown:
+        cells = [_cell(matrix[i][j], style) for j in shown]
+        lines.append(f"  {names[i]:<12}" + "".join(f"{c:>{width}}" for c in cells))
+    return lines
+
+
+def _cell(value: float, style: str) -> str:
+    # "." for none, so the few wrong cells stand out; "<1" keeps small shares visible
+    if value == 0:
+        return "."
+    if style == "percent":
+        return "<1" if value < 0.5 else f"{value:.0f}"
+    return str(value)

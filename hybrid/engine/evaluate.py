@@ -99,6 +99,30 @@ class ConfusionAccumulator:
                 for key in ("oacc", "miou")}
 
 
+def confusion_percent(confusion: np.ndarray) -> np.ndarray:
+    """Row-normalised confusion matrix in percent: ``100 * M[i, j] / sum_j M[i, j]``.
+
+    Parameters
+    ----------
+    confusion : array-like of shape (C, C), int
+        Rows = truth, columns = prediction.
+
+    Returns
+    -------
+    ndarray of shape (C, C), float64
+        Each row with points sums to 100; a row without points (class absent from the
+        truth) is all 0.
+
+    Examples
+    --------
+    >>> confusion_percent([[3, 1], [0, 0]]).tolist()
+    [[75.0, 25.0], [0.0, 0.0]]
+    """
+    m = np.asarray(confusion, dtype=np.float64)
+    rows = m.sum(axis=1, keepdims=True)
+    return np.divide(100 * m, rows, out=np.zeros_like(m), where=rows > 0)
+
+
 def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: int = 3,
              n_points: int = 4096, batch_size: int = 8, device: str | torch.device | None = None,
              seed: int = 0, max_points: int | None = None,
@@ -119,7 +143,8 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
     dict
         ``seg`` and/or ``scene``: the :func:`~hybrid.metrics.segmentation_scores` of the
         pooled confusion matrices (``to_dict()``: oacc, macc, miou, per-class iou, ...)
-        and the ``confusion`` matrix; ``rooms``: per room name, true and predicted scene, scene
+        the ``confusion`` matrix (counts, rows = truth) and ``confusion_percent`` (each
+        row as a percentage of the true class's points); ``rooms``: per room name, true and predicted scene, scene
         probabilities and point accuracy; ``settings``: the inference parameters;
         ``points``, ``seconds``.
 
@@ -159,7 +184,8 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
     report = {}
     for task, scores in acc.scores(taxonomy.classes, taxonomy.scenes).items():
         confusion = acc.seg if task == "seg" else acc.scene
-        report[task] = {**scores.to_dict(), "confusion": confusion.tolist()}
+        report[task] = {**scores.to_dict(), "confusion": confusion.tolist(),
+                        "confusion_percent": confusion_percent(confusion).tolist()}
     report.update(rooms=per_room, points=int(sum(len(r) for r in rooms)),
                   seconds=time.perf_counter() - tic,
                   settings={"votes": votes, "n_points": n_points, "seed": seed,
