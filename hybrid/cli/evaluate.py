@@ -7,6 +7,10 @@ import argparse
 
 from hybrid.engine.precision import MATMUL_PRECISIONS
 
+#: Data set layouts --format accepts (hybrid.data.loaders.DATASET_FORMATS, which imports
+#: the loaders; kept equal by a test)
+DATASET_FORMATS: tuple[str, ...] = ("s3dis", "scannet", "matterport", "plyfolder")
+
 #: How `hybrid evaluate --confusion` prints the matrices.
 CONFUSION_STYLES: tuple[str, ...] = ("percent", "counts", "none")
 
@@ -23,7 +27,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--checkpoint", required=True, metavar="CKPT",
                         help="checkpoint written by `hybrid train` (best.pt, last.pt, ...)")
     parser.add_argument("--data", required=True, metavar="DIR",
-                        help="data folder (S3DIS layout with splits.json)")
+                        help="labelled data folder: S3DIS layout, ScanNet scans, Matterport3D "
+                        "regions or a PLY folder, with its splits (splits.json; ScanNet also "
+                        "scannetv2_<split>.txt); docs/datasets.md")
+    parser.add_argument("--format", dest="data_format", default="auto",
+                        choices=("auto", *DATASET_FORMATS),
+                        help="layout of --data (default: detected from its files)")
     parser.add_argument("--split", default="test", help="split to score (default: test)")
     parser.add_argument("--votes", type=int, default=3,
                         help="random partitions of each room, each predicted (default: 3)")
@@ -55,7 +64,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.n_points is not None:
         params["n_points"] = args.n_points
     report = evaluate_checkpoint(args.checkpoint, args.data, args.split, out=args.out,
-                                 device=args.device, cache_dir=args.cache_dir, **params)
+                                 device=args.device, cache_dir=args.cache_dir,
+                                 data_format=args.data_format, **params)
     print(format_report(report, confusion=args.confusion))
     if args.out:
         print(f"report: {args.out}")

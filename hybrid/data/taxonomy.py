@@ -1,7 +1,8 @@
 """The label space: 15 element classes and 6 scene types (SPEC §5), with fixed colours.
 
 Maps from dataset vocabularies (S3DIS classes and room types, Matterport3D mpcat40
-categories and region codes) are plain dictionaries that a user can edit or replace.
+categories and region codes, ScanNet raw categories, NYU40 classes and scene types) are
+plain dictionaries that a user can edit or replace.
 Names that a map does not cover are reported by :func:`map_names`, never silently
 dropped.
 """
@@ -164,6 +165,78 @@ MATTERPORT_REGION_MAP: dict[str, str | None] = {
     "a": None, "c": None, "e": None, "g": None, "h": None, "i": None, "j": None,
     "k": None, "p": None, "r": None, "s": None, "t": None, "u": None, "v": None,
     "w": None, "x": None, "y": None, "z": None, "C": None, "S": None, "Z": None, "-": None,
+}
+
+#: NYU40 classes (the ``nyu40class`` column of ScanNet's ``scannetv2-labels.combined.tsv``,
+#: spelled as there) -> element classes. NYU40 has no cushion class (cushions are
+#: "pillow" there) and no beam or board beyond "whiteboard"; storage furniture is "other"
+#: as in S3DIS's clutter. People are not part of the room: unlabelled.
+NYU40_CLASS_MAP: dict[str, str | None] = {
+    "wall": "wall", "floor": "floor", "cabinet": "other", "bed": "bed", "chair": "chair",
+    "sofa": "sofa", "table": "table", "door": "door", "window": "window",
+    "bookshelf": "bookshelf", "picture": "other", "counter": "table", "blinds": "window",
+    "desk": "table", "shelves": "bookshelf", "curtain": "window", "dresser": "other",
+    "pillow": "pillow", "mirror": "other",
+    "floor mat": "floor",  # lies in the floor plane; no geometry tells it apart
+    "clothes": "other", "ceiling": "ceiling", "books": "other", "refridgerator": "other",
+    "television": "other", "paper": "other", "towel": "other", "shower curtain": "other",
+    "box": "other", "whiteboard": "board", "person": None, "night stand": "other",
+    "toilet": "other", "sink": "other", "lamp": "other", "bathtub": "other", "bag": "other",
+    "otherstructure": "other", "otherfurniture": "other", "otherprop": "other",
+}
+#: ScanNet raw categories (an aggregation's ``label``) -> element classes, for the common
+#: categories, used when no ``scannetv2-labels.combined.tsv`` is given. Unlike the NYU40
+#: route it keeps cushions and boards apart; names it lacks are reported and unlabelled.
+SCANNET_RAW_CLASS_MAP: dict[str, str | None] = {
+    # structure
+    "wall": "wall", "floor": "floor", "ceiling": "ceiling", "door": "door", "doorframe": "door",
+    "closet door": "door", "bathroom stall door": "door", "window": "window",
+    "windowsill": "window", "curtain": "window", "blinds": "window", "beam": "beam",
+    "column": "other", "pillar": "other", "stairs": "other", "shower wall": "wall",
+    "closet wall": "wall", "rug": "floor", "mat": "floor", "person": None,
+    # the 15 classes' furniture
+    "bed": "bed", "mattress": "bed", "bunk bed": "bed", "chair": "chair",
+    "office chair": "chair", "armchair": "chair", "stool": "chair", "folded chair": "chair",
+    "seat": "chair", "bench": "chair", "table": "table", "desk": "table",
+    "coffee table": "table", "end table": "table", "dining table": "table",
+    "kitchen counter": "table", "counter": "table", "bathroom counter": "table",
+    "bookshelf": "bookshelf", "bookshelves": "bookshelf",
+    "shelf": "bookshelf", "shelves": "bookshelf", "pillow": "pillow", "cushion": "cushion",
+    "couch cushions": "cushion", "couch": "sofa", "sofa": "sofa", "sofa chair": "sofa",
+    "loveseat": "sofa", "ottoman": "sofa", "whiteboard": "board", "board": "board",
+    "blackboard": "board", "bulletin board": "board", "projector screen": "board",
+    # everything else is "other"
+    **{name: "other" for name in (
+        "nightstand", "cabinet", "kitchen cabinet", "kitchen cabinets", "file cabinet", "bathroom cabinet",
+        "dresser", "wardrobe", "closet", "picture", "poster", "mirror", "sink", "toilet",
+        "bathtub", "shower", "shower curtain", "towel", "monitor", "computer tower",
+        "keyboard", "laptop", "tv", "tv stand", "printer", "copier", "telephone", "lamp",
+        "light", "ceiling light", "refrigerator", "mini fridge", "microwave", "stove",
+        "oven", "dishwasher", "washing machine", "clothes dryer", "radiator", "fan",
+        "heater", "box", "boxes", "bag", "backpack", "suitcase", "luggage", "basket",
+        "laundry basket", "trash can", "trash bin", "recycling bin", "bin", "bucket",
+        "container", "storage bin", "storage container", "plant", "potted plant", "book",
+        "books", "paper", "clothes", "jacket", "shoe", "shoes", "blanket", "bottle", "cup",
+        "clock", "piano", "guitar", "bicycle", "ladder", "rack", "coat rack", "stand",
+        "cart", "machine", "fireplace", "rail", "stair rail", "pipe", "vent", "sign",
+        "decoration", "object", "structure", "furniture", "toilet paper",
+        "paper towel dispenser", "soap dispenser", "fire extinguisher", "projector",
+        "speaker", "water cooler", "range hood", "divider", "bathroom vanity",
+        "toilet paper holder", "dish rack", "tray", "ironing board", "mailbox",
+        "bathroom stall", "power outlet", "light switch",
+    )},
+}
+#: ScanNet ``sceneType`` values (``<scene>.txt``) -> scene types. A bookstore or library
+#: is a room of bookshelves and reading tables, closest to an office; a classroom faces
+#: a board with tables and chairs, as a conference room does. Homes' kitchens, bathrooms
+#: and the rest have no counterpart among the six scenes: no scene label.
+SCANNET_SCENE_MAP: dict[str, str | None] = {
+    "Bedroom / Hotel": "bedroom", "Conference Room": "conference", "Office": "office",
+    "ComputerCluster": "office", "Bookstore / Library": "office", "Classroom": "conference",
+    "Dining Room": "restaurant", "Living room / Lounge": "parlor",
+    "Apartment": None, "Bathroom": None, "Closet": None, "Copy/Mail Room": None,
+    "Game room": None, "Gym": None, "Hallway": None, "Kitchen": None, "Laundry Room": None,
+    "Lobby": None, "Misc.": None, "Stairs": None, "Storage/Basement/Garage": None,
 }
 
 

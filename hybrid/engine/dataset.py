@@ -359,25 +359,29 @@ class RoomSamples(torch.utils.data.Dataset):
 
 
 def load_split(root: str | os.PathLike, split: str,
-               cache_dir: str | os.PathLike | None = None) -> list[LabeledCloud]:
-    """All rooms of ``split`` under ``root`` (S3DIS layout), loaded into memory.
+               cache_dir: str | os.PathLike | None = None,
+               data_format: str = "auto") -> list[LabeledCloud]:
+    """All rooms of ``split`` under ``root``, loaded into memory.
 
     Parameters
     ----------
     root : path-like
-        Folder with ``Area_N/<room>/Annotations`` and ``splits.json``.
+        A data set folder in any layout of :func:`hybrid.data.loaders.open_dataset`
+        (S3DIS with ``splits.json``, ScanNet, Matterport3D, a PLY folder).
     split : str
     cache_dir : path-like, optional
         Where parsed rooms are cached (npz), so the text is parsed once.
+    data_format : str, default="auto"
+        The layout; "auto" detects it.
 
     Raises
     ------
     InputError
-        When the split has no rooms (or the folder is not an S3DIS tree).
+        When the split has no rooms (or the folder holds no known layout).
     """
-    from hybrid.data.loaders.s3dis import S3DISDataset
+    from hybrid.data.loaders import open_dataset
 
-    data = S3DISDataset(root, split=split, cache_dir=cache_dir)
+    data = open_dataset(root, split, data_format=data_format, cache_dir=cache_dir)
     rooms = [data[i] for i in range(len(data))]
     if not rooms:
         raise InputError(f"split {split!r} of {root} has no rooms; check the folder or pick "

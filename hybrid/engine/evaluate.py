@@ -196,12 +196,14 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
 def evaluate_checkpoint(checkpoint: str | os.PathLike, data_root: str | os.PathLike,
                         split: str = "test", *, out: str | os.PathLike | None = None,
                         device: str | torch.device | None = None,
-                        cache_dir: str | os.PathLike | None = None, **params) -> dict:
-    """Load a checkpoint, score it on a split of ``data_root`` (S3DIS layout), and write
-    the report as JSON to ``out`` when given.
+                        cache_dir: str | os.PathLike | None = None,
+                        data_format: str = "auto", **params) -> dict:
+    """Load a checkpoint, score it on a split of ``data_root`` and write the report as
+    JSON to ``out`` when given.
 
     ``n_points`` defaults to the checkpoint's training sample size; other ``params``
-    go to :func:`evaluate`; ``cache_dir`` caches parsed rooms (see
+    go to :func:`evaluate`; ``cache_dir`` caches parsed rooms and ``data_format`` names
+    the layout of ``data_root`` (S3DIS, ScanNet, ...; "auto" detects it; see
     :func:`hybrid.engine.dataset.load_split`).
 
     Raises
@@ -211,7 +213,7 @@ def evaluate_checkpoint(checkpoint: str | os.PathLike, data_root: str | os.PathL
     InputError
         An empty split.
     """
-    rooms = load_split(data_root, split, cache_dir)
+    rooms = load_split(data_root, split, cache_dir, data_format)
     ckpt = load_checkpoint(checkpoint, taxonomy=rooms[0].taxonomy)
     model = model_from_checkpoint(ckpt, device=D.resolve_device(device))
     params.setdefault("n_points", (ckpt.train_config or {}).get("n_points", 4096))

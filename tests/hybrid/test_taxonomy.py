@@ -7,8 +7,11 @@ from hybrid.data.taxonomy import (
     DEFAULT_TAXONOMY,
     MATTERPORT_REGION_MAP,
     MPCAT40_CLASS_MAP,
+    NYU40_CLASS_MAP,
     S3DIS_CLASS_MAP,
     S3DIS_SCENE_MAP,
+    SCANNET_RAW_CLASS_MAP,
+    SCANNET_SCENE_MAP,
     Taxonomy,
     map_names,
 )
@@ -28,6 +31,26 @@ MPCAT40 = ("void", "wall", "floor", "chair", "door", "table", "picture", "cabine
            "blinds", "gym_equipment", "seating", "board_panel", "furniture", "appliances",
            "clothes", "objects", "misc", "unlabeled")
 REGION_CODES = tuple("abcdefghijklmnoprstuvwxyz") + ("B", "C", "D", "S", "Z", "-")
+# the nyu40class column of scannetv2-labels.combined.tsv (ids 1..40) and ScanNet's
+# sceneType values
+NYU40 = ("wall", "floor", "cabinet", "bed", "chair", "sofa", "table", "door", "window",
+         "bookshelf", "picture", "counter", "blinds", "desk", "shelves", "curtain", "dresser",
+         "pillow", "mirror", "floor mat", "clothes", "ceiling", "books", "refridgerator",
+         "television", "paper", "towel", "shower curtain", "box", "whiteboard", "person",
+         "night stand", "toilet", "sink", "lamp", "bathtub", "bag", "otherstructure",
+         "otherfurniture", "otherprop")
+SCANNET_SCENES = ("Apartment", "Bathroom", "Bedroom / Hotel", "Bookstore / Library",
+                  "Classroom", "Closet", "ComputerCluster", "Conference Room", "Copy/Mail Room",
+                  "Dining Room", "Game room", "Gym", "Hallway", "Kitchen", "Laundry Room",
+                  "Living room / Lounge", "Lobby", "Misc.", "Office", "Stairs",
+                  "Storage/Basement/Garage")
+# the most frequent raw categories of ScanNet's aggregations
+SCANNET_RAW = ("wall", "chair", "floor", "table", "door", "couch", "cabinet", "shelf", "desk",
+               "office chair", "bed", "pillow", "sink", "picture", "window", "toilet",
+               "bookshelf", "monitor", "curtain", "book", "armchair", "coffee table", "box",
+               "refrigerator", "lamp", "kitchen cabinet", "towel", "clothes", "tv", "nightstand",
+               "counter", "dresser", "stool", "cushion", "plant", "ceiling", "bathtub",
+               "whiteboard", "ottoman", "board", "person")
 
 
 def test_default_taxonomy_is_the_spec():
@@ -87,6 +110,9 @@ def test_from_dict_rejects_malformed(data):
         (S3DIS_SCENE_MAP, S3DIS_ROOM_TYPES + SPEC_SCENES, SPEC_SCENES),
         (MPCAT40_CLASS_MAP, MPCAT40, SPEC_CLASSES),
         (MATTERPORT_REGION_MAP, REGION_CODES, SPEC_SCENES),
+        (NYU40_CLASS_MAP, NYU40, SPEC_CLASSES),
+        (SCANNET_RAW_CLASS_MAP, SCANNET_RAW, SPEC_CLASSES),
+        (SCANNET_SCENE_MAP, SCANNET_SCENES, SPEC_SCENES),
     ],
 )
 def test_maps_cover_their_dataset_and_target_the_taxonomy(mapping, names, vocabulary):
@@ -123,3 +149,9 @@ def test_map_names_by_hand():
 def test_map_names_rejects_targets_outside_the_vocabulary():
     with pytest.raises(ValueError, match="map sends 'lamp' to 'light', which is not in"):
         map_names(["lamp"], {"lamp": "light"}, SPEC_CLASSES)
+    assert NYU40_CLASS_MAP["whiteboard"] == "board" and NYU40_CLASS_MAP["person"] is None
+    assert SCANNET_RAW_CLASS_MAP["couch"] == "sofa"
+    assert SCANNET_RAW_CLASS_MAP["cushion"] == "cushion"
+    assert SCANNET_SCENE_MAP["Living room / Lounge"] == "parlor"
+    assert SCANNET_SCENE_MAP["Kitchen"] is None
+    assert set(SCANNET_SCENE_MAP) == set(SCANNET_SCENES)

@@ -37,6 +37,7 @@ import pandas as pd
 
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.io import format_rows
+from hybrid.data.loaders.splits import split_rooms
 from hybrid.data.taxonomy import (
     DEFAULT_TAXONOMY,
     S3DIS_CLASS_MAP,
@@ -252,29 +253,10 @@ class S3DISDataset(Sequence[LabeledCloud]):
         if areas is not None:
             rooms = _filter_areas(rooms, areas)
         if split is not None:
-            rooms = self._filter_split(rooms, set(found), split)
+            in_split = set(split_rooms(self.root, found, split))
+            rooms = [r for r in rooms if r in in_split]
         self.rooms: list[str] = rooms
         log.debug("S3DISDataset(%s): %d rooms", self.root, len(rooms))
-
-    def _filter_split(self, rooms: list[str], found: set[str], split: str) -> list[str]:
-        path = self.root / "splits.json"
-        if not path.is_file():
-            raise InputError(f"split {split!r} requested but {path} does not exist; write "
-                             '{"train": [room ids], "val": [...], "test": [...]} there')
-        try:
-            splits = json.loads(path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise InputError(f"{path} is not valid JSON: {exc}") from None
-        if not isinstance(splits, dict) or split not in splits:
-            valid = ", ".join(splits) if isinstance(splits, dict) else "none"
-            raise InputError(f"split {split!r} not in {path}; it has: {valid}")
-        wanted = [str(r) for r in splits[split]]
-        missing = [r for r in wanted if r not in found]
-        if missing:
-            raise InputError(f"{path}: split {split!r} names {len(missing)} rooms not under "
-                             f"{self.root}, e.g. {', '.join(missing[:3])}")
-        keep = set(wanted)
-        return [r for r in rooms if r in keep]
 
     def __len__(self) -> int:
         return len(self.rooms)
