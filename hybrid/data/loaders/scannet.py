@@ -201,7 +201,9 @@ def read_scannet_scene(
     xyz = parsed["xyz"]
     if align and parsed["alignment"].size:
         m = parsed["alignment"].astype(np.float64)
-        xyz = (xyz.astype(np.float64) @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
+        # einsum, not (N, 3) @ (3, 3): BLAS takes 10x longer on that thin product
+        xyz = (np.einsum("ij,kj->ik", xyz.astype(np.float64), m[:3, :3]) + m[:3, 3])
+        xyz = xyz.astype(np.float32)
     rgb = parsed["rgb"] if len(parsed["rgb"]) else None  # stored empty when the mesh has none
     return LabeledCloud(xyz=xyz, rgb=rgb, labels=labels, instances=instances,
                         scene=int(scene), name=scene_dir.name, taxonomy=taxonomy)
