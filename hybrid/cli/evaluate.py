@@ -94,7 +94,7 @@ def format_report(report: dict, confusion: str = "percent") -> str:
         if task == "seg":
             lines += _class_table(scores)
         if confusion != "none":
-            lines += _confusion_lines(scores, confusion)
+            lines += _confusion_lines(scores, confusion, "points" if task == "seg" else "rooms")
     return "\n".join(lines)
 
 
@@ -109,11 +109,11 @@ def _class_table(scores: dict) -> list[str]:
     return rows
 
 
-def _confusion_lines(scores: dict, style: str) -> list[str]:
+def _confusion_lines(scores: dict, style: str, items: str) -> list[str]:
     names = scores["class_names"]
     shown = [i for i, name in enumerate(names) if scores["present"][name]]
     matrix = scores["confusion_percent"] if style == "percent" else scores["confusion"]
-    unit = "% of the true class's points" if style == "percent" else "points"
+    unit = f"% of the true class's {items}" if style == "percent" else items
     width = max([6] + [len(str(scores["confusion"][i][j])) + 1 for i in shown for j in shown])
     lines = [f"  confusion (rows = truth, columns = prediction, {unit})",
              f"  {'':<12}" + "".join(f"{names[j][:width - 1]:>{width}}" for j in shown)]

@@ -33,8 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
                         help="config overrides (TrainConfig fields; nested with dots)")
     parser.add_argument("--data", metavar="DIR",
-                        help="data folder (S3DIS layout with splits.json); sets data_root "
-                        "(optional with --resume)")
+                        help="data folder: S3DIS layout, ScanNet scans, Matterport3D regions or "
+                        "a PLY folder, with splits.json (ScanNet: or scannetv2_<split>.txt); "
+                        "docs/datasets.md; sets data_root (optional with --resume)")
     parser.add_argument("--out", required=True, metavar="RUN_DIR", help="run folder")
     parser.add_argument("--config", metavar="FILE", help="YAML/JSON config file")
     parser.add_argument("--resume", action="store_true",

@@ -83,3 +83,18 @@ def test_evaluate_writes_row_percentages():
     assert not percent[~truth].any()
     # the oracle calls every table (class 9) a wall (class 0)
     assert percent[9, 0] == 100
+
+
+def test_scene_matrix_counts_rooms():
+    m = np.array([[2, 1], [0, 3]])
+    scene = {**segmentation_scores(m, ("bedroom", "office")).to_dict(), "confusion": m.tolist(),
+             "confusion_percent": confusion_percent(m).tolist()}
+    lines = format_report({"split": "test", "rooms": [{}] * 6, "points": 60, "seconds": 2.0,
+                           "scene": scene}).splitlines()
+    assert lines[1] == f"scene         oAcc {5 / 6:.4f}  mAcc {(2 / 3 + 1) / 2:.4f}  " \
+                       f"mIoU {(2 / 3 + 3 / 4) / 2:.4f}"
+    assert lines[2:] == ["  confusion (rows = truth, columns = prediction, % of the true "
+                         "class's rooms)",
+                         "               bedro offic",
+                         "  bedroom         67    33",
+                         "  office           .   100"]
