@@ -31,7 +31,9 @@ def test_label_writes_every_output(capsys, tmp_path, room, room_file, checkpoint
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(["office_3.labeled.ply", "office_3.report.json", "office_3.config.yaml",
                             "office_3.html", "office_3.top.class.png", "office_3.top.segment.png",
-                            "office_3.perspective.class.png", "office_3.perspective.segment.png"])
+                            "office_3.perspective.class.png", "office_3.perspective.segment.png",
+                            # the input has labels: truth | prediction | errors
+                            "office_3.top.compare.png", "office_3.perspective.compare.png"])
     fields = read_fields(out / "office_3.labeled.ply")
     np.testing.assert_allclose(fields["xyz"], room.xyz)
     report = json.loads((out / "office_3.report.json").read_text())
