@@ -387,3 +387,24 @@ def test_fine_tune_the_bundled_model_in_one_command(tmp_path, capsys):
     changed = [k for k in start if start[k].is_floating_point()
                and not torch.equal(start[k], tuned[k])]
     assert changed  # the step moved the bundled weights
+
+
+def test_train_and_evaluate_report_bad_scenes_in_one_line(tmp_path, capsys):
+    root = _root(tmp_path, scenes=(("scene0001_00", "Office"),))
+    (root / "splits.json").write_text(json.dumps({"train": ["scene0001_00"],
+                                                  "val": ["scene0001_00"]}))
+    segs = root / "scans" / "scene0001_00" / "scene0001_00_vh_clean_2.0.010000.segs.json"
+    segs.write_text('{"segIndices": [0, 1]}')
+    bundled = Path(__file__).parents[2] / "hybrid" / "assets" / "demo_model.pt"
+    mismatch = "gives 2 over-segment ids for a mesh of 310 vertices"
+    for argv, message in (
+            (["train", "--data", str(root), "--out", str(tmp_path / "run")], mismatch),
+            (["evaluate", "--checkpoint", str(bundled), "--data", str(root), "--split", "val"],
+             mismatch),
+            (["evaluate", "--checkpoint", str(bundled), "--data", str(root / "scans"),
+              "--format", "s3dis"], "no rooms under")):
+        code = main(["--quiet", *argv])
+        err = capsys.readouterr().err
+        assert code == 1 and err.count("\n") == 1 and "Traceback" not in err
+        assert message in err, err
+    assert not (tmp_path / "run" / "last.pt").exists()
