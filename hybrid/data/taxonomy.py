@@ -1,4 +1,4 @@
-"""The label space: 15 element classes and 6 scene types (SPEC §5), with fixed colours.
+"""The label space: 15 element classes and 6 scene types ([Dual-task]), with fixed colours.
 
 Maps from dataset vocabularies (S3DIS classes and room types, Matterport3D mpcat40
 categories and region codes, ScanNet raw categories, NYU40 classes and scene types) are

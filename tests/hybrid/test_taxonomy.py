@@ -1,4 +1,4 @@
-"""hybrid.data.taxonomy: the 15 classes / 6 scenes of SPEC §5 and the dataset maps."""
+"""hybrid.data.taxonomy: the 15 classes / 6 scenes of [Dual-task] and the dataset maps."""
 
 import numpy as np
 import pytest
@@ -16,9 +16,9 @@ from hybrid.data.taxonomy import (
     map_names,
 )
 
-SPEC_CLASSES = ("wall", "ceiling", "floor", "door", "beam", "board", "window", "bed", "chair",
+PAPER_CLASSES = ("wall", "ceiling", "floor", "door", "beam", "board", "window", "bed", "chair",
                 "table", "bookshelf", "pillow", "cushion", "sofa", "other")
-SPEC_SCENES = ("bedroom", "conference", "hospital", "office", "restaurant", "parlor")
+PAPER_SCENES = ("bedroom", "conference", "hospital", "office", "restaurant", "parlor")
 S3DIS_CLASSES = ("ceiling", "floor", "wall", "beam", "column", "window", "door", "table",
                  "chair", "sofa", "bookcase", "board", "clutter")
 S3DIS_ROOM_TYPES = ("office", "conferenceRoom", "hallway", "auditorium", "lobby", "lounge",
@@ -53,10 +53,10 @@ SCANNET_RAW = ("wall", "chair", "floor", "table", "door", "couch", "cabinet", "s
                "whiteboard", "ottoman", "board", "person")
 
 
-def test_default_taxonomy_is_the_spec():
+def test_default_taxonomy_is_the_papers():
     t = DEFAULT_TAXONOMY
-    assert t.classes == SPEC_CLASSES and t.num_classes == 15
-    assert t.scenes == SPEC_SCENES and t.num_scenes == 6
+    assert t.classes == PAPER_CLASSES and t.num_classes == 15
+    assert t.scenes == PAPER_SCENES and t.num_scenes == 6
     table = t.color_table()
     assert table.shape == (15, 3) and table.dtype == np.uint8
     assert len({tuple(c) for c in table.tolist()}) == 15  # distinguishable
@@ -106,13 +106,13 @@ def test_from_dict_rejects_malformed(data):
 @pytest.mark.parametrize(
     ("mapping", "names", "vocabulary"),
     [
-        (S3DIS_CLASS_MAP, S3DIS_CLASSES + SPEC_CLASSES, SPEC_CLASSES),
-        (S3DIS_SCENE_MAP, S3DIS_ROOM_TYPES + SPEC_SCENES, SPEC_SCENES),
-        (MPCAT40_CLASS_MAP, MPCAT40, SPEC_CLASSES),
-        (MATTERPORT_REGION_MAP, REGION_CODES, SPEC_SCENES),
-        (NYU40_CLASS_MAP, NYU40, SPEC_CLASSES),
-        (SCANNET_RAW_CLASS_MAP, SCANNET_RAW, SPEC_CLASSES),
-        (SCANNET_SCENE_MAP, SCANNET_SCENES, SPEC_SCENES),
+        (S3DIS_CLASS_MAP, S3DIS_CLASSES + PAPER_CLASSES, PAPER_CLASSES),
+        (S3DIS_SCENE_MAP, S3DIS_ROOM_TYPES + PAPER_SCENES, PAPER_SCENES),
+        (MPCAT40_CLASS_MAP, MPCAT40, PAPER_CLASSES),
+        (MATTERPORT_REGION_MAP, REGION_CODES, PAPER_SCENES),
+        (NYU40_CLASS_MAP, NYU40, PAPER_CLASSES),
+        (SCANNET_RAW_CLASS_MAP, SCANNET_RAW, PAPER_CLASSES),
+        (SCANNET_SCENE_MAP, SCANNET_SCENES, PAPER_SCENES),
     ],
 )
 def test_maps_cover_their_dataset_and_target_the_taxonomy(mapping, names, vocabulary):
@@ -138,17 +138,17 @@ def test_known_correspondences():
 def test_map_names_by_hand():
     mapping = {"bookcase": "bookshelf", "hallway": None, "wall": "wall"}
     indices, unmapped = map_names(["wall", "robot", "hallway", "bookcase", "robot"],
-                                  mapping, SPEC_CLASSES)
+                                  mapping, PAPER_CLASSES)
     np.testing.assert_array_equal(indices, [0, -1, -1, 10, -1])
     assert indices.dtype == np.int64
     assert unmapped == {"robot"}  # None targets are deliberate and not reported
-    empty, none = map_names([], mapping, SPEC_CLASSES)
+    empty, none = map_names([], mapping, PAPER_CLASSES)
     assert empty.shape == (0,) and none == set()
 
 
 def test_map_names_rejects_targets_outside_the_vocabulary():
     with pytest.raises(ValueError, match="map sends 'lamp' to 'light', which is not in"):
-        map_names(["lamp"], {"lamp": "light"}, SPEC_CLASSES)
+        map_names(["lamp"], {"lamp": "light"}, PAPER_CLASSES)
     assert NYU40_CLASS_MAP["whiteboard"] == "board" and NYU40_CLASS_MAP["person"] is None
     assert SCANNET_RAW_CLASS_MAP["couch"] == "sofa"
     assert SCANNET_RAW_CLASS_MAP["cushion"] == "cushion"

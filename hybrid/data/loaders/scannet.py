@@ -76,6 +76,7 @@ class ScanNetFiles:
 
     @classmethod
     def of(cls, scene_dir: str | os.PathLike) -> ScanNetFiles:
+        """The file names ScanNet gives the scene in ``scene_dir`` (named after it)."""
         scene_dir = Path(scene_dir)
         name = scene_dir.name
         return cls(mesh=scene_dir / f"{name}_vh_clean_2.ply",
