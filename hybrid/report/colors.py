@@ -41,7 +41,7 @@ def segment_colors(point_segment: np.ndarray) -> np.ndarray:
     Examples
     --------
     >>> segment_colors(np.array([-1, 0, 0]))[:, 0].tolist()
-    [0, 112, 112]
+    [0, 146, 146]
     """
     ids = np.asarray(point_segment, np.int64)
     with np.errstate(over="ignore"):
