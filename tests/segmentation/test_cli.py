@@ -6,9 +6,9 @@ import pytest
 from seg_scenes import make_room
 
 from hybrid.cli.main import main
-from hybrid.cli.segment import UNASSIGNED_COLOR, segment_colors
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.io import read_fields, write_cloud
+from hybrid.report.colors import UNASSIGNED_COLOR, segment_colors
 from segmentation import PRESETS
 
 
