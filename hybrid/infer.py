@@ -1,19 +1,33 @@
-"""Whole-scene inference: per-point class probabilities and scene probabilities.
+"""Inference: per-point class probabilities and scene probabilities of a whole cloud.
 
-:func:`predict` runs a model on ``votes`` sampled subsets of the whole cloud:
+:func:`predict` runs a model on samples of the cloud:
 
-1. The cloud becomes network input with the model's :class:`~hybrid.engine.dataset.InputSpec`
-   (room-normalised xyz and features, exactly as in training, no augmentation).
+1. The cloud becomes network input with the model's :class:`~hybrid.engine.features.InputSpec`
+   (room-normalised xyz and features, exactly as in training, no augmentation;
+   :func:`hybrid.engine.features.room_features`).
 2. *Anchor* points: every point (default), or ``max_points`` of them drawn at random
    when ``max_points`` is given and the cloud is larger.
-3. Each vote is a random partition of the anchors into chunks of ``n_points`` (the last
-   chunk is filled up with random anchors; a cloud smaller than ``n_points`` is one chunk
-   of all its points plus random repeats, as in training). Every chunk is a whole-scene
-   sample, so every anchor is predicted at least once per vote.
-4. Chunks of all votes go through the model in batches of ``batch_size``; per-point
-   softmax probabilities are averaged over every occurrence of the point, scene
-   probabilities (``softmax(scene_logits)``, or for point-based models the mean
-   per-point ``softmax(point_scene_logits)``) over all chunks.
+3. Samples, as the model was trained (``input_spec.sampling``):
+
+   ``"room"``
+       each vote is a random partition of the anchors into chunks of ``n_points`` (the
+       last chunk is filled up with random anchors; a cloud smaller than ``n_points``
+       is one chunk of all its points plus random repeats, as in training). Every
+       chunk is a whole-scene sample, so every anchor is predicted at least once per
+       vote; class and scene probabilities come from every chunk.
+   ``"two_scale"``
+       segmentation on an overlapping sliding grid of columns (side
+       ``input_spec.column_size``, centres ``stride`` apart, default half a column,
+       covering the room's box: :func:`hybrid.engine.columns.column_chunks`): each
+       vote cuts every column into chunks of ``n_points`` of its anchors, x, y centred
+       on the column, so every anchor is predicted in every column that holds it, once
+       per vote. The scene from ``scene_samples`` whole-room samples of ``n_points``
+       anchors.
+
+4. Samples go through the model in batches of ``batch_size``; per-point softmax
+   probabilities are averaged over every occurrence of the point, scene probabilities
+   (``softmax(scene_logits)``, or for point-based models the mean per-point
+   ``softmax(point_scene_logits)``) over the scene samples.
 5. Points that are not anchors get the 3-NN inverse-distance interpolation
    ``Σ_k w_k p_k / Σ_k w_k``, ``w_k = 1 / max(d_k, 1e-8)``, of the anchors'
    probabilities (``scipy.spatial.cKDTree``), as PointNet++'s feature propagation does.
@@ -34,8 +48,13 @@ from scipy.spatial import cKDTree
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.engine import precision
-from hybrid.engine.dataset import InputSpec, room_inputs
+from hybrid.engine.columns import column_chunks, partition, sample_indices
+from hybrid.engine.features import InputSpec, room_features
+from hybrid.engine.outputs import scene_probabilities
 from hybrid.errors import CheckpointError, InputError
+
+__all__ = ["Prediction", "demo_model_path", "load_demo_model", "predict",
+           "scene_probabilities"]
 
 logger = logging.getLogger(__name__)
 
@@ -54,7 +73,7 @@ class Prediction:
     taxonomy : Taxonomy
         Label space of the indices.
     num_samples : int
-        Forward samples run (chunks over all votes).
+        Forward samples run (chunks over all votes, and scene samples).
     """
 
     point_probs: np.ndarray | None
@@ -77,21 +96,11 @@ class Prediction:
         return self.taxonomy.scenes[self.scene] if self.scene >= 0 else None
 
 
-def scene_probabilities(outputs: dict) -> torch.Tensor | None:
-    """Scene probabilities (B, S) from a model's outputs: ``softmax(scene_logits)``, or the
-    mean over points of ``softmax(point_scene_logits)`` (point-based models; the scene is
-    the argmax of the mean per-point probability); None when the scene task is off."""
-    if "point_scene_logits" in outputs:
-        return outputs["point_scene_logits"].softmax(-1).mean(dim=1)
-    if "scene_logits" in outputs:
-        return outputs["scene_logits"].softmax(-1)
-    return None
-
-
 def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_points: int = 4096,
             batch_size: int = 8, device: str | torch.device | None = None, seed: int = 0, *,
             max_points: int | None = None, input_spec: InputSpec | None = None,
-            matmul_precision: str = "highest") -> Prediction:
+            matmul_precision: str = "highest", stride: float | None = None,
+            scene_samples: int = 8) -> Prediction:
     """Predict class probabilities for every point of ``cloud`` and its scene probabilities.
 
     Parameters
@@ -102,7 +111,7 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     cloud : LabeledCloud
         Any number of points (also fewer than ``n_points``).
     votes : int, default=3
-        Random partitions of the cloud, each predicted completely.
+        Random partitions of the cloud (or of every column), each predicted completely.
     n_points : int, default=4096
         Points per forward sample (the training sample size).
     batch_size : int, default=8
@@ -118,6 +127,12 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     matmul_precision : {"highest", "high", "medium"}, default="highest"
         Float32 matrix-product precision of the forward passes
         (:mod:`hybrid.engine.precision`; ``"medium"``: bfloat16 products on AMX CPUs).
+    stride : float, optional
+        Metres between the centres of the sliding grid's columns (``two_scale`` models;
+        at most the column size); default: half the column size, so every point lies in
+        about four columns.
+    scene_samples : int, default=8
+        Whole-room samples the scene is averaged over (``two_scale`` models).
 
     Returns
     -------
@@ -133,11 +148,17 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
         raise InputError(f"predict needs a LabeledCloud, got {type(cloud).__name__}; wrap "
                          "arrays as LabeledCloud(xyz, rgb)")
     for name, value in (("votes", votes), ("n_points", n_points), ("batch_size", batch_size),
-                        ("max_points", 1 if max_points is None else max_points)):
+                        ("max_points", 1 if max_points is None else max_points),
+                        ("scene_samples", scene_samples)):
         if int(value) < 1:
             raise InputError(f"{name} must be >= 1, got {value}")
     precision.check_matmul_precision(matmul_precision)
     spec = input_spec or getattr(model, "input_spec", None) or InputSpec()
+    if stride is None:
+        stride = spec.column_size / 2
+    if not 0 < stride <= spec.column_size:
+        raise InputError(f"stride must lie in (0, column_size={spec.column_size}] metres so "
+                         f"the columns cover the room, got {stride}")
     expected = getattr(model, "config", {}).get("in_channels")
     if expected is not None and expected != spec.num_channels:
         raise InputError(f"the model takes {expected} feature channels but input spec "
@@ -146,59 +167,83 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     if device is None:
         device = next(model.parameters()).device
     model = model.to(device)
-    inputs = room_inputs(cloud, spec)
+    feats = room_features(cloud, spec)
+    inputs, uv = feats.inputs, feats.uv
     n_total = len(inputs)
     anchors = None  # every point
     if max_points is not None and n_total > max_points:
         pick = np.random.default_rng([seed, 0]).choice(n_total, size=max_points, replace=False)
         anchors = np.sort(pick)
-        inputs = inputs[anchors]
-    chunks = np.concatenate([_partition(len(inputs), n_points, np.random.default_rng([seed, v]))
-                             for v in range(1, votes + 1)])
+        inputs, uv = inputs[anchors], uv[anchors]
+    tasks = set(getattr(model, "tasks", ("seg", "scene")))
+    if spec.sampling == "room":
+        chunks = np.concatenate([partition(len(inputs), n_points, np.random.default_rng([seed, v]))
+                                 for v in range(1, votes + 1)])
+        runs = [(chunks, None, True, True)]
+    else:
+        runs = []
+        if "seg" in tasks:
+            columns, centers = column_chunks(uv, spec.column_size, stride, n_points, votes,
+                                             seed, feats.frame.lo, feats.frame.hi)
+            runs.append((columns, feats.frame.shift(centers), True, False))
+        if "scene" in tasks:
+            rng = np.random.default_rng([seed, votes + 1])
+            rooms = np.stack([sample_indices(len(inputs), n_points, rng)
+                              for _ in range(scene_samples)])
+            runs.append((rooms, None, False, True))
     was_training = model.training
     model.eval()
+    point_sum = scene_sum = None
+    seen = np.zeros(len(inputs), np.float32)
+    n_scene = n_samples = 0
     try:
         with precision.matmul_precision(matmul_precision):
-            point_sum, scene_sum = _run(model, inputs, chunks, batch_size, torch.device(device))
+            for chunks, shifts, want_seg, want_scene in runs:
+                p, s = _run(model, inputs, chunks, shifts, batch_size, torch.device(device),
+                            want_seg, want_scene)
+                n_samples += len(chunks)
+                if p is not None:
+                    point_sum = p if point_sum is None else point_sum + p
+                    seen += np.bincount(chunks.ravel(), minlength=len(inputs))
+                if s is not None:
+                    scene_sum = s if scene_sum is None else scene_sum + s
+                    n_scene += len(chunks)
     finally:
         model.train(was_training)
     point_probs = None
     if point_sum is not None:
-        counts = np.bincount(chunks.ravel(), minlength=len(inputs)).astype(np.float32)
-        point_probs = point_sum / counts[:, None]
+        point_probs = point_sum / seen[:, None]
         if anchors is not None:
             point_probs = _spread(point_probs, anchors, cloud.xyz)
-    scene_probs = None if scene_sum is None else (scene_sum / len(chunks)).astype(np.float32)
+    scene_probs = None if scene_sum is None else (scene_sum / n_scene).astype(np.float32)
     taxonomy = getattr(model, "taxonomy", None) or cloud.taxonomy
-    logger.debug("predicted %d points with %d samples", n_total, len(chunks))
+    logger.debug("predicted %d points with %d samples", n_total, n_samples)
     return Prediction(point_probs=point_probs, scene_probs=scene_probs, taxonomy=taxonomy,
-                      num_samples=len(chunks))
-
-
-def _partition(n_total: int, n_points: int, rng: np.random.Generator) -> np.ndarray:
-    # (K, n_points) indices: a random permutation cut into chunks, the last one filled
-    # up with random points; fewer points than n_points: all once plus random repeats
-    k = max(1, -(-n_total // n_points))
-    fill = rng.integers(0, n_total, k * n_points - n_total)
-    return np.concatenate([rng.permutation(n_total), fill]).reshape(k, n_points)
+                      num_samples=n_samples)
 
 
 @torch.inference_mode()
-def _run(model: torch.nn.Module, inputs: np.ndarray, chunks: np.ndarray, batch_size: int,
-         device: torch.device) -> tuple[np.ndarray | None, np.ndarray | None]:
-    # per-anchor sums of class probabilities (M, C) and the sum of scene probabilities (S,)
+def _run(model: torch.nn.Module, inputs: np.ndarray, chunks: np.ndarray,
+         shifts: np.ndarray | None, batch_size: int, device: torch.device, want_seg: bool,
+         want_scene: bool) -> tuple[np.ndarray | None, np.ndarray | None]:
+    # per-anchor sums of class probabilities (M, C) and the sum of scene probabilities
+    # (S,) over the samples chunks (K, n_points); shifts (K, 2) centre columns' x, y
     point_sum = scene_sum = None
     source = torch.from_numpy(inputs).to(device)  # moved once; batches are gathered there
     all_idx = torch.from_numpy(chunks).to(device)
+    all_shift = None if shifts is None else torch.from_numpy(shifts).to(device)
     for start in range(0, len(chunks), batch_size):
         idx = all_idx[start:start + batch_size]
-        out = model(source[idx])
-        if "seg_logits" in out:
+        points = source[idx]
+        if all_shift is not None:
+            points[:, :, :2] -= all_shift[start:start + batch_size, None, :]
+        out = model(points)
+        if want_seg and "seg_logits" in out:
             probs = out["seg_logits"].float().softmax(-1)
             if point_sum is None:
                 point_sum = torch.zeros(len(inputs), probs.shape[-1], device=device)
             point_sum.index_add_(0, idx.reshape(-1), probs.reshape(-1, probs.shape[-1]))
-        scene = scene_probabilities(out)
+        scene = scene_probabilities(out) if want_scene else None
         if scene is not None:
             total = scene.float().sum(dim=0)
             scene_sum = total if scene_sum is None else scene_sum + total

@@ -1,5 +1,5 @@
 """`hybrid train`: train the dual-task PointNet++ (or a baseline) on rooms in the S3DIS
-layout (seed 000 §3-4; :mod:`hybrid.engine.trainer`).
+layout ([Dual-task] §3-4; :mod:`hybrid.engine.trainer`).
 
 Multi-GPU / multi-node: launch the same command through ``torchrun``, e.g.
 ``torchrun --nproc_per_node=4 -m hybrid.cli.main train --data D --out R``.

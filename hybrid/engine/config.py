@@ -1,10 +1,12 @@
 """Training configuration: :class:`TrainConfig` (its nested :class:`AugmentConfig` lives in
 :mod:`hybrid.engine.dataset`, beside the code it configures).
 
-Defaults are the paper's training setup (seed 000 §4.1, SPEC §2): 4096 points per
-sample, batch 24, Adam with learning rate 1e-3 and weight decay 1e-4, 50 epochs, loss
-``k1·CE(scene) + k2·CE(seg)`` with ``k1 = k2 = 1``, the single-task-optimum storage
-strategy, a checkpoint every 5 epochs and scene-based loading.
+Defaults are the paper's training setup ([Dual-task] §4.1): 4096 points per sample
+drawn from whole rooms, batch 24, Adam with learning rate 1e-3 and weight decay 1e-4,
+50 epochs, loss ``k1·CE(scene) + k2·CE(seg)`` with ``k1 = k2 = 1``, the
+single-task-optimum storage strategy, a checkpoint every 5 epochs and scene-based
+loading. ``sampling="two_scale"`` trains segmentation on columns instead (see
+:class:`TrainConfig`).
 
 A config is read with :func:`hybrid.config.load_config` (defaults, then a YAML/JSON
 file, then ``key=value`` overrides such as ``epochs=10`` or ``augment.scale_low=0.9``)
@@ -25,10 +27,12 @@ from hybrid.engine.dataset import AugmentConfig, InputSpec
 from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
 from hybrid.engine.precision import MATMUL_PRECISIONS
 
-#: Storage strategies of seed 000 §3.2 (4): which validation results save ``best.pt``.
+#: Storage strategies of [Dual-task] §3.2 (4): which validation results save ``best.pt``.
 STORAGE_STRATEGIES: tuple[str, ...] = ("single-task", "full-task")
-#: Loading modes of seed 000 §3.1: one scene label per sample, or one per point.
+#: Loading modes of [Dual-task] §3.1: one scene label per sample, or one per point.
 LOADING_MODES: tuple[str, ...] = ("scene", "point")
+#: Learning-rate schedules (after the optional linear warm-up).
+LR_SCHEDULES: tuple[str, ...] = ("step", "cosine")
 
 
 @dataclass
@@ -56,19 +60,47 @@ class TrainConfig:
         ``point_scene_logits``; the predicted scene is the argmax of the mean per-point
         probability).
     n_points : int, default=4096
-        Points per training sample (drawn from the whole room).
+        Points per training sample (whole-room samples and columns alike).
     samples_per_room : int, default=1
-        Samples drawn from every training room per epoch.
+        Whole-room samples drawn from every training room per epoch.
+    sampling : {"room", "two_scale"}, default="room"
+        ``"room"``: every sample is drawn from the whole room, for both tasks
+        ([Dual-task]'s setting). ``"two_scale"``: segmentation trains on columns of
+        ``column_size`` metres (every height, ``columns_per_room`` per room and epoch),
+        the scene on whole-room samples; an epoch interleaves column batches and
+        whole-room batches evenly (each batch one optimiser step). A column batch's loss
+        is ``k2·L_seg``; a whole-room batch's is ``k1·L_scene`` (plus ``k2·L_seg`` with
+        ``room_seg_loss``): the segmentation head learns the density it meets at
+        inference (columns), the scene head the whole rooms it is asked about. A model
+        without a scene branch sees column batches only, one without a segmentation
+        branch whole-room batches only. Validation scores segmentation on fixed columns
+        and the scene on fixed whole-room samples.
+    column_size : float, default=2.0
+        Side of a column's square, metres.
+    columns_per_room : int, default=4
+        Column samples per training room per epoch (``two_scale``).
+    column_balance : {"none", "balanced", "balanced_cbrt"}, default="none"
+        How column centres are drawn: uniformly over the room's points, or with the
+        class weights of ``seg_weights``' modes, so columns around rare classes are
+        drawn more often (:func:`hybrid.engine.columns.center_weights`).
+    room_seg_loss : bool, default=False
+        ``two_scale``: whole-room batches also train segmentation.
     features : list of str, default=["rgb", "room_xyz"]
-        Input features after the 3 normalised coordinates: ``"rgb"`` (colour / 255) and
-        ``"room_xyz"`` (position in the room's bounding box, in [0, 1]); the default
-        gives PointNet++'s 9-channel S3DIS input (``in_channels=6``).
+        Input features after the 3 normalised coordinates: ``"rgb"`` (colour / 255),
+        ``"room_xyz"`` (position in the room's box, in [0, 1]), ``"normals"``
+        (covariance normals facing the room centre) and ``"height"`` (metres above
+        the floor); see :mod:`hybrid.engine.features`. The default gives PointNet++'s
+        9-channel S3DIS input (``in_channels=6``).
     normalize : {"floor", "center"}, default="floor"
-        Vertical origin: the room's lowest point or its bounding-box centre (the
-        horizontal origin is always the bounding-box centre).
+        Vertical origin: the room's lowest point or its box centre (the horizontal
+        origin is always the box centre).
     scale : {"unit", "none"}, default="unit"
         ``"unit"`` divides by the largest distance from the origin (coordinates in the
         unit ball); ``"none"`` keeps metres.
+    frame : {"box", "oriented"}, default="box"
+        The room box of ``room_xyz`` and of the columns: axis-aligned, or the
+        minimum-area rectangle of the footprint, which makes ``room_xyz`` the same
+        whatever the room's yaw (for scans that are not axis-aligned).
     augment : AugmentConfig
         Training augmentation.
     batch_size : int, default=24
@@ -77,10 +109,17 @@ class TrainConfig:
         Adam learning rate.
     weight_decay : float, default=1e-4
         Adam weight decay (L2 added to the gradient, as ``torch.optim.Adam`` does).
+    lr_schedule : {"step", "cosine"}, default="step"
+        ``"step"``: multiply the learning rate by ``lr_gamma`` every ``lr_step`` epochs
+        (``lr_step=0``: constant). ``"cosine"``: from ``lr`` down to ``lr_min`` over the
+        epochs after the warm-up, along half a cosine, updated every step.
     lr_step : int, default=0
-        Step decay: multiply the learning rate by ``lr_gamma`` every ``lr_step`` epochs;
-        0 keeps it constant.
     lr_gamma : float, default=0.7
+    lr_min : float, default=0.0
+        Final learning rate of the cosine schedule.
+    warmup_epochs : float, default=0.0
+        Linear warm-up from ``lr / warmup steps`` to ``lr`` over this many epochs
+        (fractions allowed), updated every step; then the schedule.
     k1, k2 : float, default=1.0
         Weights of the scene and segmentation losses, each in [0, 1].
     loss : {"ce", "nll", "ce+nll"}, default="ce"
@@ -122,16 +161,25 @@ default="none"
     loading: str = "scene"
     n_points: int = 4096
     samples_per_room: int = 1
+    sampling: str = "room"
+    column_size: float = 2.0
+    columns_per_room: int = 4
+    column_balance: str = "none"
+    room_seg_loss: bool = False
     features: list = field(default_factory=lambda: ["rgb", "room_xyz"])
     normalize: str = "floor"
     scale: str = "unit"
+    frame: str = "box"
     augment: AugmentConfig = field(default_factory=AugmentConfig)
     batch_size: int = 24
     epochs: int = 50
     lr: float = 1e-3
     weight_decay: float = 1e-4
+    lr_schedule: str = "step"
     lr_step: int = 0
     lr_gamma: float = 0.7
+    lr_min: float = 0.0
+    warmup_epochs: float = 0.0
     k1: float = 1.0
     k2: float = 1.0
     loss: str = "ce"
@@ -154,7 +202,10 @@ default="none"
         _choice("loss", self.loss, LOSS_VARIANTS)
         _choice("storage", self.storage, STORAGE_STRATEGIES)
         _choice("matmul_precision", self.matmul_precision, MATMUL_PRECISIONS)
-        for name in ("n_points", "samples_per_room", "batch_size", "epochs"):
+        _choice("lr_schedule", self.lr_schedule, LR_SCHEDULES)
+        _choice("column_balance", self.column_balance, WEIGHT_MODES)
+        for name in ("n_points", "samples_per_room", "columns_per_room", "batch_size",
+                     "epochs"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         for name in ("lr_step", "save_every", "num_workers"):
@@ -165,9 +216,12 @@ default="none"
                 f"need lr > 0, weight_decay >= 0, lr_gamma > 0; got lr={self.lr}, "
                 f"weight_decay={self.weight_decay}, lr_gamma={self.lr_gamma}"
             )
+        if not 0 <= self.lr_min <= self.lr or self.warmup_epochs < 0:
+            raise ValueError(f"need 0 <= lr_min <= lr and warmup_epochs >= 0; got lr_min="
+                             f"{self.lr_min}, lr={self.lr}, warmup_epochs={self.warmup_epochs}")
         for name in ("k1", "k2"):
             if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"{name} must lie in [0, 1] (seed 000 eq. 1), got "
+                raise ValueError(f"{name} must lie in [0, 1] ([Dual-task] eq. 1), got "
                                  f"{getattr(self, name)}")
         for name in ("seg_weights", "scene_weights"):
             value = getattr(self, name)
@@ -176,7 +230,7 @@ default="none"
             elif not isinstance(value, list | tuple):
                 raise ValueError(f"{name} must be one of {', '.join(WEIGHT_MODES)} or a list of "
                                  f"floats, got {value!r}")
-        self.input_spec()  # validates features / normalize / scale
+        self.input_spec()  # validates features, normalize, scale, frame, sampling
 
     def model_spec(self) -> dict:
         """``model`` as a config dict with a ``"type"`` key (a new dict)."""
@@ -190,7 +244,8 @@ default="none"
     def input_spec(self) -> InputSpec:
         """How rooms become network inputs (stored in checkpoints, used by inference)."""
         return InputSpec(features=tuple(self.features), normalize=self.normalize,
-                         scale=self.scale)
+                         scale=self.scale, frame=self.frame, sampling=self.sampling,
+                         column_size=self.column_size)
 
 
 def _choice(name: str, value: str, options: tuple[str, ...]) -> None:
@@ -198,5 +253,5 @@ def _choice(name: str, value: str, options: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {', '.join(options)}; got {value!r}")
 
 
-
-__all__ = ["AugmentConfig", "TrainConfig", "STORAGE_STRATEGIES", "LOADING_MODES"]
+__all__ = ["AugmentConfig", "TrainConfig", "STORAGE_STRATEGIES", "LOADING_MODES",
+           "LR_SCHEDULES"]

@@ -1,25 +1,23 @@
-"""Whole-scene training samples drawn from labelled rooms.
+"""Training samples drawn from labelled rooms: whole-room samples and columns.
 
-A sample is ``n_points`` points drawn uniformly without replacement from a whole room
-(with replacement only for the missing rest when the room has fewer points), so every
-sample sees the entire scene, as scene recognition needs (seed 000 §4.1: 4096 points).
+``kind="room"``: a sample is ``n_points`` points drawn uniformly without replacement
+from a whole room (with replacement only for the missing rest when the room has fewer
+points), so every sample sees the entire scene, as scene recognition needs ([Dual-task]
+§4.1: 4096 points).
 
-Network input of a point, ``(3 + F)`` float32 channels (:class:`InputSpec`):
+``kind="column"``: a sample is ``n_points`` points of a vertical column of the room
+(``spec.column_size`` metres square, every height; :mod:`hybrid.engine.columns`) around
+a random point of the room, drawn uniformly or, with ``center_balance``, more often
+around points of rare classes; its x, y channels are centred on the column. Two-scale
+training trains segmentation on these and the scene on whole-room samples.
 
-1. normalised coordinates (:func:`normalize_xyz`): the horizontal origin is the centre
-   of the room's bounding box; the vertical origin is the floor (lowest point,
-   ``normalize="floor"``, the default) or the box centre (``"center"``); with
-   ``scale="unit"`` (default) they are divided by the largest distance to the origin, so
-   the room fits the unit ball; ``scale="none"`` keeps metres. The statistics come from
-   the whole room, never from a sample, so training samples and inference chunks of the
-   same room share one frame.
-2. then, in the configured order, ``"rgb"`` (colour / 255, 3 channels) and
-   ``"room_xyz"`` (the position in the room's bounding box scaled to [0, 1] per axis,
-   3 channels; the "normalised room coordinates" of PointNet++'s S3DIS input).
+The network input of every point is computed once per room
+(:func:`hybrid.engine.features.room_features`, described there: normalised xyz, then
+``rgb``, ``room_xyz``, ``normals``, ``height`` as the :class:`InputSpec` says).
 
 Labels: ``seg`` per point (-1 = unlabelled, ignored by the loss) and ``scene``: one
 label per sample (scene-based loading) or the room's label repeated per point
-(point-based loading; seed 000 §3.1).
+(point-based loading; [Dual-task] §3.1).
 
 Randomness is explicit and seeded: the sample ``i`` of epoch ``e`` uses
 ``numpy.random.default_rng([seed, e, i])``, so samples do not depend on worker
@@ -37,76 +35,43 @@ import numpy as np
 import torch.utils.data
 
 from hybrid.data.cloud import LabeledCloud
+from hybrid.engine.columns import center_weights, column_indices, partition, sample_indices
+from hybrid.engine.features import (
+    FEATURES,
+    InputSpec,
+    RoomFeatures,
+    normalize_xyz,
+    room_features,
+    room_inputs,
+)
+from hybrid.engine.losses import WEIGHT_MODES
 from hybrid.errors import InputError
+
+__all__ = ["FEATURES", "NEUTRAL_RGB", "SAMPLE_KINDS", "AugmentConfig", "InputSpec",
+           "RoomSamples", "augment_points", "load_split", "normalize_xyz", "partition",
+           "room_features", "room_inputs", "sample_indices"]
 
 logger = logging.getLogger(__name__)
 
-#: Input features after the normalised xyz, each 3 channels.
-FEATURES: tuple[str, ...] = ("rgb", "room_xyz")
-NORMALIZE_MODES: tuple[str, ...] = ("floor", "center")
-SCALE_MODES: tuple[str, ...] = ("unit", "none")
 
-
-@dataclass(frozen=True)
-class InputSpec:
-    """How a room's points become network input; stored in every checkpoint.
-
-    Parameters
-    ----------
-    features : tuple of str, default=("rgb", "room_xyz")
-        Feature groups after the normalised xyz, from :data:`FEATURES`.
-    normalize : {"floor", "center"}, default="floor"
-        Vertical origin of :func:`normalize_xyz`.
-    scale : {"unit", "none"}, default="unit"
-        Scaling of :func:`normalize_xyz`.
-    """
-
-    features: tuple[str, ...] = ("rgb", "room_xyz")
-    normalize: str = "floor"
-    scale: str = "unit"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "features", tuple(self.features))
-        bad = [f for f in self.features if f not in FEATURES]
-        if bad or len(set(self.features)) != len(self.features):
-            raise ValueError(f"features must be distinct names from {', '.join(FEATURES)}; "
-                             f"got {list(self.features)}")
-        if self.normalize not in NORMALIZE_MODES:
-            raise ValueError(f"normalize must be one of {', '.join(NORMALIZE_MODES)}; "
-                             f"got {self.normalize!r}")
-        if self.scale not in SCALE_MODES:
-            raise ValueError(f"scale must be one of {', '.join(SCALE_MODES)}; got {self.scale!r}")
-
-    @property
-    def num_channels(self) -> int:
-        """F, the model's ``in_channels`` (feature channels after xyz)."""
-        return 3 * len(self.features)
-
-    def channels(self, feature: str) -> slice | None:
-        """Columns of ``feature`` in the (3 + F) input, or None when it is not used."""
-        if feature not in self.features:
-            return None
-        start = 3 + 3 * self.features.index(feature)
-        return slice(start, start + 3)
-
-    def to_dict(self) -> dict:
-        return {"features": list(self.features), "normalize": self.normalize,
-                "scale": self.scale}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> InputSpec:
-        return cls(features=tuple(data["features"]), normalize=data["normalize"],
-                   scale=data["scale"])
+#: Colour (in [0, 1]) that colour dropout gives a sample: the neutral grey of clouds
+#: without colours in the labelling pipeline (128 / 255).
+NEUTRAL_RGB = 128 / 255
+#: What a :class:`RoomSamples` sample is cut from.
+SAMPLE_KINDS: tuple[str, ...] = ("room", "column")
 
 
 @dataclass
 class AugmentConfig:
     """Training-time augmentation of a sample (never applied to validation or inference).
 
-    Applied by :func:`augment_points`, in this order, to the normalised coordinates:
-    a rotation about the vertical axis, an isotropic scale, a clipped Gaussian jitter;
-    then Gaussian noise on the colours. ``room_xyz`` features are left alone (they
-    locate the point in the room, whatever the view).
+    Applied by :func:`augment_points`, in this order: a rotation about the vertical axis
+    (coordinates and normals), an isotropic scale and a clipped Gaussian jitter of the
+    coordinates; then on the colours a brightness, contrast and white-balance jitter,
+    Gaussian noise, and colour dropout. ``room_xyz`` and ``height`` features are left
+    alone (they locate the point in the room, whatever the view). The colour steps make
+    a model lean less on a data set's palette (a real scan's colours differ from the
+    generator's).
 
     Parameters
     ----------
@@ -114,7 +79,7 @@ class AugmentConfig:
         Master switch.
     rotate_z : bool, default=True
         Rotate by an angle drawn uniformly from [0, 2π) about the z axis through the
-        room centre (the normalised origin).
+        room centre (the normalised origin; for a column, the column's centre).
     scale_low, scale_high : float, default=0.8, 1.2
         Isotropic scale factor drawn uniformly from [scale_low, scale_high]; 1, 1
         disables scaling.
@@ -122,9 +87,22 @@ class AugmentConfig:
         Standard deviation of the per-point Gaussian jitter, in normalised units.
     jitter_clip : float, default=0.05
         The jitter is clipped to [-jitter_clip, jitter_clip].
+    brightness : float, default=0.0
+        A shift drawn uniformly from [-brightness, brightness] is added to every colour
+        channel of the sample (colours in [0, 1]); 0 disables it.
+    contrast : float, default=0.0
+        The sample's colours are scaled about their mean by a factor drawn uniformly
+        from [1 - contrast, 1 + contrast].
+    white_balance : float, default=0.0
+        Each of r, g, b is multiplied by its own gain drawn uniformly from
+        [1 - white_balance, 1 + white_balance] (a colour cast).
     color_sigma : float, default=0.05
         Standard deviation of the per-point, per-channel Gaussian noise added to colours
-        in [0, 1] (the result is clipped to [0, 1]); 0 disables it.
+        in [0, 1]; 0 disables it. After the jitter and the noise colours are clipped to
+        [0, 1].
+    color_dropout : float, default=0.0
+        Probability that a whole sample's colours are replaced by :data:`NEUTRAL_RGB`
+        (what the pipeline gives a cloud without colours).
     """
 
     enabled: bool = True
@@ -133,7 +111,11 @@ class AugmentConfig:
     scale_high: float = 1.2
     jitter_sigma: float = 0.01
     jitter_clip: float = 0.05
+    brightness: float = 0.0
+    contrast: float = 0.0
+    white_balance: float = 0.0
     color_sigma: float = 0.05
+    color_dropout: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 < self.scale_low <= self.scale_high:
@@ -141,86 +123,13 @@ class AugmentConfig:
                 f"augment.scale_low/scale_high must satisfy 0 < low <= high, got "
                 f"{self.scale_low}, {self.scale_high}"
             )
-        for name in ("jitter_sigma", "jitter_clip", "color_sigma"):
+        for name in ("jitter_sigma", "jitter_clip", "color_sigma", "brightness"):
             if getattr(self, name) < 0:
                 raise ValueError(f"augment.{name} must be >= 0, got {getattr(self, name)}")
-
-
-def normalize_xyz(xyz: np.ndarray, normalize: str = "floor", scale: str = "unit") -> np.ndarray:
-    """Room-normalised coordinates (see the module docstring).
-
-    Parameters
-    ----------
-    xyz : ndarray of shape (n_points, 3), metres
-        The whole room.
-    normalize : {"floor", "center"}, default="floor"
-    scale : {"unit", "none"}, default="unit"
-
-    Returns
-    -------
-    ndarray of shape (n_points, 3), float32
-        Horizontally centred on the bounding box, floor (or box centre) at z = 0,
-        in the unit ball when ``scale="unit"``.
-    """
-    xyz = np.asarray(xyz, dtype=np.float64)  # float64: survey coordinates lose cm in float32
-    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
-    origin = (lo + hi) / 2
-    if normalize == "floor":
-        origin[2] = lo[2]
-    out = xyz - origin
-    if scale == "unit":
-        radius = float(np.sqrt((out * out).sum(axis=1).max()))
-        out /= radius if radius > 0 else 1.0
-    return out.astype(np.float32)
-
-
-def room_inputs(cloud: LabeledCloud, spec: InputSpec) -> np.ndarray:
-    """The network input of every point of ``cloud``.
-
-    Parameters
-    ----------
-    cloud : LabeledCloud
-    spec : InputSpec
-
-    Returns
-    -------
-    ndarray of shape (n_points, 3 + spec.num_channels), float32
-
-    Raises
-    ------
-    InputError
-        When ``"rgb"`` is requested and the cloud has no colours.
-    """
-    parts = [normalize_xyz(cloud.xyz, spec.normalize, spec.scale)]
-    for feature in spec.features:
-        if feature == "rgb":
-            if cloud.rgb is None:
-                raise InputError(
-                    f"cloud {cloud.name!r} has no colours but the model expects 'rgb' "
-                    f"features; give rgb, or use a model trained with features="
-                    f"{[f for f in spec.features if f != 'rgb']}"
-                )
-            parts.append(cloud.rgb.astype(np.float32) / 255.0)
-        else:  # room_xyz
-            lo, hi = cloud.xyz.min(axis=0), cloud.xyz.max(axis=0)
-            parts.append(((cloud.xyz - lo) / np.maximum(hi - lo, 1e-9)).astype(np.float32))
-    return np.ascontiguousarray(np.concatenate(parts, axis=1), dtype=np.float32)
-
-
-def sample_indices(n_total: int, n_points: int, rng: np.random.Generator) -> np.ndarray:
-    """``n_points`` indices into ``n_total`` points, uniform over the whole room.
-
-    Without replacement when ``n_total >= n_points``; otherwise every point once (in a
-    random order) followed by ``n_points - n_total`` draws with replacement.
-
-    Returns
-    -------
-    ndarray of shape (n_points,), int64
-    """
-    perm = rng.permutation(n_total)
-    if n_total >= n_points:
-        return perm[:n_points]
-    return np.concatenate([perm, rng.integers(0, n_total, n_points - n_total)])
+        for name in ("contrast", "white_balance", "color_dropout"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"augment.{name} must lie in [0, 1], got "
+                                 f"{getattr(self, name)}")
 
 
 def augment_points(points: np.ndarray, rng: np.random.Generator, config: AugmentConfig,
@@ -248,19 +157,40 @@ def augment_points(points: np.ndarray, rng: np.random.Generator, config: Augment
         c, s = np.cos(angle), np.sin(angle)
         rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=np.float32)
         xyz[:] = xyz @ rot.T
+        normals = spec.channels("normals")
+        if normals is not None:
+            out[:, normals] = out[:, normals] @ rot.T
     xyz *= np.float32(rng.uniform(config.scale_low, config.scale_high))
     if config.jitter_sigma > 0:
         noise = rng.normal(0.0, config.jitter_sigma, xyz.shape)
         xyz += np.clip(noise, -config.jitter_clip, config.jitter_clip).astype(np.float32)
     rgb = spec.channels("rgb")
-    if rgb is not None and config.color_sigma > 0:
-        noisy = out[:, rgb] + rng.normal(0.0, config.color_sigma, (len(out), 3))
-        out[:, rgb] = np.clip(noisy, 0.0, 1.0)
+    if rgb is not None:
+        out[:, rgb] = _augment_colors(out[:, rgb], rng, config)
     return out
 
 
+def _augment_colors(rgb: np.ndarray, rng: np.random.Generator,
+                    config: AugmentConfig) -> np.ndarray:
+    # (n, 3) colours in [0, 1] -> jittered, noisy, maybe dropped (AugmentConfig's order)
+    out = rgb.astype(np.float64)
+    if config.contrast > 0:
+        mean = out.mean(axis=0)
+        out = mean + (out - mean) * rng.uniform(1 - config.contrast, 1 + config.contrast)
+    if config.white_balance > 0:
+        out = out * rng.uniform(1 - config.white_balance, 1 + config.white_balance, 3)
+    if config.brightness > 0:
+        out = out + rng.uniform(-config.brightness, config.brightness)
+    if config.color_sigma > 0:
+        out = out + rng.normal(0.0, config.color_sigma, out.shape)
+    out = np.clip(out, 0.0, 1.0)
+    if config.color_dropout > 0 and rng.random() < config.color_dropout:
+        out[:] = NEUTRAL_RGB
+    return out.astype(np.float32)
+
+
 class RoomSamples(torch.utils.data.Dataset):
-    """Seeded whole-scene samples of labelled rooms, held in memory.
+    """Seeded samples of labelled rooms, held in memory: whole-room samples or columns.
 
     Item ``i`` is sample ``i % samples_per_room`` of room ``i // samples_per_room``:
     a dict with ``points`` (n_points, 3 + F) float32, ``seg`` (n_points,) int64,
@@ -281,18 +211,31 @@ class RoomSamples(torch.utils.data.Dataset):
     fixed : bool, default=False
         True: the same samples every epoch (validation); False: they change with
         :meth:`set_epoch`.
+    kind : {"room", "column"}, default="room"
+        Whole-room samples or columns of ``spec.column_size`` metres (module docstring).
+    center_balance : {"none", "balanced", "balanced_cbrt"}, default="none"
+        How column centres are drawn (:func:`hybrid.engine.columns.center_weights`):
+        uniformly over the room's points, or with class weights computed from the
+        label counts of all ``rooms``, so rare classes are drawn more often.
+    cache_dir : path-like, optional
+        Where estimated normals are cached.
+    features : sequence of RoomFeatures, optional
+        Precomputed inputs of ``rooms`` (e.g. shared by the room and column samples of
+        one run); default: computed here.
 
     Raises
     ------
     InputError
-        No rooms, a room without labels, or a room whose taxonomy differs from the
-        first one's.
+        No rooms, a room without labels, a room whose taxonomy differs from the first
+        one's, or an unknown option.
     """
 
     def __init__(self, rooms: Sequence[LabeledCloud], *, spec: InputSpec | None = None,
                  n_points: int = 4096, samples_per_room: int = 1, loading: str = "scene",
                  augment: AugmentConfig | None = None, seed: int = 0,
-                 fixed: bool = False) -> None:
+                 fixed: bool = False, kind: str = "room", center_balance: str = "none",
+                 cache_dir: str | os.PathLike | None = None,
+                 features: Sequence[RoomFeatures] | None = None) -> None:
         rooms = list(rooms)
         if not rooms:
             raise InputError("no rooms to sample from; check the data folder and split name")
@@ -306,6 +249,11 @@ class RoomSamples(torch.utils.data.Dataset):
                                  f"{rooms[0].name!r}; load all rooms with one taxonomy")
         if loading not in ("scene", "point"):
             raise InputError(f"loading must be 'scene' or 'point', got {loading!r}")
+        if kind not in SAMPLE_KINDS:
+            raise InputError(f"kind must be one of {', '.join(SAMPLE_KINDS)}, got {kind!r}")
+        if center_balance not in WEIGHT_MODES:
+            raise InputError(f"center_balance must be one of {', '.join(WEIGHT_MODES)}, got "
+                             f"{center_balance!r}")
         if n_points < 1 or samples_per_room < 1:
             raise InputError(f"n_points and samples_per_room must be >= 1, got {n_points}, "
                              f"{samples_per_room}")
@@ -318,8 +266,18 @@ class RoomSamples(torch.utils.data.Dataset):
         self.augment = augment
         self.seed = int(seed)
         self.fixed = fixed
+        self.kind = kind
         self.epoch = 0
-        self._inputs = [room_inputs(room, self.spec) for room in rooms]
+        if features is None:
+            features = [room_features(room, self.spec, cache_dir) for room in rooms]
+        self.features = list(features)
+        if len(self.features) != len(rooms):
+            raise InputError(f"{len(self.features)} precomputed features for {len(rooms)} rooms")
+        self._centers = [None] * len(rooms)
+        if kind == "column":
+            counts = self.class_counts()
+            self._centers = [center_weights(room.labels, counts, center_balance)
+                             for room in rooms]
         logger.debug("cached %d rooms (%d points)", len(rooms), sum(map(len, rooms)))
 
     def set_epoch(self, epoch: int) -> None:
@@ -333,10 +291,16 @@ class RoomSamples(torch.utils.data.Dataset):
         if not 0 <= index < len(self):
             raise IndexError(f"sample {index} out of range for {len(self)} samples")
         r = index // self.samples_per_room
-        room = self.rooms[r]
+        room, feats = self.rooms[r], self.features[r]
         rng = np.random.default_rng([self.seed, 0 if self.fixed else self.epoch, index])
-        idx = sample_indices(len(room), self.n_points, rng)
-        points = self._inputs[r][idx]
+        if self.kind == "room":
+            idx = sample_indices(len(room), self.n_points, rng)
+            points = feats.inputs[idx]
+        else:
+            center = feats.uv[rng.choice(len(room), p=self._centers[r])]
+            idx = column_indices(feats.uv, center, self.spec.column_size, self.n_points, rng)
+            points = feats.inputs[idx]  # a copy: centring it leaves the cache alone
+            points[:, :2] -= feats.frame.shift(center[None])
         if self.augment is not None:
             points = augment_points(points, rng, self.augment, self.spec)
         scene = np.int64(room.scene)

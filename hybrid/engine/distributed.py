@@ -110,12 +110,18 @@ def cleanup(ctx: DistContext) -> None:
         dist.destroy_process_group()
 
 
-def wrap_model(model: torch.nn.Module, ctx: DistContext) -> torch.nn.Module:
-    """The model wrapped in ``DistributedDataParallel`` when distributed, else itself."""
+def wrap_model(model: torch.nn.Module, ctx: DistContext, *,
+               find_unused_parameters: bool = False) -> torch.nn.Module:
+    """The model wrapped in ``DistributedDataParallel`` when distributed, else itself.
+
+    ``find_unused_parameters``: some steps leave parameters without a gradient (two-scale
+    training: a column batch's loss does not reach the scene head).
+    """
     if not ctx.distributed:
         return model
     ids = [ctx.device.index] if ctx.device.type == "cuda" else None
-    return torch.nn.parallel.DistributedDataParallel(model, device_ids=ids)
+    return torch.nn.parallel.DistributedDataParallel(
+        model, device_ids=ids, find_unused_parameters=find_unused_parameters)
 
 
 def all_reduce_sum(tensor: torch.Tensor, ctx: DistContext) -> torch.Tensor:

@@ -1,4 +1,4 @@
-"""The dual-task loss of seed 000 eq. (1): ``loss = k1·L_scene + k2·L_seg``.
+"""The dual-task loss of [Dual-task] eq. (1): ``loss = k1·L_scene + k2·L_seg``.
 
 Each term is a mean over its targets: over the samples of the batch for scene-based
 loading (``scene_logits`` (B, S) against ``scene`` (B,)), over the points for
@@ -9,7 +9,7 @@ whose targets are all ignored is 0. With class weights ``w`` a term is the weigh
 mean ``Σ_i w[y_i]·ℓ_i / Σ_i w[y_i]`` (``torch.nn.functional.cross_entropy``'s
 convention). A term whose logits the model did not output (a disabled task) is absent.
 
-The loss variants of the ablation (seed 000 §5.2, Table 13) compute exactly:
+The loss variants of the ablation ([Dual-task] §5.2, Table 13) compute exactly:
 
 ``"ce"``
     both terms ``F.cross_entropy(logits, y)`` = ``-log softmax(logits)[y]``.

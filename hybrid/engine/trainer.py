@@ -1,9 +1,13 @@
 """Training loop of the dual-task model (and of the single-task baselines).
 
 One epoch: every training sample once (shuffled by ``(seed, epoch)``, split over DDP
-ranks), Adam steps, the optional step decay, then validation on fixed samples of the
-validation rooms (one sample of ``n_points`` per room, identical every epoch; point-level
-scores on the sampled points, scene scores per sample). For
+ranks), one Adam step per batch with the learning rate of the schedule (warm-up, then
+step decay or cosine, set every step), then validation on fixed samples of the
+validation rooms (identical every epoch; point-level scores on the sampled points, scene
+scores per sample). With ``sampling="room"`` a sample is ``n_points`` of a whole room;
+with ``sampling="two_scale"`` column batches (segmentation) and whole-room batches
+(scene) alternate evenly through the epoch, and validation scores segmentation on one
+fixed column per room and the scene on one fixed whole-room sample per room. For
 scores on every point of whole rooms use :func:`hybrid.engine.evaluate.evaluate`.
 
 Files in the run folder (written by rank 0, each atomically):
@@ -14,7 +18,7 @@ Files in the run folder (written by rank 0, each atomically):
     One row per epoch: learning rate, training losses (total and per task), validation
     scene oAcc/mIoU and segmentation oAcc/mIoU, whether ``best.pt`` was saved, seconds.
 ``best.pt``
-    Saved by the storage strategy (seed 000 §3.2 (4), Fig. 4). Both tasks' best
+    Saved by the storage strategy ([Dual-task] §3.2 (4), Fig. 4). Both tasks' best
     validation mIoU start at 0 and are running maxima over the epochs. ``single-task``
     (single-task optimum) saves when *any* active task's mIoU beats its own best;
     ``full-task`` (full-task optimum) only when *every* active task's does.
@@ -38,6 +42,7 @@ import random
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -56,11 +61,12 @@ from hybrid.engine.checkpoint import (
 from hybrid.engine.config import TrainConfig
 from hybrid.engine.dataset import RoomSamples, load_split
 from hybrid.engine.evaluate import ConfusionAccumulator
+from hybrid.engine.features import check_input_spec, room_features
 from hybrid.engine.losses import DualTaskLoss, class_weights
+from hybrid.engine.outputs import scene_probabilities
 from hybrid.engine.precision import matmul_precision
 from hybrid.errors import InputError
 from hybrid.fileio import write_atomic, write_json
-from hybrid.infer import scene_probabilities
 
 logger = logging.getLogger(__name__)
 
@@ -229,35 +235,55 @@ class Trainer:
                 os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
             torch.use_deterministic_algorithms(True, warn_only=True)
             torch.backends.cudnn.benchmark = False
-        train_ds, val_ds = self._datasets()
-        taxonomy, spec = train_ds.taxonomy, train_ds.spec
+        data = self._datasets()
+        taxonomy, spec = data["train_room"].taxonomy, data["train_room"].spec
         model_config = model_config_for(cfg, taxonomy.num_classes, taxonomy.num_scenes)
 
         from hybrid.models.registry import build_model
 
         torch.manual_seed(cfg.seed)  # identical initial weights on every rank
         model = build_model(model_config).to(ctx.device)
+        kinds = batch_kinds(cfg.sampling, getattr(model, "tasks", TASKS))
         optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-        scheduler = (torch.optim.lr_scheduler.StepLR(optimizer, cfg.lr_step, cfg.lr_gamma)
-                     if cfg.lr_step else None)
         loss_fn = DualTaskLoss(
             k1=cfg.k1, k2=cfg.k2, variant=cfg.loss,
-            seg_weight=class_weights(train_ds.class_counts(), cfg.seg_weights),
-            scene_weight=class_weights(train_ds.scene_counts(), cfg.scene_weights),
+            seg_weight=class_weights(data["train_room"].class_counts(), cfg.seg_weights),
+            scene_weight=class_weights(data["train_room"].scene_counts(), cfg.scene_weights),
         ).to(ctx.device)
         seed_state = np.random.SeedSequence([cfg.seed, ctx.rank]).generate_state(2)
         torch.manual_seed(int(seed_state[0]))  # dropout etc., distinct per rank
         np.random.seed(int(seed_state[1]))  # noqa: NPY002  (for libraries using the global)
         random.seed(int(seed_state[1]))
 
+        ddp_model = D.wrap_model(model, ctx, find_unused_parameters=len(kinds) > 1)
+        samplers, loaders = {}, {}
+        for kind in kinds:
+            ds = data[f"train_{kind}"]
+            samplers[kind] = DistributedSampler(ds, num_replicas=ctx.world_size, rank=ctx.rank,
+                                                shuffle=True, seed=cfg.seed)
+            # a batch of one sample breaks BatchNorm in training mode: drop it when it occurs
+            n = len(samplers[kind])
+            loaders[kind] = DataLoader(ds, batch_size=cfg.batch_size, sampler=samplers[kind],
+                                       num_workers=cfg.num_workers,
+                                       drop_last=n > cfg.batch_size and n % cfg.batch_size == 1,
+                                       pin_memory=ctx.device.type == "cuda")
+        val_loaders = {kind: DataLoader(Subset(data[f"val_{kind}"], range(
+            ctx.rank, len(data[f"val_{kind}"]), ctx.world_size)), batch_size=cfg.batch_size,
+            num_workers=cfg.num_workers) for kind in kinds}
+        steps_per_epoch = sum(len(loader) for loader in loaders.values())
+        scheduler = torch.optim.lr_scheduler.LambdaLR(
+            optimizer, lambda step: lr_factor(cfg, step, steps_per_epoch))
+
         start, history, best = 0, [], {t: 0.0 for t in TASKS}
         if cfg.init_weights and not resume:  # on resume, last.pt already holds them
-            model.load_state_dict(load_checkpoint(
-                cfg.init_weights, map_location=ctx.device, model_config=model.config,
-                taxonomy=taxonomy).model_state)
+            ckpt = load_checkpoint(cfg.init_weights, map_location=ctx.device,
+                                   model_config=model.config, taxonomy=taxonomy)
+            check_input_spec(ckpt.input_spec, spec, cfg.init_weights)
+            model.load_state_dict(ckpt.model_state)
             logger.info("initialised from %s", cfg.init_weights)
         if resume:
-            start, history, best = self._restore(model, optimizer, scheduler, taxonomy, ctx)
+            start, history, best = self._restore(model, optimizer, scheduler, taxonomy, spec,
+                                                 ctx)
         if ctx.is_main:
             if not resume:  # --overwrite: no stale checkpoints or metrics of the old run
                 for old in [*self.out_dir.glob("epoch_*.pt"), *(
@@ -265,30 +291,20 @@ class Trainer:
                     old.unlink(missing_ok=True)
             save_config(cfg, self.out_dir / "config.yaml")
 
-        ddp_model = D.wrap_model(model, ctx)
-        sampler = DistributedSampler(train_ds, num_replicas=ctx.world_size, rank=ctx.rank,
-                                     shuffle=True, seed=cfg.seed)
-        # a batch of one sample breaks BatchNorm in training mode: drop it when it occurs
-        drop_last = len(sampler) > cfg.batch_size and len(sampler) % cfg.batch_size == 1
-        loader = DataLoader(train_ds, batch_size=cfg.batch_size, sampler=sampler,
-                            num_workers=cfg.num_workers, drop_last=drop_last,
-                            pin_memory=ctx.device.type == "cuda")
-        val_loader = DataLoader(Subset(val_ds, range(ctx.rank, len(val_ds), ctx.world_size)),
-                                batch_size=cfg.batch_size, num_workers=cfg.num_workers)
         ckpt_kw = {"taxonomy": taxonomy, "input_spec": spec, "train_config": config_to_dict(cfg)}
         best_path = self.out_dir / "best.pt"
         self.best_path_ = best_path if resume and best_path.is_file() else None
         for epoch in range(start, cfg.epochs):
             tic = time.perf_counter()
-            sampler.set_epoch(epoch)
-            train_ds.set_epoch(epoch)
+            for kind in kinds:
+                samplers[kind].set_epoch(epoch)
+                data[f"train_{kind}"].set_epoch(epoch)
             lr = optimizer.param_groups[0]["lr"]
-            losses = self._train_epoch(ddp_model, loader, optimizer, loss_fn, ctx, epoch)
-            if scheduler is not None:
-                scheduler.step()
+            losses = self._train_epoch(ddp_model, loaders, optimizer, scheduler, loss_fn, ctx,
+                                       epoch)
             D.sync_buffers(model, ctx)
-            scores = validate(model, val_loader, taxonomy.num_classes, taxonomy.num_scenes,
-                              ctx)
+            scores = validate(model, val_loaders.get("room"), taxonomy.num_classes,
+                              taxonomy.num_scenes, ctx, seg_loader=val_loaders.get("column"))
             mious = {t: scores[f"val_{t}_miou"] for t in TASKS if f"val_{t}_miou" in scores}
             save_best, best = storage_decision(mious, best, cfg.storage)
             row = {"epoch": epoch + 1, "lr": lr, **losses, **scores, "saved_best": save_best,
@@ -313,33 +329,55 @@ class Trainer:
             D.barrier(ctx)
         self.model_, self.history_, self.best_ = model, history, best
 
-    def _datasets(self) -> tuple[RoomSamples, RoomSamples]:
-        # training samples (augmented, new every epoch) and fixed validation samples
+    def _datasets(self) -> dict[str, RoomSamples]:
+        # "train_room", "val_room" and, for two-scale sampling, "train_column",
+        # "val_column": training samples (augmented, new every epoch) and fixed
+        # validation samples; room and column samples of a room share its features
         cfg = self.config
         if (self.train_rooms is None or self.val_rooms is None) and not cfg.data_root:
             raise InputError("no data: set data_root (hybrid train --data DIR) or pass "
                              "train_rooms and val_rooms")
         cache = cfg.cache_dir or None
-        train_rooms = (load_split(cfg.data_root, cfg.train_split, cache)
-                       if self.train_rooms is None else self.train_rooms)
-        val_rooms = (load_split(cfg.data_root, cfg.val_split, cache)
-                     if self.val_rooms is None else self.val_rooms)
-        common = {"spec": cfg.input_spec(), "n_points": cfg.n_points, "loading": cfg.loading}
-        train_ds = RoomSamples(train_rooms, augment=cfg.augment if cfg.augment.enabled else None,
-                               seed=cfg.seed, samples_per_room=cfg.samples_per_room, **common)
-        val_ds = RoomSamples(val_rooms, seed=cfg.val_seed, fixed=True, **common)
-        if not val_ds.taxonomy.same_labels(train_ds.taxonomy):
+        rooms = {
+            "train": (load_split(cfg.data_root, cfg.train_split, cache)
+                      if self.train_rooms is None else list(self.train_rooms)),
+            "val": (load_split(cfg.data_root, cfg.val_split, cache)
+                    if self.val_rooms is None else list(self.val_rooms)),
+        }
+        spec = cfg.input_spec()
+        augment = cfg.augment if cfg.augment.enabled else None
+        out = {}
+        for split, group in rooms.items():
+            feats = [room_features(room, spec, cache) for room in tqdm(
+                group, desc=f"{split} room features", leave=False, unit="room",
+                disable=len(group) < 20)]
+            common = {"spec": spec, "n_points": cfg.n_points, "loading": cfg.loading,
+                      "features": feats}
+            if split == "train":
+                common.update(augment=augment, seed=cfg.seed)
+            else:
+                common.update(seed=cfg.val_seed, fixed=True)
+            out[f"{split}_room"] = RoomSamples(
+                group, samples_per_room=cfg.samples_per_room if split == "train" else 1,
+                **common)
+            if cfg.sampling == "two_scale":
+                out[f"{split}_column"] = RoomSamples(
+                    group, kind="column", center_balance=cfg.column_balance,
+                    samples_per_room=cfg.columns_per_room if split == "train" else 1, **common)
+        if not out["val_room"].taxonomy.same_labels(out["train_room"].taxonomy):
             raise InputError("training and validation rooms use different taxonomies")
-        return train_ds, val_ds
+        return out
 
-    def _restore(self, model, optimizer, scheduler, taxonomy,
+    def _restore(self, model, optimizer, scheduler, taxonomy, spec,
                  ctx: D.DistContext) -> tuple[int, list, dict]:
         # load last.pt into the model, optimizer, scheduler and random generators
-        ckpt = load_checkpoint(self.out_dir / "last.pt", map_location=ctx.device,
-                               model_config=model.config, taxonomy=taxonomy)
+        path = self.out_dir / "last.pt"
+        ckpt = load_checkpoint(path, map_location=ctx.device, model_config=model.config,
+                               taxonomy=taxonomy)
+        check_input_spec(ckpt.input_spec, spec, path)
         model.load_state_dict(ckpt.model_state)
         optimizer.load_state_dict(ckpt.optimizer_state)
-        if scheduler is not None and ckpt.scheduler_state is not None:
+        if ckpt.scheduler_state is not None:
             scheduler.load_state_dict(ckpt.scheduler_state)
         states = ckpt.rng_state or []
         if len(states) == ctx.world_size:
@@ -351,45 +389,106 @@ class Trainer:
         logger.info("resuming %s after epoch %d", self.out_dir, ckpt.epoch)
         return ckpt.epoch, ckpt.extra["history"], ckpt.extra["best"]
 
-    def _train_epoch(self, model: torch.nn.Module, loader: DataLoader,
-                     optimizer: torch.optim.Optimizer, loss_fn: DualTaskLoss,
+    def _train_epoch(self, model: torch.nn.Module, loaders: dict[str, DataLoader],
+                     optimizer: torch.optim.Optimizer, scheduler: Any, loss_fn: DualTaskLoss,
                      ctx: D.DistContext, epoch: int) -> dict:
         model.train()
-        # sums over samples of: total loss, scene term, seg term; then the sample count
-        sums = torch.zeros(4, dtype=torch.float64, device=ctx.device)
-        seen = torch.zeros(2, dtype=torch.float64, device=ctx.device)
-        bar = tqdm(loader, desc=f"epoch {epoch + 1}/{self.config.epochs}", leave=False,
+        cfg = self.config
+        # sums over samples of: total loss, scene term, seg term; then each one's count
+        sums = torch.zeros(6, dtype=torch.float64, device=ctx.device)
+        iters = {kind: iter(loader) for kind, loader in loaders.items()}
+        order = interleave({kind: len(loader) for kind, loader in loaders.items()})
+        bar = tqdm(order, desc=f"epoch {epoch + 1}/{cfg.epochs}", leave=False,
                    disable=not ctx.is_main, unit="batch")
-        for batch in bar:
+        for kind in bar:
+            batch = next(iters[kind])
             points = batch["points"].to(ctx.device, non_blocking=True)
             seg = batch["seg"].to(ctx.device, non_blocking=True)
             scene = batch["scene"].to(ctx.device, non_blocking=True)
+            if kind == "column":
+                scene = None
+            elif len(loaders) > 1 and not cfg.room_seg_loss:
+                seg = None
             out = loss_fn(model(points), seg, scene)
             optimizer.zero_grad(set_to_none=True)
             out["loss"].backward()
             optimizer.step()
+            scheduler.step()
             n = len(points)
-            sums[0] += out["loss"].detach() * n
-            sums[3] += n
-            for i, task in ((1, "scene"), (2, "seg")):
-                if task in out:
-                    sums[i] += out[task].detach() * n
-                    seen[i - 1] = 1
+            for i, term in enumerate(("loss", "scene", "seg")):
+                if term in out:
+                    sums[i] += out[term].detach() * n
+                    sums[3 + i] += n
             bar.set_postfix(loss=f"{out['loss'].item():.4f}")
         D.all_reduce_sum(sums, ctx)
-        D.all_reduce_sum(seen, ctx)
-        count = max(float(sums[3]), 1.0)
-        row = {"train_loss": float(sums[0]) / count}
+        row = {"train_loss": float(sums[0]) / max(float(sums[3]), 1.0)}
         for i, task in ((1, "scene"), (2, "seg")):
-            if seen[i - 1] > 0:
-                row[f"train_loss_{task}"] = float(sums[i]) / count
+            if sums[3 + i] > 0:
+                row[f"train_loss_{task}"] = float(sums[i]) / float(sums[3 + i])
         return row
 
 
+def batch_kinds(sampling: str, tasks: Sequence[str]) -> tuple[str, ...]:
+    """Which sample kinds a run trains on: ``("room",)`` for whole-room sampling;
+    for two-scale sampling ``"column"`` when the model segments and ``"room"`` when it
+    recognises scenes.
+
+    >>> batch_kinds("two_scale", ("seg", "scene")), batch_kinds("two_scale", ("seg",))
+    (('room', 'column'), ('column',))
+    """
+    if sampling == "room":
+        return ("room",)
+    return tuple(k for k, t in (("room", "scene"), ("column", "seg")) if t in tasks)
+
+
+def interleave(counts: dict[str, int]) -> list[str]:
+    """An even interleaving of ``counts[k]`` batches of each kind ``k``: batch ``j`` of
+    kind ``k`` sits at ``(j + 0.5) / counts[k]`` of the epoch (ties in ``counts``' order).
+
+    >>> interleave({"room": 2, "column": 4})
+    ['column', 'room', 'column', 'column', 'room', 'column']
+    """
+    slots = [((j + 0.5) / n, i, kind) for i, (kind, n) in enumerate(counts.items())
+             for j in range(n)]
+    return [kind for _, _, kind in sorted(slots)]
+
+
+def lr_factor(config: TrainConfig, step: int, steps_per_epoch: int) -> float:
+    """The learning rate of optimiser step ``step`` (0-based) as a fraction of
+    ``config.lr``: linear warm-up over ``warmup_epochs``, then the ``step`` decay
+    (``lr_gamma ** (epoch // lr_step)``, the epoch being ``step // steps_per_epoch``) or
+    the cosine from 1 down to ``lr_min / lr`` at the last step.
+
+    >>> from hybrid.engine.config import TrainConfig
+    >>> cfg = TrainConfig(epochs=4, lr_step=2, lr_gamma=0.5)
+    >>> [lr_factor(cfg, s, 10) for s in (0, 19, 20, 39)]
+    [1.0, 1.0, 0.5, 0.25]
+    """
+    steps_per_epoch = max(int(steps_per_epoch), 1)
+    warm = config.warmup_epochs * steps_per_epoch
+    if step < warm:
+        return (step + 1) / warm
+    if config.lr_schedule == "step":
+        epoch = step // steps_per_epoch
+        return config.lr_gamma ** (epoch // config.lr_step) if config.lr_step else 1.0
+    total = config.epochs * steps_per_epoch - 1
+    progress = min((step - warm) / max(total - warm, 1.0), 1.0)
+    floor = config.lr_min / config.lr
+    return floor + (1.0 - floor) * 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
 @torch.no_grad()
-def validate(model: torch.nn.Module, loader: DataLoader, num_classes: int, num_scenes: int,
-             ctx: D.DistContext | None = None) -> dict:
+def validate(model: torch.nn.Module, loader: DataLoader | None, num_classes: int,
+             num_scenes: int, ctx: D.DistContext | None = None, *,
+             seg_loader: DataLoader | None = None) -> dict:
     """Scores of ``model`` on the samples of ``loader`` (summed over DDP ranks).
+
+    Parameters
+    ----------
+    loader : DataLoader or None
+        Samples scored for both tasks, or only for the scene when ``seg_loader`` is given.
+    seg_loader : DataLoader, optional
+        Samples scored for segmentation only (two-scale training: columns).
 
     Returns
     -------
@@ -401,13 +500,16 @@ def validate(model: torch.nn.Module, loader: DataLoader, num_classes: int, num_s
     ctx = ctx or D.DistContext()
     model.eval()
     acc = ConfusionAccumulator(num_classes, num_scenes)
-    for batch in loader:
-        out = model(batch["points"].to(ctx.device))
-        seg_probs = out["seg_logits"].softmax(-1) if "seg_logits" in out else None
-        scene_probs = scene_probabilities(out)
-        scene = batch["scene"]
-        acc.add(seg_true=batch["seg"], seg_probs=seg_probs,
-                scene_true=scene[:, 0] if scene.dim() == 2 else scene, scene_probs=scene_probs)
+    for source, seg_on, scene_on in ((loader, seg_loader is None, True),
+                                     (seg_loader, True, False)):
+        for batch in source or ():
+            out = model(batch["points"].to(ctx.device))
+            seg_probs = out["seg_logits"].softmax(-1) if seg_on and "seg_logits" in out else None
+            scene_probs = scene_probabilities(out) if scene_on else None
+            scene = batch["scene"]
+            acc.add(seg_true=batch["seg"], seg_probs=seg_probs,
+                    scene_true=scene[:, 0] if scene.dim() == 2 else scene,
+                    scene_probs=scene_probs)
     acc.reduce(ctx)
     return {f"val_{k}": v for k, v in acc.summary().items()}
 

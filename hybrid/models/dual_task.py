@@ -1,4 +1,4 @@
-"""The dual-task PointNet++ of seed 000 (§3.2, Fig. 2): scene type + per-point classes.
+"""The dual-task PointNet++ of [Dual-task] (§3.2, Fig. 2): scene type + per-point classes.
 
 Our reading of Figure 2 (recorded in docs/architecture.md):
 
@@ -93,7 +93,7 @@ def _check_tasks(tasks: Iterable[str]) -> tuple[str, ...]:
 
 @register_model("dual_task_pointnet2")
 class DualTaskPointNet2(PointModel):
-    """Dual-task PointNet++: semantic segmentation and scene recognition (seed 000).
+    """Dual-task PointNet++: semantic segmentation and scene recognition ([Dual-task]).
 
     Parameters
     ----------

@@ -65,10 +65,14 @@ def test_room_inputs_needs_rgb():
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"features": ("rgb", "normals")}, "features must be distinct names from rgb, room_xyz"),
+    ({"features": ("rgb", "curvature")},
+     "features must be distinct names from rgb, room_xyz, normals, height"),
     ({"features": ("rgb", "rgb")}, "features must be distinct"),
     ({"normalize": "mean"}, "normalize must be one of floor, center"),
     ({"scale": "cm"}, "scale must be one of unit, none"),
+    ({"frame": "pca"}, "frame must be one of box, oriented"),
+    ({"sampling": "blocks"}, "sampling must be one of room, two_scale"),
+    ({"column_size": 0}, "column_size must be > 0 metres"),
 ])
 def test_input_spec_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
