@@ -1,5 +1,6 @@
 """Run by test_distributed.py under ``torchrun --nproc_per_node=2``: trains the tiny model
-with DDP (gloo, CPU) and writes this rank's final state dict to OUT/rank<R>.pt."""
+with DDP (gloo, CPU) with the sampling given (``room`` or ``two_scale``) and writes this
+rank's final state dict to OUT/rank<R>.pt."""
 
 import os
 import sys
@@ -14,10 +15,10 @@ from hybrid.engine.config import TrainConfig  # noqa: E402
 from hybrid.engine.trainer import Trainer  # noqa: E402
 
 
-def main(out: str) -> None:
+def main(out: str, sampling: str) -> None:
     _tiny.register()
     cfg = TrainConfig(model=_tiny.TINY, n_points=64, batch_size=2, epochs=1,
-                      save_every=0, device="cpu")
+                      save_every=0, device="cpu", sampling=sampling, columns_per_room=2)
     trainer = Trainer(cfg, Path(out) / "run", train_rooms=_tiny.make_rooms(4),
                       val_rooms=_tiny.make_rooms(1, seed=9)).fit()
     state = {k: v.detach().clone() for k, v in trainer.model_.state_dict().items()}
@@ -27,4 +28,4 @@ def main(out: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1], sys.argv[2])

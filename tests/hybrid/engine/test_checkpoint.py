@@ -51,6 +51,22 @@ def test_roundtrip_with_training_state(tmp_path, model):
         torch.testing.assert_close(ckpt.model_state[k], v, rtol=0, atol=0)
 
 
+def test_input_spec_roundtrip_and_old_checkpoints(tmp_path, model):
+    from hybrid.infer import demo_model_path
+
+    spec = InputSpec(features=("rgb", "normals", "height"), frame="oriented",
+                     sampling="two_scale", column_size=1.5)
+    wide = build_model({"type": "tiny_dual_test", "in_channels": spec.num_channels})
+    save_checkpoint(tmp_path / "c.pt", wide, taxonomy=DEFAULT_TAXONOMY, input_spec=spec)
+    assert load_checkpoint(tmp_path / "c.pt").input_spec == spec
+    assert load_model(tmp_path / "c.pt").input_spec == spec
+    # the bundled model was saved before frame / sampling / column_size existed
+    raw = torch.load(demo_model_path(), weights_only=True)["input_spec"]
+    assert set(raw) == {"features", "normalize", "scale"}
+    demo = load_checkpoint(demo_model_path())
+    assert demo.input_spec == InputSpec() and demo.model_config["in_channels"] == 6
+
+
 def test_load_model(tmp_path, model):
     _save(tmp_path / "c.pt", model)
     loaded = load_model(tmp_path / "c.pt")

@@ -104,6 +104,16 @@ def test_help(capsys):
             main([command, "--help"])
         assert exc.value.code == 0
         assert flag in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for option in ("sampling=two_scale", "column_size=2.0", "columns_per_room=4",
+                   "column_balance=balanced_cbrt", "room_seg_loss=true",
+                   "features=[rgb,room_xyz,normals,height]", "frame=oriented",
+                   "augment.color_dropout=0.2", "augment.brightness=0.1",
+                   "augment.contrast=0.2", "augment.white_balance=0.1", "lr_schedule=cosine",
+                   "warmup_epochs=1"):
+        assert option in text, option
 
 
 def test_subprocess_entry_point(tmp_path):

@@ -5,6 +5,7 @@ from hypothesis import strategies as st
 
 from hybrid.data.cloud import LabeledCloud
 from hybrid.engine.dataset import (
+    NEUTRAL_RGB,
     AugmentConfig,
     InputSpec,
     RoomSamples,
@@ -119,10 +120,82 @@ def test_augment_steps():
     assert off is not pts
 
 
+_COLOR_ONLY = {"rotate_z": False, "scale_low": 1, "scale_high": 1, "jitter_sigma": 0,
+               "color_sigma": 0}
+
+
+def _colored(n=200, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.concatenate([rng.uniform(-1, 1, (n, 3)), rng.uniform(0.2, 0.8, (n, 3))],
+                          1).astype(np.float32)
+
+
+def test_color_dropout_rate():
+    # Bernoulli(p) per sample: 2000 samples at p = 0.3, within 5 standard deviations
+    pts, spec, p, n = _colored(20), InputSpec(features=("rgb",)), 0.3, 2000
+    cfg = AugmentConfig(**_COLOR_ONLY, color_dropout=p)
+    dropped = 0
+    for i in range(n):
+        out = augment_points(pts, np.random.default_rng([9, i]), cfg, spec)
+        grey = np.allclose(out[:, 3:], 128 / 255)
+        assert grey or np.array_equal(out[:, 3:], pts[:, 3:])  # all or nothing
+        dropped += grey
+        np.testing.assert_array_equal(out[:, :3], pts[:, :3])  # only colours touched
+    assert abs(dropped / n - p) <= 5 * np.sqrt(p * (1 - p) / n)
+    assert NEUTRAL_RGB == 128 / 255
+
+
+def test_color_jitter_bounds():
+    # brightness b, contrast c, white balance w: every output colour lies in
+    # mean + (x - mean) * [1-c, 1+c] * [1-w, 1+w] + [-b, b], clipped to [0, 1]
+    pts, spec = _colored(), InputSpec(features=("rgb",))
+    b, c, w = 0.1, 0.2, 0.15
+    mean = pts[:, 3:].mean(axis=0)
+    dev = np.abs(pts[:, 3:] - mean)
+    changed = 0
+    for i in range(200):
+        cfg = AugmentConfig(**_COLOR_ONLY, brightness=b, contrast=c, white_balance=w)
+        out = augment_points(pts, np.random.default_rng([4, i]), cfg, spec)[:, 3:]
+        assert out.min() >= 0 and out.max() <= 1
+        centre = mean * (1 + w)  # the largest the gain can take the mean
+        bound = centre + dev * (1 + c) * (1 + w) + b
+        assert (out <= np.minimum(bound, 1) + 1e-6).all()
+        assert (out >= np.maximum(mean * (1 - w) - dev * (1 + c) * (1 + w) - b, 0) - 1e-6).all()
+        changed += not np.allclose(out, pts[:, 3:])
+        # one brightness / contrast per sample: the order of the points' colours along
+        # each channel survives (a gain and a shift are monotone)
+        for ch in range(3):
+            order = np.argsort(pts[:, 3 + ch], kind="stable")
+            assert (np.diff(out[order, ch]) >= -1e-6).all()
+    assert changed == 200
+
+
+def test_yaw_turns_normals_with_the_points():
+    rng = np.random.default_rng(0)
+    xyz = rng.uniform(-1, 1, (40, 3))
+    normals = rng.normal(size=(40, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    spec = InputSpec(features=("normals", "height"))
+    pts = np.concatenate([xyz, normals, rng.uniform(0, 3, (40, 1))], 1).astype(np.float32)
+    cfg = AugmentConfig(**{**_COLOR_ONLY, "rotate_z": True})
+    out = augment_points(pts, np.random.default_rng(2), cfg, spec)
+    # the same rotation: find it from the first point, check it on all
+    angle = np.arctan2(out[0, 1], out[0, 0]) - np.arctan2(pts[0, 1], pts[0, 0])
+    rot = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0],
+                    [0, 0, 1]])
+    np.testing.assert_allclose(out[:, :3], pts[:, :3] @ rot.T, atol=1e-5)
+    np.testing.assert_allclose(out[:, 3:6], pts[:, 3:6] @ rot.T, atol=1e-5)
+    np.testing.assert_array_equal(out[:, 6], pts[:, 6])  # height is not turned
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"scale_low": 1.3, "scale_high": 1.2}, "0 < low <= high, got 1.3, 1.2"),
     ({"scale_low": 0.0}, "0 < low <= high"),
     ({"jitter_sigma": -1.0}, r"augment.jitter_sigma must be >= 0, got -1.0"),
+    ({"brightness": -0.1}, r"augment.brightness must be >= 0, got -0.1"),
+    ({"contrast": 1.5}, r"augment.contrast must lie in \[0, 1\], got 1.5"),
+    ({"white_balance": -0.2}, r"augment.white_balance must lie in \[0, 1\]"),
+    ({"color_dropout": 2.0}, r"augment.color_dropout must lie in \[0, 1\], got 2.0"),
 ])
 def test_augment_config_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):

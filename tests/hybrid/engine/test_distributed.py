@@ -14,10 +14,12 @@ WORKER = Path(__file__).parent / "ddp_worker.py"
 
 
 @pytest.mark.slow
-def test_two_gloo_processes_stay_identical(tmp_path):
+@pytest.mark.parametrize("sampling", ["room", "two_scale"])
+def test_two_gloo_processes_stay_identical(tmp_path, sampling):
+    # two_scale: column batches leave the scene head without gradients (DDP must allow it)
     env = {**os.environ, "OMP_NUM_THREADS": "1", "TQDM_DISABLE": "1"}
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2",
-           str(WORKER), str(tmp_path)]
+           str(WORKER), str(tmp_path), sampling]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     ranks = [torch.load(tmp_path / f"rank{r}.pt", weights_only=True) for r in (0, 1)]

@@ -155,6 +155,67 @@ def test_predict_errors():
     with pytest.raises(InputError, match=r"the model takes 6 feature channels but input spec "
                                          r"\('rgb',\) gives 3"):
         predict(model, _cloud(4), input_spec=InputSpec(features=("rgb",)))
+    with pytest.raises(InputError, match="scene_samples must be >= 1, got 0"):
+        predict(model, _cloud(4), scene_samples=0)
+    with pytest.raises(InputError, match=r"stride must lie in \(0, column_size=2.0\] metres"):
+        predict(model, _cloud(4), stride=2.5)
+
+
+# --- two-scale inference: the sliding grid ----------------------------------------------
+
+class LocalX(nn.Module):
+    """Class-0 logit 10 * (the point's x channel), class-1 logit 0: a point's probability
+    tells where in its column it was seen. Constant scene logits."""
+
+    def __init__(self, tasks=("seg", "scene")):
+        super().__init__()
+        self.bias = nn.Parameter(torch.tensor([1.0, 0.0, -1.0]))
+        self.config = {"in_channels": 0}
+        self.tasks = tuple(tasks)
+        self.input_spec = InputSpec(features=(), scale="none", sampling="two_scale",
+                                    column_size=2.0)
+        self.sizes = []
+
+    def forward(self, points):
+        self.sizes.append(points.shape)
+        x = points[..., 0]
+        out = {"seg_logits": torch.stack([10 * x, torch.zeros_like(x)], -1)}
+        if "scene" in self.tasks:
+            out["scene_logits"] = self.bias.expand(len(points), -1)
+        return out
+
+
+def test_sliding_grid_votes_by_hand():
+    # five points on a line x = 0..4 (box centre 2): 2 m columns at stride 1 centred at
+    # u = -1, 0, 1 hold {0,1,2}, {1,2,3}, {2,3,4}; the local x of point x in the column
+    # at u is (x - 2) - u
+    xyz = np.c_[np.arange(5.0), np.zeros(5), np.zeros(5)]
+    model = LocalX()
+    pred = predict(model, LabeledCloud(xyz=xyz), votes=2, n_points=3, batch_size=2,
+                   scene_samples=3)
+
+    def p(local):
+        return 1 / (1 + np.exp(-10 * local))
+
+    want = [p(-1), (p(0) + p(-1)) / 2, (p(1) + p(0) + p(-1)) / 3, (p(1) + p(0)) / 2, p(1)]
+    np.testing.assert_allclose(pred.point_probs[:, 0], want, atol=1e-6)
+    np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-6)
+    np.testing.assert_allclose(pred.scene_probs, torch.softmax(model.bias, 0).detach(),
+                               atol=1e-6)
+    assert pred.num_samples == 3 * 2 + 3  # columns x votes + scene samples
+    assert all(size[1] == 3 for size in model.sizes)
+
+
+def test_sliding_grid_covers_every_point():
+    cloud = _cloud(400, seed=5)
+    for tasks, scene in ((("seg", "scene"), True), (("seg",), False)):
+        model = LocalX(tasks)
+        pred = predict(model, cloud, votes=1, n_points=32, max_points=300, stride=0.7)
+        assert pred.point_probs.shape == (400, 2) and np.isfinite(pred.point_probs).all()
+        np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
+        assert (pred.scene_probs is not None) is scene
+    scene_only = predict(LocalX(("scene",)), cloud, n_points=32)
+    assert scene_only.point_probs is None and scene_only.num_samples == 8
 
 
 def test_missing_demo_model(monkeypatch, tmp_path):

@@ -277,3 +277,142 @@ def test_config_validation():
         TrainConfig(matmul_precision="bf16")
     with pytest.raises(ValueError, match=r"k1 must lie in \[0, 1\]"):
         TrainConfig(k1=2.0)
+
+
+# --- two-scale sampling, schedules -------------------------------------------------------
+
+def test_batch_kinds_and_interleave():
+    from hybrid.engine.trainer import batch_kinds, interleave
+
+    assert batch_kinds("room", ("seg",)) == ("room",)
+    assert batch_kinds("two_scale", ("seg", "scene")) == ("room", "column")
+    assert batch_kinds("two_scale", ("scene",)) == ("room",)
+    assert batch_kinds("two_scale", ("seg",)) == ("column",)
+    assert interleave({"room": 1, "column": 3}) == ["column", "room", "column", "column"]
+    assert interleave({"room": 2}) == ["room", "room"]
+    assert interleave({"room": 0, "column": 2}) == ["column", "column"]
+
+
+@pytest.mark.parametrize(("kwargs", "steps", "want"), [
+    # warm-up over 1 epoch of 4 steps: 1/4, 2/4, 3/4, 4/4, then the step decay
+    ({"warmup_epochs": 1, "lr_step": 1, "lr_gamma": 0.5}, [0, 1, 2, 3, 4, 8], [
+        0.25, 0.5, 0.75, 1.0, 0.5, 0.25]),
+    # cosine over 3 epochs of 4 steps from 1 to 0.1: step s -> 0.1 + 0.9 (1 + cos(pi s/11))/2
+    ({"lr_schedule": "cosine", "lr_min": 1e-4}, [0, 11, 20], [1.0, 0.1, 0.1]),
+    # warm-up of 2 steps, then the cosine over steps 2..11: step 5 is a third of the way
+    ({"lr_schedule": "cosine", "warmup_epochs": 0.5}, [0, 1, 2, 5, 11],
+     [0.5, 1.0, 1.0, 0.75, 0.0]),
+])
+def test_lr_factor_by_hand(kwargs, steps, want):
+    from hybrid.engine.trainer import lr_factor
+
+    cfg = TrainConfig(epochs=3, lr=1e-3, **kwargs)
+    got = [lr_factor(cfg, s, 4) for s in steps]
+    assert got == pytest.approx(want, abs=1e-12)
+
+
+def test_cosine_midpoint():
+    from hybrid.engine.trainer import lr_factor
+
+    cfg = TrainConfig(epochs=2, lr=1e-3, lr_schedule="cosine", lr_min=1e-4)
+    # 10 steps, the last is step 9; step 3 is a third of the way: 0.1 + 0.9 * (1 + cos(pi/3))/2
+    assert lr_factor(cfg, 3, 5) == pytest.approx(0.1 + 0.9 * 0.75)
+
+
+def test_two_scale_smoke_run(tmp_path, tiny_config, rooms, val_rooms, monkeypatch):
+    from hybrid.engine.checkpoint import load_model
+    from hybrid.engine.losses import DualTaskLoss
+    from hybrid.infer import predict
+
+    calls = []
+    loss_forward = DualTaskLoss.forward
+
+    def spy(self, outputs, seg=None, scene=None):
+        calls.append((seg is not None, scene is not None, outputs["seg_logits"].shape[1]))
+        return loss_forward(self, outputs, seg, scene)
+
+    monkeypatch.setattr(DualTaskLoss, "forward", spy)
+    cfg = dataclasses.replace(tiny_config, epochs=1, batch_size=6, sampling="two_scale",
+                              columns_per_room=1, column_size=1.5, save_every=0,
+                              column_balance="balanced_cbrt")
+    trainer = train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    # one whole-room batch (scene loss only), then one column batch (seg loss only)
+    assert calls == [(False, True, 128), (True, False, 128)]
+    row = trainer.history_[0]
+    assert row["train_loss"] == pytest.approx((row["train_loss_scene"] + row["train_loss_seg"]) / 2)
+    assert 0 <= row["val_seg_miou"] <= 1 and 0 <= row["val_scene_miou"] <= 1
+    ckpt = load_checkpoint(tmp_path / "last.pt")
+    assert ckpt.input_spec.sampling == "two_scale" and ckpt.input_spec.column_size == 1.5
+    assert ckpt.train_config["column_balance"] == "balanced_cbrt"
+    pred = predict(load_model(tmp_path / "last.pt"), val_rooms[0], n_points=64)
+    assert pred.point_probs.shape == (len(val_rooms[0]), 15) and pred.scene_probs is not None
+
+
+def test_two_scale_room_seg_loss_and_single_tasks(tmp_path, tiny_config, rooms, val_rooms):
+    base = dataclasses.replace(tiny_config, epochs=1, batch_size=6, sampling="two_scale",
+                               columns_per_room=1, save_every=0)
+    both = train(dataclasses.replace(base, room_seg_loss=True), tmp_path / "both",
+                 train_rooms=rooms, val_rooms=val_rooms).history_[0]
+    # seg on both batches, the scene on the whole-room one: the seg mean is over 12 samples
+    assert both["train_loss"] > both["train_loss_scene"] / 2
+    seg = train(dataclasses.replace(base, model={"type": "tiny_dual_test", "tasks": ["seg"]}),
+                tmp_path / "seg", train_rooms=rooms, val_rooms=val_rooms).history_[0]
+    assert "train_loss_scene" not in seg and "val_scene_miou" not in seg
+    assert seg["train_loss"] == pytest.approx(seg["train_loss_seg"])
+    scene = train(dataclasses.replace(base, model={"type": "tiny_dual_test",
+                                                   "tasks": ["scene"]}),
+                  tmp_path / "scene", train_rooms=rooms, val_rooms=val_rooms).history_[0]
+    assert "train_loss_seg" not in scene and "val_seg_miou" not in scene
+
+
+def test_two_scale_deterministic_with_warmup_and_cosine(tmp_path, tiny_config, rooms,
+                                                        val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=3, sampling="two_scale", columns_per_room=2,
+                              lr_schedule="cosine", warmup_epochs=1, lr_min=1e-5,
+                              save_every=0)
+    full = train(cfg, tmp_path / "full", train_rooms=rooms, val_rooms=val_rooms)
+    train(cfg, tmp_path / "again", train_rooms=rooms, val_rooms=val_rooms)
+    assert _same_state(_weights(tmp_path / "full" / "last.pt"),
+                       _weights(tmp_path / "again" / "last.pt"))
+    lrs = [r["lr"] for r in full.history_]
+    # 6 room samples (2 batches of 4) + 12 columns (3 batches): 5 steps per epoch; epoch
+    # 1 starts the warm-up at 1/5 of lr
+    assert lrs[0] == pytest.approx(1e-3 / 5) and lrs[1] == pytest.approx(1e-3)
+    assert lrs[2] < lrs[1]
+
+
+def test_resume_two_scale_exact(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=3, sampling="two_scale", columns_per_room=2,
+                              lr_schedule="step", lr_step=1, lr_gamma=0.5, warmup_epochs=0.5,
+                              save_every=0)
+    train(cfg, tmp_path / "full", train_rooms=rooms, val_rooms=val_rooms)
+    train(dataclasses.replace(cfg, epochs=2), tmp_path / "part", train_rooms=rooms,
+          val_rooms=val_rooms)
+    train(cfg, tmp_path / "part", resume=True, train_rooms=rooms, val_rooms=val_rooms)
+    assert _same_state(_weights(tmp_path / "full" / "last.pt"),
+                       _weights(tmp_path / "part" / "last.pt"))
+
+
+def test_init_weights_with_other_inputs_refused(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0)
+    train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
+    other = dataclasses.replace(cfg, frame="oriented", sampling="two_scale",
+                                init_weights=str(tmp_path / "base" / "last.pt"))
+    with pytest.raises(CheckpointError, match=r"last.pt was trained on other inputs \(frame: "
+                       r"checkpoint 'box' vs data 'oriented'; sampling: checkpoint 'room' vs "
+                       r"data 'two_scale'\); set the same options or retrain"):
+        train(other, tmp_path / "other", train_rooms=rooms, val_rooms=val_rooms)
+    resumed = dataclasses.replace(cfg, epochs=2, frame="oriented")
+    with pytest.raises(CheckpointError, match="trained on other inputs"):
+        train(resumed, tmp_path / "base", resume=True, train_rooms=rooms, val_rooms=val_rooms)
+
+
+def test_normals_and_height_features_train(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0, frame="oriented",
+                              features=["rgb", "room_xyz", "normals", "height"],
+                              cache_dir=str(tmp_path / "cache"))
+    train(cfg, tmp_path / "run", train_rooms=rooms, val_rooms=val_rooms)
+    ckpt = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert ckpt.model_config["in_channels"] == 10
+    assert ckpt.input_spec.features == ("rgb", "room_xyz", "normals", "height")
+    assert len(list((tmp_path / "cache").glob("normals_*.npy"))) == len(rooms) + len(val_rooms)
