@@ -137,6 +137,11 @@ default="none"
         best so far (single-task optimum), or only when all of them do (full-task).
     save_every : int, default=5
         Also save ``epoch_XXXX.pt`` every this many epochs (0: never).
+    time_limit_s : float, default=0.0
+        Stop after the first epoch that ends this many seconds after the run (or the
+        resumed run) started, checkpoints written as after any epoch; 0: no limit. Runs
+        for a wall-clock budget (the sampling benchmark) use it; ``--resume`` with
+        more time continues them.
     seed : int, default=0
         Seeds model initialisation, sampling, augmentation and shuffling.
     val_seed : int, default=12345
@@ -188,6 +193,7 @@ default="none"
     init_weights: str = ""
     storage: str = "single-task"
     save_every: int = 5
+    time_limit_s: float = 0.0
     seed: int = 0
     val_seed: int = 12345
     device: str = "auto"
@@ -216,6 +222,8 @@ default="none"
                 f"need lr > 0, weight_decay >= 0, lr_gamma > 0; got lr={self.lr}, "
                 f"weight_decay={self.weight_decay}, lr_gamma={self.lr_gamma}"
             )
+        if self.time_limit_s < 0:
+            raise ValueError(f"time_limit_s must be >= 0 seconds, got {self.time_limit_s}")
         if not 0 <= self.lr_min <= self.lr or self.warmup_epochs < 0:
             raise ValueError(f"need 0 <= lr_min <= lr and warmup_epochs >= 0; got lr_min="
                              f"{self.lr_min}, lr={self.lr}, warmup_epochs={self.warmup_epochs}")

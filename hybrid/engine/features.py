@@ -25,10 +25,12 @@ Network input of a point, ``(3 + F)`` float32 channels:
        preferred direction; its axes then follow the furniture.)
    ``"normals"`` (3)
        unit normals from the covariance of the :data:`NORMAL_K` nearest neighbours
-       (:func:`segmentation.estimate_normals`, the estimate region growing uses), or the
-       cloud's own normals; each is turned to face the room's centre line (the
-       vertical through the box centre at mid-height), so walls face inwards and floors
-       up whatever the source's sign convention.
+       (:func:`segmentation.estimate_normals`, the estimate region growing uses), always
+       estimated from the points, even when the cloud carries normals: a generator's
+       exact normals or a sensor's would differ from what a scan without them gets, and
+       the model must see the same kind of normal in training and in use. Each is
+       turned to face the room's centre line (the vertical through the box centre at
+       mid-height), so walls face inwards and floors up.
    ``"height"`` (1)
        metres above the floor, the floor being the :data:`FLOOR_QUANTILE` quantile of
        z (a few stray points under the floor of a real scan do not move it). Metres, not
@@ -333,9 +335,7 @@ def room_features(cloud: LabeledCloud, spec: InputSpec,
             z = (xyz[:, 2:] - frame.z_lo) / max(frame.z_hi - frame.z_lo, 1e-9)
             parts.append(np.c_[(uv - frame.lo) / np.maximum(frame.hi - frame.lo, 1e-9), z])
         elif feature == "normals":
-            normals = cloud.normals if cloud.normals is not None else _estimated_normals(
-                cloud.xyz, cache_dir)
-            parts.append(_facing_centre(normals, xyz, frame))
+            parts.append(_facing_centre(_estimated_normals(cloud.xyz, cache_dir), xyz, frame))
         else:  # height
             parts.append(xyz[:, 2:] - frame.floor)
     inputs = np.concatenate([p.astype(np.float32, copy=False) for p in parts], axis=1)

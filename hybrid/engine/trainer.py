@@ -294,6 +294,7 @@ class Trainer:
         ckpt_kw = {"taxonomy": taxonomy, "input_spec": spec, "train_config": config_to_dict(cfg)}
         best_path = self.out_dir / "best.pt"
         self.best_path_ = best_path if resume and best_path.is_file() else None
+        started = time.perf_counter()
         for epoch in range(start, cfg.epochs):
             tic = time.perf_counter()
             for kind in kinds:
@@ -327,6 +328,10 @@ class Trainer:
                              lambda p: p.write_text(_csv(history)))
                 logger.info("epoch %d/%d: %s", epoch + 1, cfg.epochs, _summary(row))
             D.barrier(ctx)
+            if cfg.time_limit_s and _elapsed_on_all(started, ctx) >= cfg.time_limit_s:
+                logger.info("time limit of %.0f s reached after epoch %d", cfg.time_limit_s,
+                            epoch + 1)
+                break
         self.model_, self.history_, self.best_ = model, history, best
 
     def _datasets(self) -> dict[str, RoomSamples]:
@@ -520,6 +525,13 @@ def train(config: TrainConfig, out_dir: str | os.PathLike, *, resume: bool = Fal
     """Functional form: ``Trainer(config, out_dir, ...).fit(resume=..., overwrite=...)``."""
     return Trainer(config, out_dir, train_rooms=train_rooms,
                    val_rooms=val_rooms).fit(resume=resume, overwrite=overwrite)
+
+
+def _elapsed_on_all(started: float, ctx: D.DistContext) -> float:
+    # seconds since ``started`` as rank 0 measured them, so every rank stops together
+    elapsed = torch.tensor([time.perf_counter() - started if ctx.is_main else 0.0],
+                           dtype=torch.float64, device=ctx.device)
+    return float(D.all_reduce_sum(elapsed, ctx)[0])
 
 
 def _csv(history: list[dict]) -> str:

@@ -123,14 +123,13 @@ def test_normals_face_the_room_centre():
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-5)
 
 
-def test_given_normals_are_used_and_oriented():
-    cloud = _room(n=300)
-    given = np.tile([[0.0, 0.0, -1.0]], (300, 1))  # floor normals pointing down
-    with_normals = LabeledCloud(xyz=cloud.xyz, normals=given)
-    got = room_inputs(with_normals, InputSpec(features=("normals",)))[:, 3:]
-    below_middle = cloud.xyz[:, 2] < 1.7  # below mid-height (0.2 + 1.5): flipped up
-    np.testing.assert_allclose(got[below_middle], [[0, 0, 1]] * below_middle.sum())
-    np.testing.assert_allclose(got[~below_middle], [[0, 0, -1]] * (~below_middle).sum())
+def test_given_normals_are_not_used():
+    # the cloud's own normals (here all pointing down) are ignored: estimated ones are
+    # what a scan without normals gets too
+    cloud = _room(n=5000)
+    spec = InputSpec(features=("normals",))
+    given = LabeledCloud(xyz=cloud.xyz, normals=np.tile([[0.0, 0.0, -1.0]], (5000, 1)))
+    np.testing.assert_array_equal(room_inputs(given, spec), room_inputs(cloud, spec))
 
 
 def test_normals_cached_once(tmp_path, monkeypatch):

@@ -416,3 +416,15 @@ def test_normals_and_height_features_train(tmp_path, tiny_config, rooms, val_roo
     assert ckpt.model_config["in_channels"] == 10
     assert ckpt.input_spec.features == ("rgb", "room_xyz", "normals", "height")
     assert len(list((tmp_path / "cache").glob("normals_*.npy"))) == len(rooms) + len(val_rooms)
+
+
+def test_time_limit_stops_after_an_epoch(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=3, save_every=0, time_limit_s=1e-9)
+    trainer = train(cfg, tmp_path / "short", train_rooms=rooms, val_rooms=val_rooms)
+    assert len(trainer.history_) == 1  # the first epoch always ends past the limit
+    assert load_checkpoint(tmp_path / "short" / "last.pt").epoch == 1
+    more = train(dataclasses.replace(cfg, time_limit_s=1e6), tmp_path / "short", resume=True,
+                 train_rooms=rooms, val_rooms=val_rooms)
+    assert [r["epoch"] for r in more.history_] == [1, 2, 3]
+    with pytest.raises(ValueError, match="time_limit_s must be >= 0 seconds, got -1"):
+        TrainConfig(time_limit_s=-1)
