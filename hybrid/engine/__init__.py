@@ -2,8 +2,11 @@
 
 =====================  ===================================================================
 ``config``             :class:`TrainConfig` (paper defaults) and :class:`AugmentConfig`
-``dataset``            whole-scene samples of rooms (:class:`RoomSamples`), normalisation,
-                       features, augmentation
+``dataset``            samples of rooms (:class:`RoomSamples`): whole rooms or columns,
+                       augmentation
+``features``           :class:`InputSpec`, the room frame, per-point input features
+``columns``            whole-room draws, vertical columns, the inference sliding grid
+``outputs``            reading model outputs (scene probabilities)
 ``losses``             ``k1·CE(scene) + k2·CE(seg)`` (:class:`DualTaskLoss`), class weights
 ``checkpoint``         save/load (``weights_only=True``), :func:`load_model`
 ``trainer``            :class:`Trainer` / :func:`train`: storage strategies, resume, metrics
@@ -12,7 +15,7 @@
 ``precision``          float32 matrix-product precision (bfloat16 GEMMs on AMX CPUs)
 =====================  ===================================================================
 
-Whole-scene inference is :func:`hybrid.infer.predict`. Names are imported lazily, so
+Inference is :func:`hybrid.infer.predict`. Names are imported lazily, so
 ``import hybrid.engine`` stays cheap and free of import cycles.
 """
 
@@ -22,7 +25,7 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "TrainConfig": "config", "AugmentConfig": "dataset", "InputSpec": "dataset",
+    "TrainConfig": "config", "AugmentConfig": "dataset", "InputSpec": "features",
     "RoomSamples": "dataset", "DualTaskLoss": "losses", "dual_task_loss": "losses",
     "class_weights": "losses", "save_checkpoint": "checkpoint",
     "load_checkpoint": "checkpoint", "load_model": "checkpoint", "Trainer": "trainer",

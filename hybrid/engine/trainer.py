@@ -166,7 +166,8 @@ class Trainer:
     Attributes
     ----------
     model_ : torch.nn.Module
-        The trained model (last epoch, unwrapped from DDP).
+        The trained model (last epoch, unwrapped from DDP), with ``input_spec`` and
+        ``taxonomy`` attributes as :func:`hybrid.engine.checkpoint.load_model` sets them.
     history_ : list of dict
         One row of metrics per epoch (columns :data:`METRIC_COLUMNS`).
     best_ : dict
@@ -332,6 +333,9 @@ class Trainer:
                 logger.info("time limit of %.0f s reached after epoch %d", cfg.time_limit_s,
                             epoch + 1)
                 break
+        # what load_model gives a checkpoint's model, so predict(trainer.model_, ...) cuts
+        # the samples and builds the features as in training
+        model.input_spec, model.taxonomy = spec, taxonomy
         self.model_, self.history_, self.best_ = model, history, best
 
     def _datasets(self) -> dict[str, RoomSamples]:

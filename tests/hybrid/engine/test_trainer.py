@@ -3,6 +3,7 @@ import dataclasses
 import json
 
 import _tiny
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -344,8 +345,14 @@ def test_two_scale_smoke_run(tmp_path, tiny_config, rooms, val_rooms, monkeypatc
     ckpt = load_checkpoint(tmp_path / "last.pt")
     assert ckpt.input_spec.sampling == "two_scale" and ckpt.input_spec.column_size == 1.5
     assert ckpt.train_config["column_balance"] == "balanced_cbrt"
-    pred = predict(load_model(tmp_path / "last.pt"), val_rooms[0], n_points=64)
+    loaded = load_model(tmp_path / "last.pt")
+    pred = predict(loaded, val_rooms[0], n_points=64)
     assert pred.point_probs.shape == (len(val_rooms[0]), 15) and pred.scene_probs is not None
+    # the in-memory model predicts as its checkpoint does (same spec, same weights)
+    assert trainer.model_.input_spec == ckpt.input_spec
+    again = predict(trainer.model_, val_rooms[0], n_points=64)
+    np.testing.assert_allclose(again.point_probs, pred.point_probs, atol=1e-6)
+    assert again.num_samples == pred.num_samples
 
 
 def test_two_scale_room_seg_loss_and_single_tasks(tmp_path, tiny_config, rooms, val_rooms):
