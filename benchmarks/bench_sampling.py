@@ -21,6 +21,8 @@ Variants (``--variants``):
 Printed per variant: epochs and optimiser steps reached, seg oAcc / mIoU, the IoU of the
 small classes, scene oAcc, training and scoring seconds, peak RSS.
 
+Figures go to stdout, progress bars to stderr.
+
     python benchmarks/bench_sampling.py                          # 4 min per variant
     python benchmarks/bench_sampling.py --budget 20 --room-points 6000 --train-per-scene 1 \\
         --variants room two_scale                                # does it run?
@@ -28,14 +30,11 @@ small classes, scene oAcc, training and scoring seconds, peak RSS.
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("TQDM_DISABLE", "1")  # figures, not progress bars
-
-import hybrid.cli  # noqa: E402, F401  (OMP_WAIT_POLICY=PASSIVE before torch loads)
+import hybrid.cli  # noqa: F401  (OMP_WAIT_POLICY=PASSIVE before torch loads, as `hybrid` does)
 
 # isort: split
 import argparse
+import os
 import resource
 import tempfile
 import time

@@ -102,7 +102,9 @@ class DualTaskPointNet2(PointModel):
     num_scenes : int, default=6
         Scene types S.
     in_channels : int, default=6
-        Feature channels besides xyz (e.g. rgb + normalised xyz).
+        Feature channels besides xyz: ``InputSpec.num_channels`` of the training inputs
+        (:mod:`hybrid.engine.features`; the default is rgb + room-normalised xyz; with
+        normals and height 10). Stored in the model config, so checkpoints rebuild it.
     tasks : iterable of {"seg", "scene"}, default=("seg", "scene")
         Branches to build (all start active); empty builds the scene task (with a
         :class:`~hybrid.models.base.TaskStateWarning`).

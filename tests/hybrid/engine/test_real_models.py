@@ -62,3 +62,21 @@ def test_one_step_with_every_model(small, name, loading):
     expected |= {"scene"} if "scene" in model.tasks else set()
     assert set(out) - {"loss"} == expected and torch.isfinite(out["loss"])
     assert all(p.grad is not None for p in model.parameters() if p.requires_grad)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model_name", ["dual_task_pointnet2", "pointnet2_seg_msg"])
+def test_two_scale_with_transfer_inputs(tmp_path, small, model_name):
+    # the real dual-task model (and a seg-only baseline: column batches only) with
+    # columns, normals, height and the oriented frame: 2 steps, checkpoint, inference
+    rooms, val = small
+    cfg = TrainConfig(model=model_name, n_points=64, batch_size=3, epochs=1, save_every=0,
+                      device="cpu", sampling="two_scale", columns_per_room=1,
+                      features=["rgb", "room_xyz", "normals", "height"], frame="oriented")
+    trainer = train(cfg, tmp_path, train_rooms=rooms, val_rooms=val)
+    model = load_model(tmp_path / "last.pt")
+    assert model.config["in_channels"] == 10 and model.input_spec.sampling == "two_scale"
+    pred = predict(model, val[0], votes=1, n_points=64, batch_size=2)
+    assert pred.point_probs.shape == (100, 15) and np.isfinite(pred.point_probs).all()
+    assert (pred.scene_probs is not None) is ("scene" in model.tasks)
+    assert "val_seg_miou" in trainer.history_[0]
