@@ -110,7 +110,8 @@ def grid_centers(lo: np.ndarray, hi: np.ndarray, size: float, stride: float) -> 
     axes = []
     for a, b in zip(lo, hi, strict=True):
         extent = b - a
-        count = 1 if extent <= size else int(np.ceil((extent - size) / stride - 1e-9)) + 1
+        # rounding can only add a column, never lose one
+        count = 1 if extent <= size else int(np.ceil((extent - size) / stride)) + 1
         first = (a + b) / 2 - stride * (count - 1) / 2
         axes.append(first + stride * np.arange(count))
     gu, gv = np.meshgrid(*axes, indexing="ij")

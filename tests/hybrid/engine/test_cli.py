@@ -50,6 +50,28 @@ def test_train_resume_evaluate(tmp_path, data, capsys):
     assert saved["settings"]["matmul_precision"] == "medium"
 
 
+def test_two_scale_train_evaluate_and_spec_mismatch(tmp_path, data, capsys):
+    run = tmp_path / "run"
+    two = ["sampling=two_scale", "columns_per_room=2", "column_balance=balanced_cbrt",
+           "features=[rgb,room_xyz,height]", "frame=oriented", "augment.color_dropout=0.5",
+           "lr_schedule=cosine", "warmup_epochs=0.5", f"cache_dir={tmp_path / 'cache'}"]
+    assert main(["--quiet", "train", "--data", str(data), "--out", str(run), *TINY,
+                 "epochs=1", *two]) == 0
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["sampling"] == "two_scale" and saved["augment"]["color_dropout"] == 0.5
+    capsys.readouterr()
+    assert main(["--quiet", "evaluate", "--checkpoint", str(run / "last.pt"), "--data",
+                 str(data), "--split", "test", "--votes", "1"]) == 0
+    assert "segmentation  oAcc" in capsys.readouterr().out
+    # fine-tuning it on other inputs: one line naming the difference, no run written
+    assert main(["--quiet", "train", "--data", str(data), "--out", str(tmp_path / "ft"),
+                 *TINY, "epochs=1", *two[:-2], "frame=box",
+                 f"init_weights={run / 'last.pt'}"]) == 1
+    err = capsys.readouterr().err
+    assert "was trained on other inputs (frame: checkpoint 'oriented' vs data 'box')" in err
+    assert err.count("\n") == 1 and not (tmp_path / "ft" / "last.pt").exists()
+
+
 def test_train_from_config_file(tmp_path, data):
     cfg = tmp_path / "cfg.yaml"
     cfg.write_text(yaml.safe_dump({"model": {"type": "tiny_dual_test", "width": 8},
