@@ -22,7 +22,10 @@
        vote cuts every column into chunks of ``n_points`` of its anchors, x, y centred
        on the column, so every anchor is predicted in every column that holds it, once
        per vote. The scene from ``scene_samples`` whole-room samples of ``n_points``
-       anchors.
+       anchors. At the default stride every point lies in about four columns, so one
+       vote already averages four predictions: a 200k-point office (8.7 x 4.7 m) with
+       60k anchors takes 54 column samples per vote against 15 whole-room ones, and
+       ``votes=1`` costs about what three whole-room votes do.
 
 4. Samples go through the model in batches of ``batch_size``; per-point softmax
    probabilities are averaged over every occurrence of the point, scene probabilities

@@ -199,31 +199,48 @@ class RoomFrame:
     @classmethod
     def of(cls, xyz: np.ndarray, spec: InputSpec) -> RoomFrame:
         """The frame of the room ``xyz`` (ndarray (n, 3), metres) under ``spec``."""
-        xyz = np.asarray(xyz, dtype=np.float64)  # survey coordinates lose cm in float32
-        axes = _footprint_axes(xyz[:, :2]) if spec.frame == "oriented" else np.eye(2)
-        mid = xyz[:, :2].mean(axis=0)  # a stable pivot for the projections
-        proj = (xyz[:, :2] - mid) @ axes.T
-        plo, phi = proj.min(axis=0), proj.max(axis=0)
-        center = mid + ((plo + phi) / 2) @ axes
-        half = (phi - plo) / 2
-        z_lo, z_hi = float(xyz[:, 2].min()), float(xyz[:, 2].max())
-        z_origin = z_lo if spec.normalize == "floor" else (z_lo + z_hi) / 2
-        radius = 1.0
-        if spec.scale == "unit":
-            rel = np.c_[(xyz[:, :2] - center), xyz[:, 2] - z_origin]
-            radius = float(np.sqrt((rel * rel).sum(axis=1).max())) or 1.0
-        return cls(center=center, axes=axes, lo=-half, hi=half, z_lo=z_lo, z_hi=z_hi,
-                   z_origin=z_origin, floor=float(np.quantile(xyz[:, 2], FLOOR_QUANTILE)),
-                   radius=radius)
+        return frame_and_uv(xyz, spec)[0]
 
     def uv(self, xyz: np.ndarray) -> np.ndarray:
         """Horizontal coordinates along the box axes, metres from the centre, (n, 2)."""
-        return (np.asarray(xyz, dtype=np.float64)[:, :2] - self.center) @ self.axes.T
+        return _project(np.asarray(xyz, dtype=np.float64)[:, :2] - self.center, self.axes)
 
     def shift(self, uv: np.ndarray) -> np.ndarray:
         """Normalised-xy offsets (k, 2) float32 of the frame points ``uv`` (k, 2): what
         centres a column at ``uv`` when subtracted from the normalised x, y channels."""
         return (np.asarray(uv, dtype=np.float64) @ self.axes / self.radius).astype(np.float32)
+
+
+def frame_and_uv(xyz: np.ndarray, spec: InputSpec) -> tuple[RoomFrame, np.ndarray]:
+    """The room's frame and every point's ``uv`` (n, 2) float64, computed together (the
+    box's extent needs the projections anyway)."""
+    xyz = np.asarray(xyz, dtype=np.float64)  # survey coordinates lose cm in float32
+    xy = xyz[:, :2]
+    axes = _footprint_axes(xy) if spec.frame == "oriented" else np.eye(2)
+    mid = xy.mean(axis=0)  # a stable pivot for the projections
+    uv = _project(xy - mid, axes)
+    plo, phi = uv.min(axis=0), uv.max(axis=0)
+    offset = (plo + phi) / 2
+    uv -= offset
+    z = xyz[:, 2]
+    z_lo, z_hi = float(z.min()), float(z.max())
+    z_origin = z_lo if spec.normalize == "floor" else (z_lo + z_hi) / 2
+    radius = 1.0
+    if spec.scale == "unit":  # the axes are orthonormal: |uv| is the horizontal distance
+        radius = float(np.sqrt((uv * uv).sum(axis=1) + (z - z_origin) ** 2).max()) or 1.0
+    half = (phi - plo) / 2
+    frame = RoomFrame(center=mid + offset @ axes, axes=axes, lo=-half, hi=half, z_lo=z_lo,
+                      z_hi=z_hi, z_origin=z_origin,
+                      floor=float(np.quantile(z, FLOOR_QUANTILE)), radius=radius)
+    return frame, uv
+
+
+def _project(xy: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    # xy (n, 2) @ axes.T, written out: a BLAS call for a 2 x 2 product is slower
+    if np.array_equal(axes, np.eye(2)):
+        return xy.copy()
+    return np.stack([xy[:, 0] * axes[0, 0] + xy[:, 1] * axes[0, 1],
+                     xy[:, 0] * axes[1, 0] + xy[:, 1] * axes[1, 1]], axis=1)
 
 
 def _footprint_axes(xy: np.ndarray) -> np.ndarray:
@@ -246,7 +263,7 @@ def _footprint_axes(xy: np.ndarray) -> np.ndarray:
     axes = np.stack([u[best], v[best]])
     if depth[best] > width[best]:
         axes = axes[::-1]
-    proj = (xy - xy.mean(axis=0)) @ axes.T
+    proj = _project(xy - xy.mean(axis=0), axes)
     signs = np.where((proj ** 3).mean(axis=0) < 0, -1.0, 1.0)
     return axes * signs[:, None]
 
@@ -319,8 +336,7 @@ def room_features(cloud: LabeledCloud, spec: InputSpec,
         When ``"rgb"`` is requested and the cloud has no colours.
     """
     xyz = np.asarray(cloud.xyz, dtype=np.float64)
-    frame = RoomFrame.of(xyz, spec)
-    uv = frame.uv(xyz)
+    frame, uv = frame_and_uv(xyz, spec)
     parts = [_normalized(xyz, frame)]
     for feature in spec.features:
         if feature == "rgb":
