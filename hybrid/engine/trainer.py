@@ -256,7 +256,6 @@ class Trainer:
         np.random.seed(int(seed_state[1]))  # noqa: NPY002  (for libraries using the global)
         random.seed(int(seed_state[1]))
 
-        ddp_model = D.wrap_model(model, ctx, find_unused_parameters=len(kinds) > 1)
         samplers, loaders = {}, {}
         for kind in kinds:
             ds = data[f"train_{kind}"]
@@ -284,13 +283,15 @@ class Trainer:
             logger.info("initialised from %s", cfg.init_weights)
         if resume:
             start, history, best = self._restore(model, optimizer, scheduler, taxonomy, spec,
-                                                 ctx)
+                                                 steps_per_epoch, ctx)
         if ctx.is_main:
             if not resume:  # --overwrite: no stale checkpoints or metrics of the old run
                 for old in [*self.out_dir.glob("epoch_*.pt"), *(
                         self.out_dir / n for n in ("best.pt", "metrics.csv", "metrics.json"))]:
                     old.unlink(missing_ok=True)
             save_config(cfg, self.out_dir / "config.yaml")
+
+        ddp_model = D.wrap_model(model, ctx, find_unused_parameters=len(kinds) > 1)
 
         ckpt_kw = {"taxonomy": taxonomy, "input_spec": spec, "train_config": config_to_dict(cfg)}
         best_path = self.out_dir / "best.pt"
@@ -377,7 +378,7 @@ class Trainer:
             raise InputError("training and validation rooms use different taxonomies")
         return out
 
-    def _restore(self, model, optimizer, scheduler, taxonomy, spec,
+    def _restore(self, model, optimizer, scheduler, taxonomy, spec, steps_per_epoch: int,
                  ctx: D.DistContext) -> tuple[int, list, dict]:
         # load last.pt into the model, optimizer, scheduler and random generators
         path = self.out_dir / "last.pt"
@@ -386,8 +387,15 @@ class Trainer:
         check_input_spec(ckpt.input_spec, spec, path)
         model.load_state_dict(ckpt.model_state)
         optimizer.load_state_dict(ckpt.optimizer_state)
-        if ckpt.scheduler_state is not None:
+        if ckpt.scheduler_state is not None and "lr_lambdas" in ckpt.scheduler_state:
             scheduler.load_state_dict(ckpt.scheduler_state)
+        else:  # saved by an epoch-wise StepLR (or none): go on from the next epoch's first step
+            scheduler.last_epoch = ckpt.epoch * steps_per_epoch
+            lrs = [base * lr_factor(self.config, scheduler.last_epoch, steps_per_epoch)
+                   for base in scheduler.base_lrs]
+            for group, lr in zip(optimizer.param_groups, lrs, strict=True):
+                group["lr"] = lr
+            scheduler._last_lr = lrs  # what get_last_lr() reports
         states = ckpt.rng_state or []
         if len(states) == ctx.world_size:
             set_rng_state(states[ctx.rank])

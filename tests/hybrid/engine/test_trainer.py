@@ -435,3 +435,18 @@ def test_time_limit_stops_after_an_epoch(tmp_path, tiny_config, rooms, val_rooms
     assert [r["epoch"] for r in more.history_] == [1, 2, 3]
     with pytest.raises(ValueError, match="time_limit_s must be >= 0 seconds, got -1"):
         TrainConfig(time_limit_s=-1)
+
+
+def test_resume_of_a_run_saved_with_an_epoch_step_scheduler(tmp_path, tiny_config, rooms,
+                                                             val_rooms):
+    # last.pt files written before per-step schedules hold StepLR's state (no lr_lambdas)
+    cfg = dataclasses.replace(tiny_config, epochs=1, lr_step=1, lr_gamma=0.5, save_every=0)
+    train(cfg, tmp_path, train_rooms=rooms, val_rooms=val_rooms)
+    raw = torch.load(tmp_path / "last.pt", weights_only=True)
+    raw["scheduler_state"] = {"step_size": 1, "gamma": 0.5, "base_lrs": [1e-3],
+                              "last_epoch": 1, "_step_count": 2, "_get_lr_called_within_step":
+                              False, "_last_lr": [5e-4]}
+    torch.save(raw, tmp_path / "last.pt")
+    resumed = train(dataclasses.replace(cfg, epochs=3), tmp_path, resume=True,
+                    train_rooms=rooms, val_rooms=val_rooms)
+    assert [r["lr"] for r in resumed.history_] == pytest.approx([1e-3, 5e-4, 2.5e-4])
