@@ -224,3 +224,30 @@ def test_missing_demo_model(monkeypatch, tmp_path):
                                               "scripts/train_demo_model.sh"):
         load_demo_model()
     assert demo_model_path().name == "demo_model.pt"
+
+
+def test_labeler_builds_the_training_features(tmp_path):
+    # a two-scale checkpoint with normals and height: HybridLabeler predicts exactly what
+    # predict() does with the checkpoint's spec (and gives colourless clouds neutral grey)
+    from hybrid.data.taxonomy import DEFAULT_TAXONOMY
+    from hybrid.engine.checkpoint import save_checkpoint
+    from hybrid.pipeline import HybridLabeler, PipelineConfig
+
+    spec = InputSpec(features=("rgb", "normals", "height"), frame="oriented",
+                     sampling="two_scale", column_size=1.5)
+    torch.manual_seed(0)
+    model = build_model({"type": "tiny_dual_test", "in_channels": spec.num_channels})
+    save_checkpoint(tmp_path / "m.pt", model, taxonomy=DEFAULT_TAXONOMY, input_spec=spec)
+    config = PipelineConfig(mode="point_argmax")
+    config.rules.enabled = False
+    config.inference.max_points = None
+    labeler = HybridLabeler.from_files(tmp_path / "m.pt", config=config)
+    assert labeler.model.input_spec == spec
+    xyz = _cloud(400, seed=3).xyz
+    with pytest.warns(UserWarning, match="has no colours"):
+        result = labeler.label(LabeledCloud(xyz=xyz))
+    grey = LabeledCloud(xyz=xyz, rgb=np.full((400, 3), 128, np.uint8))
+    inf = config.inference
+    want = predict(labeler.model, grey, votes=inf.votes, n_points=inf.n_points,
+                   batch_size=inf.batch_size, seed=inf.seed)
+    np.testing.assert_allclose(result.point_probs, want.point_probs, atol=1e-6)
