@@ -14,6 +14,9 @@ Variants (``--variants``):
 ``room``                 [Dual-task]'s setting: every sample from the whole room.
 ``two_scale``            segmentation on 2 m columns, the scene on whole rooms.
 ``two_scale+balance``    column centres drawn with ``balanced_cbrt`` class weights.
+``two_scale+metres``     coordinates in metres (``scale="none"``) instead of the unit ball,
+                         so objects and the set-abstraction radii have one size in every
+                         room.
 ``room+features``, ``two_scale+features``, ``two_scale+balance+features``
                          with normals and height inputs, the oriented room frame and
                          colour jitter / dropout (the inputs meant to transfer to scans).
@@ -56,6 +59,7 @@ VARIANTS: dict[str, dict] = {
     "room": {},
     "two_scale": {"sampling": "two_scale"},
     "two_scale+balance": {"sampling": "two_scale", "column_balance": "balanced_cbrt"},
+    "two_scale+metres": {"sampling": "two_scale", "scale": "none"},
     "room+features": TRANSFER,
     "two_scale+features": {"sampling": "two_scale", **TRANSFER},
     "two_scale+balance+features": {"sampling": "two_scale", "column_balance": "balanced_cbrt",
