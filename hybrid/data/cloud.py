@@ -13,6 +13,10 @@ import numpy as np
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY, Taxonomy
 from hybrid.errors import InputError
 
+#: Coordinates beyond this many metres from zero get a local frame (see ``origin``):
+#: float32 steps there are 0.06 mm, finer than any scanner's noise.
+LOCAL_FRAME_LIMIT = 1000.0
+
 
 @dataclass
 class LabeledCloud:
@@ -36,6 +40,13 @@ class LabeledCloud:
         A name for reports (room or file name).
     taxonomy : Taxonomy
         The label space the indices refer to.
+    origin : ndarray of shape (3,), float64, metres, optional
+        World position of the local frame: world coordinates are ``origin + xyz``.
+        Coordinates farther than :data:`LOCAL_FRAME_LIMIT` from zero (georeferenced
+        scans, e.g. UTM) are moved, in float64, into a local frame whose origin is
+        their minimum corner rounded down to whole metres, before they become float32
+        (float32 keeps about 7 digits: 0.5 m steps at 1e7 m). ``origin`` then holds
+        the offset; every stage works on the local ``xyz`` and writers add it back.
 
     Raises
     ------
@@ -52,18 +63,30 @@ class LabeledCloud:
     scene: int = -1
     name: str = ""
     taxonomy: Taxonomy = field(default=DEFAULT_TAXONOMY)
+    origin: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        self.xyz = _as_points(self.xyz, "xyz", np.float32)
-        n = len(self.xyz)
+        xyz = _as_points(self.xyz, "xyz", None)
+        n = len(xyz)
         if n == 0:
             raise InputError(f"cloud {self.name!r} is empty (0 points)")
-        if not np.isfinite(self.xyz).all():
-            bad = int((~np.isfinite(self.xyz).all(axis=1)).sum())
+        if not np.isfinite(xyz).all():
+            bad = int((~np.isfinite(xyz).all(axis=1)).sum())
             raise InputError(
                 f"cloud {self.name!r} has {bad} points with NaN/inf coordinates; "
                 "drop them first (e.g. xyz[np.isfinite(xyz).all(1)])"
             )
+        origin = np.zeros(3) if self.origin is None else np.asarray(self.origin, np.float64)
+        if origin.shape != (3,) or not np.isfinite(origin).all():
+            raise InputError(f"cloud {self.name!r}: origin must be 3 finite numbers, got "
+                             f"{self.origin!r}")
+        if np.abs(xyz).max() > LOCAL_FRAME_LIMIT:
+            # the shift happens in float64, before the float32 cast loses the digits
+            shift = np.floor(xyz.min(axis=0).astype(np.float64))
+            xyz = xyz.astype(np.float64) - shift
+            origin = origin + shift
+        self.xyz = np.ascontiguousarray(xyz, dtype=np.float32)
+        self.origin = origin
         if self.rgb is not None:
             rgb = np.asarray(self.rgb)
             if np.issubdtype(rgb.dtype, np.floating):
@@ -105,6 +128,15 @@ class LabeledCloud:
         return len(self.xyz)
 
     @property
+    def has_origin(self) -> bool:
+        """Whether the coordinates are relative to a non-zero ``origin``."""
+        return bool(self.origin.any())
+
+    def world_xyz(self) -> np.ndarray:
+        """World coordinates ``origin + xyz``, ndarray of shape (n_points, 3), float64."""
+        return self.xyz.astype(np.float64) + self.origin
+
+    @property
     def has_colors(self) -> bool:
         return self.rgb is not None
 
@@ -130,10 +162,14 @@ class LabeledCloud:
         parts += [k for k in ("rgb", "normals", "labels", "instances") if getattr(self, k) is not None]
         if self.scene_name:
             parts.append(f"scene={self.scene_name}")
+        if self.has_origin:
+            parts.append("origin=({:.0f}, {:.0f}, {:.0f})".format(*self.origin))
         return f"LabeledCloud({self.name!r}: {', '.join(parts)})"
 
 
-def _as_points(a: np.ndarray, what: str, dtype: type, n: int | None = None) -> np.ndarray:
+def _as_points(a: np.ndarray, what: str, dtype: type | None, n: int | None = None
+               ) -> np.ndarray:
+    # dtype None: validated but kept as given (xyz, converted after the local frame)
     a = np.asarray(a)
     if a.dtype.kind not in "biuf":
         raise InputError(f"{what} must be numeric, got dtype {a.dtype}")
@@ -141,7 +177,7 @@ def _as_points(a: np.ndarray, what: str, dtype: type, n: int | None = None) -> n
         raise InputError(f"{what} must have shape (n_points, 3), got {a.shape}")
     if n is not None and len(a) != n:
         raise InputError(f"{what} has {len(a)} rows but xyz has {n}")
-    return np.ascontiguousarray(a, dtype=dtype)
+    return a if dtype is None else np.ascontiguousarray(a, dtype=dtype)
 
 
 def _as_ids(a: np.ndarray, what: str, n: int) -> np.ndarray:

@@ -15,6 +15,7 @@ from hybrid.data import LabeledCloud
 from hybrid.data.io import (
     CANONICAL_FIELDS,
     SUPPORTED_EXTENSIONS,
+    WRITABLE_EXTENSIONS,
     format_rows,
     read_cloud,
     read_fields,
@@ -259,7 +260,7 @@ def test_las_extras_named_like_standard_dimensions_fill_them(tmp_path):
 # --- inputs are never modified, outputs are atomic -----------------------------------
 
 
-@pytest.mark.parametrize("ext", SUPPORTED_EXTENSIONS)
+@pytest.mark.parametrize("ext", WRITABLE_EXTENSIONS)
 def test_reading_never_modifies_the_file(tmp_path, ext):
     path = write_cloud(tmp_path / f"r{ext}", make_cloud(9))
     os.utime(path, ns=(1_000_000_000, 1_000_000_000))
@@ -288,10 +289,11 @@ def test_missing_file(tmp_path):
 
 @pytest.mark.parametrize("func", [read_cloud, read_fields])
 def test_unknown_extension_lists_the_supported_ones(tmp_path, func):
-    path = tmp_path / "scan.e57"
+    path = tmp_path / "scan.obj"
     path.write_bytes(b"x")
-    with pytest.raises(InputError, match=r"unsupported point-cloud extension '.e57'.*"
-                                         r"supported: .ply, .pcd, .txt, .xyz, .npy, .npz"):
+    with pytest.raises(InputError, match=r"unsupported point-cloud extension '.obj'.*"
+                                         r"supported: .ply, .pcd, .txt, .xyz, .npy, .npz, "
+                                         r".las, .laz, .e57"):
         func(path)
 
 
@@ -300,7 +302,7 @@ def test_write_unknown_extension(tmp_path):
         write_cloud(tmp_path / "noext", make_cloud(2))
 
 
-@pytest.mark.parametrize("ext", SUPPORTED_EXTENSIONS)
+@pytest.mark.parametrize("ext", WRITABLE_EXTENSIONS)
 def test_truncated_files(tmp_path, ext):
     path = write_cloud(tmp_path / f"r{ext}", make_cloud(200), extra={"segment": np.arange(200)})
     data = path.read_bytes()
@@ -396,7 +398,9 @@ def test_npz_problems(tmp_path, caplog):
 
 @pytest.mark.parametrize(("header", "match"), [
     ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary_compressed\n",
-     r"'DATA binary_compressed' is not supported"),
+     r"truncated: no compressed-data sizes after the header"),
+    ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA packed\n",
+     r"'DATA packed' is not a PCD data kind; expected ascii, binary or binary_compressed"),
     ("FIELDS x y z\nSIZE 4 4 4\nPOINTS 1\nDATA ascii\n", "PCD header lacks TYPE"),
     ("FIELDS x y z\nSIZE 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n", "differ in length"),
     ("FIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nPOINTS 1\nDATA ascii\n",
@@ -405,7 +409,7 @@ def test_npz_problems(tmp_path, caplog):
     ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 3\nDATA ascii\n0 0 0\n",
      "truncated: header says 3 points, found 1"),
     ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 3\nDATA binary\n\x00\x00",
-     "truncated: 3 points need 36 data bytes, found 2"),
+     r"declares 3 points of 12 bytes \(36 bytes\) but the file holds 2"),
     ("FIELDS x y\nSIZE 4 4\nTYPE F F\nPOINTS 1\nDATA ascii\n0 0\n", r"no x, y, z columns"),
     ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n0 0\n",
      "expected 3 columns per row, found 2"),
@@ -486,4 +490,4 @@ def test_format_rows_parses_back_to_the_rounded_values(values, decimals):
 def test_formats_module_lists_what_io_handles():
     from hybrid.data import formats, io
 
-    assert formats.SUPPORTED_EXTENSIONS == io.SUPPORTED_EXTENSIONS == tuple(io._WRITERS)
+    assert formats.SUPPORTED_EXTENSIONS == io.SUPPORTED_EXTENSIONS == tuple(formats.FORMATS)
