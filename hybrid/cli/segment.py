@@ -173,7 +173,8 @@ def _run(args: argparse.Namespace) -> int:
             estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.file_normals else None)
         seg = estimator.segmentation_
         bar.set_postfix_str("write")
-        out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name)
+        out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name,
+                           origin=cloud.origin)
         write_cloud(args.out, out, extra={"segment": seg.point_segment})
         bar.update()
 

@@ -76,7 +76,10 @@ class LabeledCloud:
                 f"cloud {self.name!r} has {bad} points with NaN/inf coordinates; "
                 "drop them first (e.g. xyz[np.isfinite(xyz).all(1)])"
             )
-        origin = np.zeros(3) if self.origin is None else np.asarray(self.origin, np.float64)
+        try:
+            origin = np.zeros(3) if self.origin is None else np.asarray(self.origin, np.float64)
+        except (TypeError, ValueError):
+            origin = np.full(1, np.nan)
         if origin.shape != (3,) or not np.isfinite(origin).all():
             raise InputError(f"cloud {self.name!r}: origin must be 3 finite numbers, got "
                              f"{self.origin!r}")

@@ -114,9 +114,9 @@ def read_cloud(path: str | os.PathLike, taxonomy: Taxonomy = DEFAULT_TAXONOMY) -
     Raises
     ------
     InputError
-        As :func:`read_fields`, and for empty clouds, NaN/inf coordinates (other
-        formats) or labels out of the taxonomy's range (the message starts with the
-        file name).
+        As :func:`read_fields`, and for empty clouds or NaN/inf coordinates (other
+        formats); the message starts with the file name. Integer labels outside the
+        taxonomy's range (another label space) are left out with a warning.
 
     Examples
     --------
@@ -133,7 +133,7 @@ def read_cloud(path: str | os.PathLike, taxonomy: Taxonomy = DEFAULT_TAXONOMY) -
     try:
         return LabeledCloud(
             xyz=fields["xyz"], rgb=fields.get("rgb"), normals=fields.get("normals"),
-            labels=fields.get("labels"), instances=fields.get("instances"),
+            labels=_taxonomy_labels(fields.get("labels"), taxonomy, path), instances=fields.get("instances"),
             scene=meta.get("scene", -1), name=meta.get("name", path.stem), taxonomy=taxonomy,
         )
     except InputError as exc:
@@ -236,6 +236,22 @@ def _read(path: Path) -> tuple[Fields, dict]:
         raise InputError(f"cannot read {path}: corrupt or truncated {path.suffix} file "
                          f"({detail})") from None
     return fields, meta
+
+
+def _taxonomy_labels(labels: np.ndarray | None, taxonomy: Taxonomy, path: Path
+                     ) -> np.ndarray | None:
+    """The file's labels, or None when they are numbers of another label space (e.g. a
+    PCL ``label`` field of segment ids): such a cloud is read without labels, with a
+    warning, rather than refused."""
+    if labels is None or labels.dtype.kind not in "iu" or not labels.size:
+        return labels
+    low, high = labels.min(), labels.max()
+    if low >= -1 and high < taxonomy.num_classes:
+        return labels
+    log.warning("%s: the label field holds [%d, %d], outside the taxonomy's classes "
+                "[-1, %d]; read without labels (read_fields gives the field)", path, low,
+                high, taxonomy.num_classes - 1)
+    return None
 
 
 def _check_extra(extra: Mapping[str, np.ndarray] | None, n: int) -> Fields:

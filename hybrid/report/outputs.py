@@ -58,7 +58,7 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
             staged[kind] = staging / name
             return staged[kind]
 
-        labeled = LabeledCloud(cloud.xyz, rgb=class_rgb, normals=cloud.normals,
+        labeled = LabeledCloud(cloud.xyz, rgb=class_rgb, normals=cloud.normals, origin=cloud.origin,
                                labels=result.labels, name=cloud.name, taxonomy=result.taxonomy)
         extra = {"segment": result.segment_ids,
                  "confidence": result.point_probs.max(axis=1)}

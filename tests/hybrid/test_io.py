@@ -14,7 +14,6 @@ from plyfile import PlyData, PlyElement
 from hybrid.data import LabeledCloud
 from hybrid.data.io import (
     CANONICAL_FIELDS,
-    SUPPORTED_EXTENSIONS,
     WRITABLE_EXTENSIONS,
     format_rows,
     read_cloud,
