@@ -1,6 +1,6 @@
-"""Configuration as dataclasses: defaults in code (from SPEC.md), overridable from a
-YAML/JSON file and from ``key=value`` strings on the command line; the values used are
-saved beside every output and checkpoint.
+"""Configuration as dataclasses: defaults in code (the values of [Dual-task] and
+[DetSMRF]), overridable from a YAML/JSON file and from ``key=value`` strings on the
+command line; the values used are saved beside every output and checkpoint.
 
 Nested dataclasses are addressed with dots: ``mrf.lam=0.7``.
 """
@@ -48,6 +48,11 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
         sub = _dataclass_type(hints[key])
         if sub and isinstance(value, Mapping):
             kwargs[key] = config_from_dict(sub, value)
+        elif sub and value is not None:
+            options = [f.name for f in dataclasses.fields(sub)]
+            raise InputError(f"{key!r} is a section of options ({', '.join(options)}), not "
+                             f"a value (got {value!r}); set one of them, e.g. "
+                             f"{key}.{options[0]}=...")
         elif _takes_float(hints[key]) and isinstance(value, str | int) and not isinstance(
                 value, bool):
             kwargs[key] = _to_float(cls.__name__, key, value)
@@ -65,14 +70,22 @@ def load_config(cls: type[T], path: str | os.PathLike | None = None,
     ``key=value`` overrides (values parsed as YAML scalars: ``0.5``, ``true``, ``[1,2]``)."""
     data: dict = config_to_dict(cls())
     if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"config file {path} does not exist")
+        from hybrid.fileio import check_input_file
+
+        path = check_input_file(path, "config file")
         try:
             loaded = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise InputError(f"config file {path} is not valid YAML/JSON: {exc}") from None
-        _merge(data, loaded, cls.__name__)
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            detail = " ".join(str(exc).split())
+            raise InputError(f"config file {path} is not valid YAML/JSON: {detail}") from None
+        if not isinstance(loaded, Mapping):
+            raise InputError(f"config file {path} must hold a YAML/JSON mapping of options "
+                             f"(e.g. 'mrf: {{lam: 0.7}}'), got {type(loaded).__name__} "
+                             f"{str(loaded)[:40]!r}")
+        try:
+            _merge(data, loaded, cls.__name__)
+        except InputError as exc:
+            raise InputError(f"config file {path}: {exc}") from None
     for item in overrides:
         key, sep, raw = item.partition("=")
         if not sep:

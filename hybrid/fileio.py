@@ -1,6 +1,8 @@
-"""Atomic output: write to a temporary file beside the target, then rename.
+"""Atomic output: write to a temporary file beside the target, then rename; and the
+checks every command runs on its paths before any work.
 
-A crash or a bad input never leaves a half-written output under the final name.
+A crash or a bad input never leaves a half-written output under the final name, and an
+output never replaces an input.
 """
 
 from __future__ import annotations
@@ -8,10 +10,12 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from hybrid.errors import InputError
 
 
 @contextmanager
@@ -58,3 +62,77 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, os.PathLike):
         return os.fspath(value)
     raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+def check_input_file(path: str | os.PathLike, what: str, hint: str = "") -> Path:
+    """Refuse a missing input or a folder where a file is expected.
+
+    Parameters
+    ----------
+    path : path
+        The input.
+    what : str
+        What it is, for the message (e.g. ``"checkpoint"``).
+    hint : str, optional
+        Appended to the message for a folder, e.g. which file inside it to pass.
+
+    Raises
+    ------
+    InputError
+        ``"<what> PATH does not exist"`` or ``"<what> PATH is a folder, not a file"``.
+    """
+    path = Path(path)
+    if path.is_dir():
+        inside = sorted(p.name for p in path.iterdir() if p.is_file())[:3]
+        found = f" (it holds {', '.join(inside)}{', ...' if len(inside) == 3 else ''})" \
+            if inside else ""
+        raise InputError(f"{what} {path} is a folder, not a file{found}; pass the file "
+                         f"itself{hint}")
+    if not path.is_file():
+        raise InputError(f"{what} {path} does not exist")
+    return path
+
+
+def check_output_dir(path: str | os.PathLike) -> Path:
+    """Refuse an output folder that cannot be created or written, before any work.
+
+    Raises
+    ------
+    InputError
+        When ``path`` is a file, lies under a file, or its nearest existing folder is
+        not writable.
+    """
+    path = Path(path)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if existing.exists() and not existing.is_dir():
+        where = "is a file" if existing == path else f"lies under the file {existing}"
+        raise InputError(f"output folder {path} {where}; choose another --out")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"output folder {path} is not writable ({existing} denies writing); "
+                         "choose another --out")
+    return path
+
+
+def check_output_file(path: str | os.PathLike, inputs: Iterable[str | os.PathLike] = (),
+                      overwrite: bool | None = None, flag: str = "--out") -> Path:
+    """Refuse an output file that is one of ``inputs``, exists (when ``overwrite`` is
+    False; None allows replacing) or cannot be written, before any work.
+
+    Raises
+    ------
+    InputError
+        The message names ``flag`` and how to fix it.
+    """
+    path = Path(path)
+    for source in inputs:
+        if Path(source).exists() and path.exists() and path.resolve() == Path(source).resolve():
+            raise InputError(f"{flag} {path} is the input file; inputs are never modified, "
+                             f"choose another {flag}")
+    if path.is_dir():
+        raise InputError(f"{flag} {path} is a folder; give a file name")
+    if overwrite is False and path.exists():
+        raise InputError(f"{flag} {path} exists; pass --overwrite to replace it")
+    check_output_dir(path.parent)
+    return path

@@ -13,10 +13,12 @@ from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+from hybrid.cli.pipeline_options import add_pipeline_options, check_pipeline_files, pipeline_config
 from hybrid.data.formats import SUPPORTED_EXTENSIONS
-from hybrid.errors import HybridError, InputError
+from hybrid.errors import HybridError, InputError, first_line
+from hybrid.fileio import check_output_dir
 from hybrid.pipeline import PipelineConfig
+from hybrid.report.outputs import is_labeled_output, output_names, unique_stems
 
 if TYPE_CHECKING:  # the labeler loads torch; `hybrid --help` should not
     from hybrid.pipeline import HybridLabeler
@@ -33,7 +35,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "label", help="label point clouds (class per point + scene)",
         description="Label indoor point clouds: for each input write a labeled cloud "
         "(label, segment, class colour), a JSON report, PNG views and (with --html) an "
-        "HTML report into --out. Inputs carrying ground-truth labels get accuracy figures.")
+        "HTML report into --out. Inputs carrying ground-truth labels get accuracy figures. "
+        "Folders and globs skip the labeled clouds this command writes (*.labeled.*); "
+        "inputs of the same name get numbered outputs (room, room-2, ...); an output that "
+        "would replace an input is refused before any work.")
     parser.add_argument("inputs", nargs="+", metavar="IN",
                         help="files, folders (their point-cloud files) or glob patterns; "
                              f"formats {', '.join(SUPPORTED_EXTENSIONS)}")
@@ -50,7 +55,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def expand_inputs(patterns: list[str]) -> list[Path]:
     """Files named, point-cloud files inside folders named, and glob matches, in order
-    and without repeats; a pattern that matches nothing is an error."""
+    and without repeats; a pattern that matches nothing is an error. Folders and globs
+    leave out the labeled clouds `hybrid label` writes, so labeling a folder into
+    itself does not read its earlier outputs."""
     found: list[Path] = []
     for pattern in patterns:
         path = Path(pattern)
@@ -61,6 +68,8 @@ def expand_inputs(patterns: list[str]) -> list[Path]:
             matches = [path]
         else:
             matches = [Path(p) for p in sorted(glob.glob(pattern, recursive=True))]
+        if not path.is_file():
+            matches = [m for m in matches if not is_labeled_output(m)]
         if not matches:
             raise InputError(f"no input matches {pattern!r} (a file, a folder of "
                              f"{'/'.join(SUPPORTED_EXTENSIONS)} files, or a glob)")
@@ -69,17 +78,38 @@ def expand_inputs(patterns: list[str]) -> list[Path]:
 
 
 def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
-               png: bool, html: bool) -> dict:
-    """Read, label and write one input; returns its report."""
+               png: bool, html: bool, stem: str | None = None) -> dict:
+    """Read, label and write one input (outputs named ``stem.*``); returns its report."""
     from hybrid.data.io import read_cloud
     from hybrid.report.outputs import write_outputs
 
     cloud = read_cloud(path)
+    reason = cloud.degeneracy()
+    if reason:
+        logger.warning("%s: %s; the labels will be meaningless", path, reason)
     result = labeler.label(cloud)
     report = result.to_report(cloud, os.fspath(path))
     write_outputs(out_dir, cloud, result, source=path, cloud_format=cloud_format, png=png,
-                  html=html, report=report)
+                  html=html, report=report, stem=stem)
     return report
+
+
+def plan_outputs(inputs: list[Path], out_dir: Path, cloud_format: str, png: bool,
+                 html: bool) -> list[str]:
+    """One distinct output stem per input; refuses (before any work) outputs that would
+    replace an input, and says which inputs got a numbered stem."""
+    stems = unique_stems(inputs)
+    sources = {p.resolve(): p for p in inputs}
+    for path, stem in zip(inputs, stems, strict=True):
+        for name in output_names(stem, cloud_format, png, html):
+            clash = sources.get((out_dir / name).resolve())
+            if clash is not None:
+                raise InputError(f"{clash}: labeling {path} into {out_dir} would replace this "
+                                 "input with its output; choose another --out")
+        if stem != path.name.split(".")[0]:
+            tqdm.write(f"note: outputs of {path} are named {stem}.* (another input has "
+                       "the same name)")
+    return stems
 
 
 def summary_line(path: Path, report: dict) -> str:
@@ -108,33 +138,39 @@ def _init_worker(model: str | None, rules: str | None, config: PipelineConfig) -
     _WORKER = HybridLabeler.from_files(model, rules, config=config)
 
 
-def _work(path: Path, out_dir: Path, cloud_format: str, png: bool, html: bool) -> dict:
-    return label_file(_WORKER, path, out_dir, cloud_format, png, html)
+def _work(path: Path, stem: str, out_dir: Path, cloud_format: str, png: bool,
+          html: bool) -> dict:
+    return label_file(_WORKER, path, out_dir, cloud_format, png, html, stem)
 
 
 def run(args: argparse.Namespace) -> int:
     from hybrid.pipeline import HybridLabeler
 
+    # everything that can be wrong with the command is refused before the model loads
     config = pipeline_config(args)
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
+    check_pipeline_files(args, config)
     inputs = expand_inputs(args.inputs)
-    out_dir = Path(args.out)
+    out_dir = check_output_dir(args.out)
+    stems = plan_outputs(inputs, out_dir, args.format, not args.no_png, args.html)
     options = (out_dir, args.format, not args.no_png, args.html)
     failures = 0
 
     def report_failure(path: Path, exc: Exception) -> None:
         nonlocal failures
         failures += 1
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"hybrid label: error: {path}: {message}", file=sys.stderr)
+        message = first_line(exc)
+        # most messages name the file already
+        where = "" if str(path) in message else f"{path}: "
+        print(f"hybrid label: error: {where}{message}", file=sys.stderr)
 
     bar = tqdm(total=len(inputs), desc="labeling", unit="file", disable=None)
     if args.jobs == 1 or len(inputs) == 1:
         labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
-        for path in inputs:
+        for path, stem in zip(inputs, stems, strict=True):
             try:
-                tqdm.write(summary_line(path, label_file(labeler, path, *options)))
+                tqdm.write(summary_line(path, label_file(labeler, path, *options, stem)))
             except (HybridError, ValueError, OSError) as exc:
                 report_failure(path, exc)
             bar.update()
@@ -143,7 +179,8 @@ def run(args: argparse.Namespace) -> int:
         HybridLabeler.from_files(args.model, args.rules, config=config)
         with ProcessPoolExecutor(args.jobs, initializer=_init_worker,
                                  initargs=(args.model, args.rules, config)) as pool:
-            futures = {pool.submit(_work, path, *options): path for path in inputs}
+            futures = {pool.submit(_work, path, stem, *options): path
+                       for path, stem in zip(inputs, stems, strict=True)}
             for future in as_completed(futures):
                 try:
                     tqdm.write(summary_line(futures[future], future.result()))

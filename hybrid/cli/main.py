@@ -2,7 +2,9 @@
 
 Every subcommand lives in its own module of :mod:`hybrid.cli` (listed in ``COMMANDS``).
 User errors (bad files, impossible parameters, mismatched checkpoints) end as one line
-on stderr and exit status 1; ``--debug`` shows the traceback instead.
+on stderr and exit status 1; ``--debug`` shows the traceback instead. SIGTERM is handled
+like Ctrl-C (partial outputs removed; status 143, 130 for Ctrl-C), and a closed pipe on
+stdout ends the command quietly (status 141, as a SIGPIPE would).
 
 The command runs with ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says otherwise
 (set in :mod:`hybrid.cli`, which loads first).
@@ -13,11 +15,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
+import signal
 import sys
+import threading
 import warnings
 
 from hybrid import __version__
-from hybrid.errors import HybridError
+from hybrid.errors import HybridError, Terminated, first_line
 
 #: Subcommand modules of hybrid.cli, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
@@ -62,20 +67,49 @@ def main(argv: list[str] | None = None) -> int:
     # numba probes an old system TBB and warns before falling back to OpenMP: noise here
     warnings.filterwarnings("ignore", message="The TBB threading layer requires")
     if args.quiet:
-        import os
-
         os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it for every new bar
+    previous = _handle_sigterm()
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        # the reader went away (`hybrid rules show ... | head`): stop quietly
+        _silence_stdout()
+        return 141
     except (HybridError, ValueError, OSError) as exc:
         if args.debug:
             raise
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"hybrid {args.command}: error: {message}", file=sys.stderr)
+        print(f"hybrid {args.command}: error: {first_line(exc)}", file=sys.stderr)
         return 1
+    except Terminated:
+        print(f"hybrid {args.command}: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"hybrid {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def _handle_sigterm() -> signal.Handlers | None:
+    # SIGTERM unwinds like Ctrl-C, so outputs in progress are removed; signal handlers
+    # can only be set from the main thread (returns None elsewhere)
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def _silence_stdout() -> None:
+    # Python would report the broken pipe again when it flushes stdout at exit
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a real file (tests)
+        pass
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hybrid.errors import InputError
-from hybrid.fileio import write_atomic
+from hybrid.fileio import check_input_file, check_output_file, write_atomic
 
 if TYPE_CHECKING:
     import mrf
@@ -49,9 +49,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help=f"solver (default: expansion). {methods}")
     parser.add_argument("--lam", type=float, default=None,
                         help="smoothing constant lambda when weights come from normals "
-                             "(default: 0.5, seed 001)")
+                             "(default: 0.5, [DetSMRF])")
     parser.add_argument("--eta", type=float, default=None,
-                        help="normal gate threshold on |<n_i, n_j>| (default: 0.8, seed 001)")
+                        help="normal gate threshold on |<n_i, n_j>| (default: 0.8, [DetSMRF])")
     parser.add_argument("--max-cycles", type=int, default=100,
                         help="most solver cycles (default: 100)")
     parser.add_argument("--out", type=Path, default=None, metavar="LABELS.npz",
@@ -63,12 +63,16 @@ def load_graph(path: Path, lam: float | None = None, eta: float | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     """Read ``(unary, edges, weights, how the weights were made)`` from an MRF .npz file."""
     import mrf
+    from hybrid.data.fileformats.common import load_npz
 
+    check_input_file(path, "graph")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
-        raise InputError(f"{path}: not a readable .npz file ({exc})") from exc
+        arrays = load_npz(path)  # declared array sizes checked before loading
+    except (zipfile.BadZipFile, ValueError, EOFError, OSError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{path}: not a readable .npz file ({' '.join(str(exc).split())})"
+                         ) from None
     missing = [key for key in ("unary", "edges") if key not in arrays]
     if missing:
         raise InputError(f"{path} lacks array(s) {missing}; it has {sorted(arrays)} and needs "
@@ -95,20 +99,28 @@ def load_graph(path: Path, lam: float | None = None, eta: float | None = None
 def run(args: argparse.Namespace) -> int:
     import mrf
 
+    if args.out is not None:
+        check_output_file(args.out, [args.graph], flag="--out")
     unary, edges, weights, how = load_graph(args.graph, args.lam, args.eta)
     result = mrf.solve(unary, edges, weights, method=args.method, max_cycles=args.max_cycles)
     n_nodes, n_labels = np.shape(unary)
     print(f"{args.graph}: {n_nodes} nodes, {len(weights)} edges, {n_labels} labels; {how}")
-    print(f"cycle 0 (initial): energy {result.history[0]:.6f}")
+    print(f"cycle 0 (initial): energy {format_energy(result.history[0])}")
     for cycle, value in enumerate(result.history[1:], start=1):
-        print(f"cycle {cycle}: energy {value:.6f}")
+        print(f"cycle {cycle}: energy {format_energy(value)}")
     state = "converged" if result.converged else f"stopped at --max-cycles {args.max_cycles}"
-    print(f"{result.method}: final energy {result.energy:.6f} after {result.iterations} "
-          f"cycle(s) in {result.time:.3f} s ({state})")
+    print(f"{result.method}: final energy {format_energy(result.energy)} after "
+          f"{result.iterations} cycle(s) in {result.time:.3f} s ({state})")
     if args.out is not None:
         write_atomic(args.out, lambda tmp: _save(tmp, result))
         print(f"wrote {args.out}")
     return 0
+
+
+def format_energy(value: float) -> str:
+    """Six decimals, or scientific notation beyond 1e12 (huge unaries would otherwise
+    print hundreds of digits)."""
+    return f"{value:.6f}" if abs(value) < 1e12 else f"{value:.6e}"
 
 
 def _save(path: Path, result: mrf.MRFResult) -> None:

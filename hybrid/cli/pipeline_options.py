@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from hybrid.config import load_config
+from hybrid.fileio import check_input_file
 from hybrid.pipeline import MODES, PipelineConfig
 
 #: (flag, config key, type, help) for the parameters users change most.
@@ -46,3 +47,16 @@ def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
         if value is not None:
             overrides.append(f"{key}={value}")
     return load_config(PipelineConfig, args.config, overrides)
+
+
+def check_pipeline_files(args: argparse.Namespace, config: PipelineConfig) -> None:
+    """Refuse, before any work, a ``--model`` or ``--rules`` path that is missing or a
+    folder, and a ``--device`` this torch build cannot use."""
+    if args.model is not None:
+        check_input_file(args.model, "--model checkpoint", " (e.g. DIR/best.pt)")
+    if args.rules is not None and config.rules.enabled:
+        check_input_file(args.rules, "--rules file")
+    if config.inference.device is not None:
+        from hybrid.engine.distributed import resolve_device
+
+        resolve_device(config.inference.device)

@@ -1,5 +1,5 @@
 """`hybrid rules`: mine scene-element rules from a labeled data set, show a rules file,
-apply rules to a labeled cloud's scene probabilities (seed 000 §3.3).
+apply rules to a labeled cloud's scene probabilities ([Dual-task] §3.3).
 
 ``RULES`` arguments accept ``default`` for the rules file shipped with the toolkit
 (``hybrid/assets/rules_default.json``, mined from the synthetic benchmark).
@@ -18,6 +18,7 @@ import numpy as np
 
 from hybrid.assets import DEFAULT_RULES  # what `default` means
 from hybrid.errors import InputError
+from hybrid.fileio import check_input_file, check_output_file
 
 if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and scikit-learn,
     from hybrid.data.cloud import LabeledCloud  # hybrid.data numba
@@ -38,7 +39,7 @@ DEFAULT_DELTA = 0.1  # rules.DEFAULT_DELTA, checked by the same test
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "rules", help="mine, show and apply scene-element association rules",
-        description="Scene-element association rules (seed 000 §3.3): mine them from a "
+        description="Scene-element association rules ([Dual-task] §3.3): mine them from a "
         "labeled data set, show a rules file, or correct a scene prediction with them.")
     commands = parser.add_subparsers(dest="rules_command", metavar="SUBCOMMAND", required=True)
 
@@ -83,7 +84,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       "confidence (pruned by default)")
     mine.add_argument("--relationship", type=Path, metavar="SAMPLE.yaml",
                       help="mine under this reviewed relationship sample instead of the "
-                      "computed one (seed 000 step ii)")
+                      "computed one ([Dual-task] step ii)")
     mine.add_argument("--relationship-out", type=Path, metavar="SAMPLE.yaml",
                       help="also write the relationship sample as commented YAML to review")
     mine.add_argument("--overwrite", action="store_true", help="replace existing outputs")
@@ -181,14 +182,16 @@ def _load_miner(spec: str) -> tuple[RuleMiner, Path]:
     from rules import RuleMiner
 
     path = DEFAULT_RULES if spec == "default" else Path(spec)
-    if not path.is_file():
-        hint = (" (the default rules file is made by scripts/make_default_rules.sh)"
-                if spec == "default" else "")
-        raise InputError(f"rules file {path} does not exist{hint}")
+    if spec == "default" and not path.is_file():
+        raise InputError(f"rules file {path} does not exist (the default rules file is made "
+                         "by scripts/make_default_rules.sh)")
+    check_input_file(path, "rules file")
     return RuleMiner.from_file(path), path
 
 
 def _show(args: argparse.Namespace) -> int:
+    if args.top is not None and args.top < 0:
+        raise InputError(f"--top must be >= 0 (rules to print), got {args.top}")
     miner, path = _load_miner(args.rules)
     rules = miner.rules_
     if args.scene is not None:
@@ -199,7 +202,7 @@ def _show(args: argparse.Namespace) -> int:
     if args.sort != "scene":
         rules = sorted(rules, key=lambda r: -getattr(r, args.sort))
     if args.top is not None:
-        rules = rules[:max(args.top, 0)]
+        rules = rules[:args.top]
     params = ", ".join(f"{k}={v}" for k, v in miner.get_params().items())
     lines = [f"{path}: {len(miner.rules_)} rules from {int(miner.n_samples_.sum())} scenes "
              f"({_scene_summary(miner)})", f"parameters: {params}", ""]
@@ -225,6 +228,9 @@ def _apply(args: argparse.Namespace) -> int:
     from hybrid.data.io import read_cloud
     from hybrid.fileio import write_json
 
+    check_input_file(args.cloud, "--cloud")
+    if args.json is not None:
+        check_output_file(args.json, [args.cloud, args.scene_probs], flag="--json")
     miner, _ = _load_miner(args.rules)
     probs = _scene_probs(args.scene_probs, miner.scene_names_)
     cloud = read_cloud(args.cloud)

@@ -1,4 +1,4 @@
-"""`hybrid segment`: region-growing oversegmentation of a point-cloud file (seed 001,
+"""`hybrid segment`: region-growing oversegmentation of a point-cloud file ([DetSMRF],
 Algorithm 1; the `segmentation` package).
 
 Writes the cloud with a ``segment`` field (-1 = removed by the sparse filter) and a
@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hybrid.errors import InputError
+from hybrid.fileio import check_input_file, check_output_file
 
 #: Colour of points outside every segment (removed by the sparse filter).
 UNASSIGNED_COLOR = (0, 0, 0)
@@ -47,7 +48,7 @@ def _default(name: str) -> str:
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "segment", help="oversegment a point cloud by region growing",
-        description="Oversegment IN by normal- and colour-based region growing (seed 001, "
+        description="Oversegment IN by normal- and colour-based region growing ([DetSMRF], "
         "Algorithm 1): sparse-point filter, normals and curvature, curvature-ordered growing, "
         "colour and small-region merging. Writes OUT with a 'segment' field and one colour "
         "per segment; prints segment count, stage timings and, if IN has labels, the ASA. "
@@ -153,16 +154,17 @@ def _run(args: argparse.Namespace) -> int:
     from hybrid.data.io import read_cloud, write_cloud
     from segmentation import RegionGrowing, achievable_segmentation_accuracy
 
-    if args.out.exists() and not args.overwrite:
-        raise InputError(f"{args.out} exists; pass --overwrite to replace it")
-    if args.out.resolve() == args.input.resolve():
-        raise InputError(f"--out {args.out} is the input file; inputs are never modified")
+    check_input_file(args.input, "input cloud")
+    check_output_file(args.out, [args.input], overwrite=args.overwrite)
     estimator = RegionGrowing(preset=args.preset, use_color=not args.no_color,
                               **{name: getattr(args, name) for name in PRESET_VALUES})
     with tqdm(total=8, desc=f"segment {args.input.name}", unit="stage", disable=None) as bar:
         bar.set_postfix_str("read")
         cloud = read_cloud(args.input)
         bar.update()
+        reason = cloud.degeneracy()
+        if reason:
+            logging.getLogger(__name__).warning("%s: %s", args.input, reason)
         if not args.no_color and cloud.rgb is None:
             raise InputError(f"{args.input} has no colours; pass --no-color to grow on "
                              "normals only")

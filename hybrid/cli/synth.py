@@ -9,6 +9,7 @@ from collections import Counter
 from pathlib import Path
 
 from hybrid.data.taxonomy import SCENE_TYPES
+from hybrid.errors import InputError
 
 _EPILOG = """\
 examples:
@@ -75,7 +76,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--split", type=_split, default=(0.6, 0.2, 0.2), metavar="TR,VA,TE",
                         help="train,val,test fractions per scene (default: 0.6,0.2,0.2)")
     parser.add_argument("--overwrite", action="store_true",
-                        help="replace a data set already in --out")
+                        help="replace a data set (or, with --one, a cloud file) already in --out")
     parser.add_argument("--one", choices=SCENE_TYPES, metavar="SCENE",
                         help="write one room of SCENE to the cloud file --out (.ply, .npz, "
                         "...) instead of a data set")
@@ -89,8 +90,14 @@ def _run(args: argparse.Namespace) -> int:
              "room_size": args.room_size, "range_falloff": args.range_falloff}
     started = time.perf_counter()
     if args.one:
+        from hybrid.data.formats import WRITABLE_EXTENSIONS
         from hybrid.data.io import write_cloud
+        from hybrid.fileio import check_output_file
 
+        if args.out.suffix.lower() not in WRITABLE_EXTENSIONS:
+            raise InputError(f"--out {args.out}: with --one, give a cloud file name ending in "
+                             f"{', '.join(WRITABLE_EXTENSIONS)}")
+        check_output_file(args.out, overwrite=args.overwrite)
         cloud = generate_room(args.one, args.seed, **knobs)
         write_cloud(args.out, cloud)
         print(f"wrote {cloud.name} ({len(cloud):,} points, {time.perf_counter() - started:.1f} s)"

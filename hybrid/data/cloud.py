@@ -151,6 +151,20 @@ class LabeledCloud:
     def scene_name(self) -> str | None:
         return self.taxonomy.scenes[self.scene] if self.scene >= 0 else None
 
+    def degeneracy(self, tolerance: float = 1e-3) -> str | None:
+        """Why labeling this cloud is meaningless, or None: all points at one position or
+        on one line (the bounding box thinner than ``tolerance`` metres on two axes), so
+        there is no surface to segment or classify."""
+        extent = np.ptp(self.xyz, axis=0)
+        flat = int((extent < tolerance).sum())
+        if flat == 3:
+            return (f"all {len(self)} points lie at one position (within {tolerance:g} m); "
+                    "there is no surface to label")
+        if flat == 2:
+            return (f"all {len(self)} points lie on one line (within {tolerance:g} m); "
+                    "there is no surface to label")
+        return None
+
     def select(self, index: np.ndarray) -> LabeledCloud:
         """A new cloud with the points at ``index`` (boolean mask or integer indices)."""
         def take(a: np.ndarray | None) -> np.ndarray | None:

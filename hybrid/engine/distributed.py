@@ -61,11 +61,15 @@ def resolve_device(device: str | torch.device | None = "auto", local_rank: int =
     Raises
     ------
     InputError
-        When CUDA is asked for and not available.
+        When ``device`` names no torch device, or CUDA is asked for and not available.
     """
     if device is None or device == "auto":
         return torch.device(f"cuda:{local_rank}" if torch.cuda.is_available() else "cpu")
-    device = torch.device(device)
+    try:
+        device = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise InputError(f"device {device!r} is not a torch device; use cpu, cuda, cuda:K "
+                         "or auto") from None
     if device.type == "cuda":
         if not torch.cuda.is_available():
             raise InputError(f"device {str(device)!r} requested but CUDA is not available; "

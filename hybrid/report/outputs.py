@@ -1,26 +1,31 @@
 """Write everything `hybrid label` produces for one input, all or nothing.
 
 Files go to a hidden staging folder inside ``out_dir`` and are renamed into place only
-when every one of them was written, so a failure leaves no partial outputs.
+when every one of them was written, so a failure leaves no partial outputs. The staging
+folder carries the writing process's id: one left by a run that was killed is removed
+by the next run into the same folder.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from hybrid.config import save_config
-from hybrid.data.cloud import LabeledCloud
-from hybrid.data.io import write_cloud
-from hybrid.fileio import write_json
-from hybrid.pipeline.result import LabelingResult
-from hybrid.report.html import write_html
-from hybrid.report.views import render, segment_colors, write_png
+if TYPE_CHECKING:  # the writers load the plotting stack; naming outputs must not
+    from hybrid.data.cloud import LabeledCloud
+    from hybrid.pipeline.result import LabelingResult
 
 #: Point-cloud formats `hybrid label --format` accepts.
 CLOUD_FORMATS: tuple[str, ...] = ("ply", "npz", "las")
+#: Name of a labeled cloud written here: never read back as an input of a folder.
+LABELED_CLOUD_RE = re.compile(r"\.labeled\.(?:" + "|".join(CLOUD_FORMATS) + r")$",
+                              re.IGNORECASE)
+_STAGING_RE = re.compile(r"^\..+\.staging-(\d+)-")
 
 
 def output_stem(source: str | os.PathLike) -> str:
@@ -28,29 +33,99 @@ def output_stem(source: str | os.PathLike) -> str:
     return Path(source).name.split(".")[0] or "cloud"
 
 
+def output_names(stem: str, cloud_format: str = "ply", png: bool = True,
+                 html: bool = False) -> list[str]:
+    """The file names :func:`write_outputs` writes for one input, without writing."""
+    names = [f"{stem}.labeled.{cloud_format}", f"{stem}.config.yaml", f"{stem}.report.json"]
+    if png:
+        names += [f"{stem}.{view}.{kind}.png" for view in ("top", "perspective")
+                  for kind in ("class", "segment")]
+    return names + ([f"{stem}.html"] if html else [])
+
+
+def unique_stems(sources: Sequence[str | os.PathLike]) -> list[str]:
+    """One output stem per input, distinct: the first input of a stem keeps it, later
+    ones get ``-2``, ``-3``, ... (``a/room.ply b/room.ply`` -> ``room``, ``room-2``)."""
+    stems = [output_stem(s) for s in sources]
+    natural = set(stems)
+    used: set[str] = set()
+    unique = []
+    for stem in stems:
+        name, k = stem, 1
+        # a numbered name must not be taken, nor be another input's own stem
+        while name in used or (name != stem and name in natural):
+            k += 1
+            name = f"{stem}-{k}"
+        used.add(name)
+        unique.append(name)
+    return unique
+
+
+def is_labeled_output(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is named like a labeled cloud that `hybrid label` writes."""
+    return bool(LABELED_CLOUD_RE.search(Path(path).name))
+
+
+def remove_stale_staging(out_dir: str | os.PathLike) -> list[Path]:
+    """Remove the staging folders in ``out_dir`` of processes that no longer run (a run
+    killed while writing); returns them."""
+    removed = []
+    for entry in Path(out_dir).glob(".*.staging-*"):
+        match = _STAGING_RE.match(entry.name)
+        if entry.is_dir() and match and not _alive(int(match.group(1))):
+            shutil.rmtree(entry, ignore_errors=True)
+            removed.append(entry)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
 def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: LabelingResult, *,
                   source: str | os.PathLike | None = None, cloud_format: str = "ply",
-                  png: bool = True, html: bool = False, report: dict | None = None
-                  ) -> dict[str, Path]:
+                  png: bool = True, html: bool = False, report: dict | None = None,
+                  stem: str | None = None) -> dict[str, Path]:
     """Write the labeled cloud, the JSON report, the config used, PNG views and (with
     ``html``) the HTML report for one input.
+
+    Parameters
+    ----------
+    stem : str, optional
+        Prefix of every output; default :func:`output_stem` of ``source`` (or of the
+        cloud's name). Batches pass :func:`unique_stems` so inputs of one name do not
+        overwrite each other.
 
     Returns
     -------
     dict of str to Path
         What was written, by kind (``cloud``, ``report``, ``config``, ``png_*``, ``html``).
     """
+    from hybrid.config import save_config
+    from hybrid.data.cloud import LabeledCloud
+    from hybrid.data.io import write_cloud
+    from hybrid.fileio import write_json
+    from hybrid.report.html import write_html
+    from hybrid.report.views import render, segment_colors, write_png
+
     if cloud_format not in CLOUD_FORMATS:
         raise ValueError(f"unknown output format {cloud_format!r}; choose one of "
                          f"{', '.join(CLOUD_FORMATS)}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    stem = output_stem(source or cloud.name or "cloud")
+    remove_stale_staging(out_dir)
+    stem = stem or output_stem(source or cloud.name or "cloud")
     report = report if report is not None else result.to_report(
         cloud, None if source is None else os.fspath(source))
     class_rgb = result.taxonomy.color_table()[result.labels]
     seg_rgb = segment_colors(result.segment_ids)
-    staging = Path(tempfile.mkdtemp(prefix=f".{stem}.", dir=out_dir))
+    staging = Path(tempfile.mkdtemp(prefix=f".{stem}.staging-{os.getpid()}-", dir=out_dir))
     try:
         staged: dict[str, Path] = {}
 
@@ -58,8 +133,9 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
             staged[kind] = staging / name
             return staged[kind]
 
-        labeled = LabeledCloud(cloud.xyz, rgb=class_rgb, normals=cloud.normals, origin=cloud.origin,
-                               labels=result.labels, name=cloud.name, taxonomy=result.taxonomy)
+        labeled = LabeledCloud(cloud.xyz, rgb=class_rgb, normals=cloud.normals,
+                               labels=result.labels, name=cloud.name, taxonomy=result.taxonomy,
+                               origin=cloud.origin)
         extra = {"segment": result.segment_ids,
                  "confidence": result.point_probs.max(axis=1)}
         write_cloud(stage("cloud", f"{stem}.labeled.{cloud_format}"), labeled, extra=extra)

@@ -103,7 +103,7 @@ def test_errors_are_one_line_and_exit_1(tmp_path, capsys, arrays, args, message)
 
 def test_missing_file_and_unknown_method(tmp_path, capsys):
     assert main(["mrf", str(tmp_path / "nope.npz")]) == 1
-    assert "No such file" in capsys.readouterr().err
+    assert "nope.npz does not exist" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exit_info:
         main(["mrf", str(tmp_path / "nope.npz"), "--method", "gibbs"])
     assert exit_info.value.code == 2
