@@ -103,16 +103,22 @@ def check_output_dir(path: str | os.PathLike) -> Path:
         not writable.
     """
     path = Path(path)
-    existing = path
+    problem = _unwritable(path)
+    if problem:
+        raise InputError(f"output folder {path} {problem}; choose another --out")
+    return path
+
+
+def _unwritable(folder: Path) -> str | None:
+    """Why files cannot be created in ``folder`` (created if missing), or None."""
+    existing = folder
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
     if existing.exists() and not existing.is_dir():
-        where = "is a file" if existing == path else f"lies under the file {existing}"
-        raise InputError(f"output folder {path} {where}; choose another --out")
+        return "is a file" if existing == folder else f"lies under the file {existing}"
     if not os.access(existing, os.W_OK | os.X_OK):
-        raise InputError(f"output folder {path} is not writable ({existing} denies writing); "
-                         "choose another --out")
-    return path
+        return f"is not writable ({existing} denies writing)"
+    return None
 
 
 def check_output_file(path: str | os.PathLike, inputs: Iterable[str | os.PathLike] = (),
@@ -134,5 +140,8 @@ def check_output_file(path: str | os.PathLike, inputs: Iterable[str | os.PathLik
         raise InputError(f"{flag} {path} is a folder; give a file name")
     if overwrite is False and path.exists():
         raise InputError(f"{flag} {path} exists; pass --overwrite to replace it")
-    check_output_dir(path.parent)
+    problem = _unwritable(path.parent)
+    if problem:
+        raise InputError(f"{flag} {path} cannot be written: {path.parent} {problem}; choose "
+                         f"another {flag}")
     return path

@@ -4,8 +4,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from hybrid.engine.precision import MATMUL_PRECISIONS
+from hybrid.errors import InputError
+from hybrid.fileio import check_input_file, check_output_file
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -40,7 +43,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from hybrid.engine.distributed import resolve_device
     from hybrid.engine.evaluate import evaluate_checkpoint
+
+    # refused before the rooms are read
+    check_input_file(args.checkpoint, "--checkpoint", " (e.g. DIR/best.pt)")
+    if not Path(args.data).is_dir():
+        raise InputError(f"--data {args.data} is not a folder; give the data set root "
+                         "(S3DIS layout with splits.json)")
+    resolve_device(args.device)
+    if args.out is not None:
+        check_output_file(args.out, [args.checkpoint])
 
     params = {"votes": args.votes, "batch_size": args.batch_size, "seed": args.seed,
               "max_points": args.max_points, "matmul_precision": args.matmul_precision}
