@@ -70,7 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it for every new bar
     previous = _handle_sigterm()
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
     except BrokenPipeError:
         # the reader went away (`hybrid rules show ... | head`): stop quietly
         _silence_stdout()

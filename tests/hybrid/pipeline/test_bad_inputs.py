@@ -101,6 +101,15 @@ def test_label_bad_files(capsys, tmp_path, checkpoint, rules_file, case):
     out = tmp_path / "out"
     refused(capsys, ["label", path, "--out", out, "--model", checkpoint, "--rules", rules_file,
                      *FAST], out, name, fix, [path])
+    assert capsys.readouterr().err == ""
+
+
+def test_label_names_a_bad_file_once(capsys, tmp_path, checkpoint, rules_file):
+    path = tmp_path / "scan.txt"
+    path.write_bytes(b"1 2 3\n1 2\n")
+    assert main(["label", str(path), "--out", str(tmp_path / "o"), "--model", str(checkpoint),
+                 "--rules", str(rules_file)]) == 1
+    assert capsys.readouterr().err.count(str(path)) == 1
 
 
 def label_options(tmp_path, good_cloud, checkpoint, rules_file):
