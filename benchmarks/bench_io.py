@@ -1,7 +1,9 @@
 """Speed of point-cloud I/O and of the S3DIS writer/reader (text parse and npz cache).
 
 For each size a random labeled cloud (xyz, rgb, normals, labels, instances and an int
-``segment`` extra) is written and read back in every format; then it is written as an
+``segment`` extra) is written and read back in every format (PCD also LZF-compressed,
+PLY also 1e7 m from zero, i.e. float64 coordinates and a local frame; E57 is written by
+pye57 and read with colour and intensity); then it is written as an
 S3DIS room (about 60 annotation files) and read back three ways: parsing the text, from
 a cold npz cache (parse + cache write) and from the warm cache. ``np.savetxt`` +
 ``pd.read_csv`` of the same rows is the reference for the text path. Peak RSS is the
@@ -25,8 +27,22 @@ from hybrid.data import LabeledCloud, read_cloud, write_cloud
 from hybrid.data.io import format_rows
 from hybrid.data.loaders import read_s3dis_room, write_s3dis_room
 
-FORMATS = ((".ply", True), (".ply", False), (".pcd", True), (".pcd", False), (".txt", False),
-           (".npy", True), (".npz", True), (".las", True), (".laz", True))
+FORMATS = ((".ply", "bin"), (".ply", "ascii"), (".ply", "far"), (".pcd", "bin"),
+           (".pcd", "ascii"), (".pcd", "lzf"), (".txt", "ascii"), (".npy", "bin"),
+           (".npz", "bin"), (".las", "bin"), (".laz", "bin"))
+FAR = np.array([1e7, 1e7, 0.0])  # a survey frame: float32 alone would keep 0.5 m steps
+
+
+def write_e57(path: Path, cloud: LabeledCloud) -> None:
+    import pye57
+
+    e57 = pye57.E57(str(path), mode="w")
+    data = {f"cartesian{c}": cloud.xyz[:, i].astype(np.float64) for i, c in enumerate("XYZ")}
+    data.update({c: cloud.rgb[:, i] for i, c in enumerate(("colorRed", "colorGreen",
+                                                           "colorBlue"))})
+    data["intensity"] = np.linspace(0, 1, len(cloud))
+    e57.write_scan_raw(data)
+    e57.close()
 
 
 def make_cloud(n: int, seed: int = 0) -> LabeledCloud:
@@ -68,16 +84,23 @@ def main() -> None:
         for n in args.sizes:
             cloud = make_cloud(n)
             extra = {"segment": np.arange(n) // 50}
-            for ext, binary in FORMATS:
-                kind = "bin" if binary else "ascii"
+            far = LabeledCloud(cloud.xyz.astype(np.float64) + FAR, rgb=cloud.rgb,
+                               normals=cloud.normals, labels=cloud.labels)
+            for ext, kind in FORMATS:
                 path = work / f"c{ext}"
-                seconds, _ = timed(write_cloud, path, cloud,
+                seconds, _ = timed(write_cloud, path, far if kind == "far" else cloud,
                                    extra=None if ext in (".txt", ".npy") else extra,
-                                   binary=binary)
+                                   binary=kind != "ascii", compress=kind == "lzf")
                 report(f"write {ext} {kind}", n, seconds, path)
                 seconds, _ = timed(read_cloud, path)
                 report(f"read  {ext} {kind}", n, seconds, path)
                 path.unlink()
+            path = work / "c.e57"
+            seconds, _ = timed(write_e57, path, cloud)
+            report("write .e57 (pye57)", n, seconds, path)
+            seconds, _ = timed(read_cloud, path)
+            report("read  .e57", n, seconds, path)
+            path.unlink()
             room = work / "Area_1" / "office_1"
             seconds, _ = timed(write_s3dis_room, room, cloud)
             report("write_s3dis_room", n, seconds, room)

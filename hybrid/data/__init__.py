@@ -6,7 +6,8 @@ does not load the I/O libraries.
 """
 
 _LAZY = {"LabeledCloud": "cloud", "Taxonomy": "taxonomy", "DEFAULT_TAXONOMY": "taxonomy",
-         "SUPPORTED_EXTENSIONS": "formats", "read_cloud": "io", "read_fields": "io",
+         "SUPPORTED_EXTENSIONS": "formats", "WRITABLE_EXTENSIONS": "formats",
+         "read_cloud": "io", "read_fields": "io",
          "write_cloud": "io"}
 
 __all__ = list(_LAZY)
