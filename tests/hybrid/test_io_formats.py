@@ -208,6 +208,12 @@ def test_e57_drops_invalid_points_and_fields_not_in_every_scan(tmp_path, caplog)
     assert "1 of 2 scans have rgb; it is left out" in caplog.text
 
 
+def test_e57_without_scans(tmp_path):
+    pye57.E57(str(tmp_path / "empty.e57"), mode="w").close()
+    with pytest.raises(InputError, match=r"empty\.e57 holds no scan"):
+        read_cloud(tmp_path / "empty.e57")
+
+
 def test_e57_is_read_only_and_garbage_is_one_line(tmp_path):
     with pytest.raises(InputError, match=r"\.e57 files are read only; write one of \.ply"):
         write_cloud(tmp_path / "x.e57", make_cloud(3))
@@ -318,6 +324,13 @@ def test_npz_member_declaring_a_huge_shape(tmp_path, compression):
     with zipfile.ZipFile(path, "w", compression) as archive:
         archive.writestr("xyz.npy", npy_bytes((10**11, 3)))
     with pytest.raises(InputError, match=r"declares array 'xyz' of shape \(100000000000, 3\)"):
+        read_cloud(path)
+
+
+def test_npy_that_is_not_an_array(tmp_path):
+    path = tmp_path / "bad.npy"
+    path.write_bytes(b"\x93NUMPY\x09\x00garbage")
+    with pytest.raises(InputError, match=r"bad\.npy: the array is not a readable \.npy array"):
         read_cloud(path)
 
 

@@ -69,7 +69,4 @@ def _color_maximum(header: pye57.ScanHeader) -> float:
         top = max(float(limits[f"{c}Maximum"].value()) for c in _COLORS)
     except (*_E57_ERRORS, KeyError, AttributeError):
         return 255.0
-    if top <= 0:
-        raise InputError(f"scan {header['name'].value()!r} has colour limits with maximum "
-                         f"{top}; expected a positive value")
-    return top
+    return top if top > 0 else 255.0  # a zero limit says nothing
