@@ -181,12 +181,16 @@ def run(args: argparse.Namespace) -> int:
                                  initargs=(args.model, args.rules, config)) as pool:
             futures = {pool.submit(_work, path, stem, *options): path
                        for path, stem in zip(inputs, stems, strict=True)}
-            for future in as_completed(futures):
-                try:
-                    tqdm.write(summary_line(futures[future], future.result()))
-                except (HybridError, ValueError, OSError) as exc:
-                    report_failure(futures[future], exc)
-                bar.update()
+            try:
+                for future in as_completed(futures):
+                    try:
+                        tqdm.write(summary_line(futures[future], future.result()))
+                    except (HybridError, ValueError, OSError) as exc:
+                        report_failure(futures[future], exc)
+                    bar.update()
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM: files not started never start
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
     bar.close()
     print(f"labeled {len(inputs) - failures} of {len(inputs)} input(s) into {out_dir}")
     return 1 if failures else 0
