@@ -18,7 +18,7 @@ from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.errors import HybridError, InputError, first_line
 from hybrid.fileio import check_output_dir
 from hybrid.pipeline import PipelineConfig
-from hybrid.report.outputs import is_labeled_output, output_names, unique_stems
+from hybrid.report.outputs import is_labeled_output, output_names, output_stem, unique_stems
 
 if TYPE_CHECKING:  # the labeler loads torch; `hybrid --help` should not
     from hybrid.pipeline import HybridLabeler
@@ -106,7 +106,7 @@ def plan_outputs(inputs: list[Path], out_dir: Path, cloud_format: str, png: bool
             if clash is not None:
                 raise InputError(f"{clash}: labeling {path} into {out_dir} would replace this "
                                  "input with its output; choose another --out")
-        if stem != path.name.split(".")[0]:
+        if stem != output_stem(path):
             tqdm.write(f"note: outputs of {path} are named {stem}.* (another input has "
                        "the same name)")
     return stems

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -66,13 +65,7 @@ def load_graph(path: Path, lam: float | None = None, eta: float | None = None
     from hybrid.data.fileformats.common import load_npz
 
     check_input_file(path, "graph")
-    try:
-        arrays = load_npz(path)  # declared array sizes checked before loading
-    except (zipfile.BadZipFile, ValueError, EOFError, OSError) as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise InputError(f"{path}: not a readable .npz file ({' '.join(str(exc).split())})"
-                         ) from None
+    arrays = load_npz(path)  # declared array sizes checked before loading
     missing = [key for key in ("unary", "edges") if key not in arrays]
     if missing:
         raise InputError(f"{path} lacks array(s) {missing}; it has {sorted(arrays)} and needs "

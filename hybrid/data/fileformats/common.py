@@ -322,10 +322,13 @@ def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
                 # a member's stated size may lie too: bound it by what deflate can unpack
                 available = info.file_size if info.compress_type == zipfile.ZIP_STORED else min(
                     info.file_size, info.compress_size * _DEFLATE_MAX_RATIO)
+                name = f"array {info.filename.removesuffix('.npy')!r}"
                 with archive.open(info) as member:
-                    check_npy_header(member, path, f"array {info.filename.removesuffix('.npy')!r}",
-                                     available)
-    except zipfile.BadZipFile as exc:
-        raise InputError(f"{path}: not a readable .npz file ({exc})") from None
-    with np.load(path, allow_pickle=False) as archive:
-        return {key: archive[key] for key in archive.files}
+                    check_npy_header(member, path, name, available)
+        with np.load(path, allow_pickle=False) as archive:
+            return {key: archive[key] for key in archive.files}
+    except InputError:
+        raise
+    except (zipfile.BadZipFile, ValueError, EOFError, OSError) as exc:  # e.g. a bad CRC
+        raise InputError(f"{path}: not a readable .npz file "
+                         f"({' '.join(str(exc).split()) or type(exc).__name__})") from None
