@@ -177,7 +177,7 @@ def _run(args: argparse.Namespace) -> int:
         bar.set_postfix_str("write")
         out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name,
                            origin=cloud.origin)
-        write_cloud(args.out, out, extra={"segment": seg.point_segment})
+        write_cloud(args.out, out, extra={"segment": seg.point_segment}, template=args.input)
         bar.update()
 
     removed = int((~seg.assigned).sum())

@@ -146,6 +146,7 @@ def write_cloud(
     extra: Mapping[str, np.ndarray] | None = None,
     binary: bool = True,
     compress: bool = False,
+    template: str | os.PathLike | None = None,
 ) -> Path:
     """Write a cloud (and extra per-point fields) atomically; the format follows the extension.
 
@@ -163,6 +164,10 @@ def write_cloud(
         NPY/NPZ/LAS/LAZ always binary. Ascii floats have 6 decimals.
     compress : bool, default=False
         PCD only: ``DATA binary_compressed`` (LZF, as PCL writes it).
+    template : path, optional
+        LAS/LAZ only: a LAS/LAZ file (typically the input) whose scale and offset the
+        output keeps, so its integer coordinates equal the template's; ignored for other
+        targets or templates, and when the cloud lies beyond the template's units.
 
     Returns
     -------
@@ -175,8 +180,9 @@ def write_cloud(
     a labeled cloud has none); fields they cannot hold are reported with a warning. PLY,
     PCD and LAS store integers as int32 (an extra field outside that range raises).
     Coordinates are written in world units: float32 for a cloud without an ``origin``,
-    float64 (``origin + xyz``; PLY ``double``) for one with. LAS coordinates are
-    quantised to 10 micrometres.
+    float64 (``origin + xyz``; PLY ``double``) for one with: within float32 rounding of
+    the local coordinates (under 1 micrometre in a 16 m room). LAS coordinates are
+    quantised to 10 micrometres, or to the ``template``'s units.
 
     Raises
     ------
@@ -202,7 +208,9 @@ def write_cloud(
             fields = {k: v for k, v in fields.items() if k in TABLE_FIELDS}
     if compress and ext != ".pcd":
         raise InputError(f"{path}: compress applies to .pcd only (use .laz for compressed LAS)")
-    options = {"compress": True} if compress else {}
+    options: dict = {"compress": True} if compress else {}
+    if template is not None and ext in (".las", ".laz"):
+        options["template"] = Path(template)
     write_atomic(path, lambda tmp: writer(tmp, fields, cloud, binary, **options))
     log.debug("wrote %s (%d points, fields %s)", path, len(cloud), ", ".join(fields))
     return path

@@ -138,7 +138,9 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
                                origin=cloud.origin)
         extra = {"segment": result.segment_ids,
                  "confidence": result.point_probs.max(axis=1)}
-        write_cloud(stage("cloud", f"{stem}.labeled.{cloud_format}"), labeled, extra=extra)
+        # a LAS input's scale and offset carry over to a LAS output
+        write_cloud(stage("cloud", f"{stem}.labeled.{cloud_format}"), labeled, extra=extra,
+                    template=source)
         report["outputs"] = {}
         save_config(result.config, stage("config", f"{stem}.config.yaml"))
         if png:

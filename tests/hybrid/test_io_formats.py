@@ -295,6 +295,28 @@ def test_las_with_a_survey_offset(tmp_path):
     np.testing.assert_allclose(cloud.world_xyz(), xyz, atol=1e-6, rtol=0)
     out = write_cloud(tmp_path / "out.las", cloud)
     np.testing.assert_allclose(read_fields(out)["xyz"], xyz, atol=1e-5, rtol=0)
+    # with the input as template, the output keeps its units: the same integers
+    out = write_cloud(tmp_path / "kept.laz", cloud, template=tmp_path / "survey.las")
+    kept, source = laspy.read(out), laspy.read(tmp_path / "survey.las")
+    np.testing.assert_array_equal(kept.header.scales, source.header.scales)
+    np.testing.assert_array_equal(kept.header.offsets, source.header.offsets)
+    np.testing.assert_array_equal(kept.X, source.X)
+    np.testing.assert_array_equal(kept.Y, source.Y)
+    np.testing.assert_array_equal(kept.Z, source.Z)
+
+
+def test_las_template_that_cannot_hold_the_cloud_is_not_used(tmp_path):
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.offsets, header.scales = np.zeros(3), np.full(3, 1e-9)  # +-2.1 m only
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = np.zeros((3, 1))
+    las.write(str(tmp_path / "tiny.las"))
+    cloud = make_cloud(20)  # up to 20.5 m
+    out = write_cloud(tmp_path / "out.las", cloud, template=tmp_path / "tiny.las")
+    assert laspy.read(out).header.scales.tolist() == [1e-5] * 3
+    np.testing.assert_allclose(read_fields(out)["xyz"], cloud.xyz, atol=1e-5, rtol=0)
+    ply = write_cloud(tmp_path / "out.ply", cloud, template=tmp_path / "tiny.las")  # ignored
+    np.testing.assert_array_equal(read_fields(ply)["xyz"], cloud.xyz)
 
 
 # --- declared sizes -------------------------------------------------------------------------

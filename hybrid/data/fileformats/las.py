@@ -1,6 +1,8 @@
 """LAS/LAZ (laspy; LAZ through the lazrs backend): colours 16-bit, ``label``,
 ``instance``, ``nx ny nz`` and extras as extra-bytes dimensions. Coordinates are read
-in float64 (scale and offset applied); written with 10 micrometre units."""
+in float64 (scale and offset applied); written with 10 micrometre units from the
+cloud's minimum corner, or in the scale and offset of a template LAS file (the input),
+which then stores the same integer coordinates as the input."""
 
 from __future__ import annotations
 
@@ -47,11 +49,11 @@ def read(path: Path) -> tuple[Fields, dict]:
     return join_columns(columns, PLY_COLUMNS), {}
 
 
-def write(tmp: Path, fields: Fields, cloud: LabeledCloud, binary: bool) -> None:
+def write(tmp: Path, fields: Fields, cloud: LabeledCloud, binary: bool,
+          template: Path | None = None) -> None:
     columns = split_columns(fields, PLY_COLUMNS)
     header = laspy.LasHeader(point_format=7 if "rgb" in fields else 6, version="1.4")
-    header.offsets = fields["xyz"].min(axis=0).astype(np.float64)
-    header.scales = np.full(3, _LAS_SCALE)
+    header.offsets, header.scales = _units(fields["xyz"], template)
     # extras named like a standard dimension (intensity, classification, ...) fill it
     standard = {"x", "y", "z"} | set(header.point_format.dimension_names)
     header.add_extra_dims([laspy.ExtraBytesParams(name, type=values.dtype)
@@ -62,3 +64,16 @@ def write(tmp: Path, fields: Fields, cloud: LabeledCloud, binary: bool) -> None:
             values = values.astype(np.uint16) * 257
         las[name] = values.astype(np.float64) if name in ("x", "y", "z") else values
     las.write(str(tmp))
+
+
+def _units(xyz: np.ndarray, template: Path | None) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets, scales): the template's when its units reach every point within the
+    int32 range of LAS coordinates, else 10 micrometres from the minimum corner."""
+    low = xyz.min(axis=0).astype(np.float64)
+    if template is not None and template.suffix.lower() in (".las", ".laz"):
+        with laspy.open(template) as reader:
+            offsets, scales = np.asarray(reader.header.offsets), np.asarray(reader.header.scales)
+        units = np.abs(np.stack([low, xyz.max(axis=0)]) - offsets) / scales
+        if (scales > 0).all() and units.max() < np.iinfo(np.int32).max:
+            return offsets, scales
+    return low, np.full(3, _LAS_SCALE)

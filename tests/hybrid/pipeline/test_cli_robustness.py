@@ -99,9 +99,9 @@ def far_room(room, fmt, folder, shift):
     return path, cloud.world_xyz()
 
 
-@pytest.mark.parametrize(("fmt", "atol"), [("ply", 0), ("npz", 0), ("las", 1e-5)])
+@pytest.mark.parametrize("fmt", ["ply", "npz", "las"])
 def test_label_is_invariant_to_a_1e7_m_translation(capsys, tmp_path, small_room, checkpoint,
-                                                   rules_file, fmt, atol):
+                                                   rules_file, fmt):
     outputs, out_format = {}, fmt
     for name, shift in (("near", np.zeros(3)), ("far", FAR)):
         path, xyz = far_room(small_room, fmt, tmp_path / name, shift)
@@ -110,12 +110,12 @@ def test_label_is_invariant_to_a_1e7_m_translation(capsys, tmp_path, small_room,
                           rules_file, "--no-png", "--format", out_format)
         assert code == 0, cap.err
         fields = read_fields(out / f"room.labeled.{out_format}")
-        np.testing.assert_allclose(fields["xyz"], xyz, atol=atol, rtol=0)
+        np.testing.assert_array_equal(fields["xyz"], xyz)  # LAS: in the input's units
         outputs[name] = fields
     near, far = outputs["near"], outputs["far"]
     np.testing.assert_array_equal(far["labels"], near["labels"])
     np.testing.assert_array_equal(far["segment"], near["segment"])
-    np.testing.assert_allclose(far["xyz"] - FAR, near["xyz"], atol=2 * atol, rtol=0)
+    np.testing.assert_array_equal(far["xyz"] - FAR, near["xyz"])
 
 
 @pytest.mark.parametrize("fmt", ["ply", "las"])
