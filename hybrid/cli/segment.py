@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.errors import InputError
 from hybrid.fileio import check_input_file, check_output_file
 
@@ -56,7 +57,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "'paper' (40 neighbours within 1 cm, for dense RGB-D fusion only).",
         epilog="example: hybrid segment room.ply --out room_segments.ply --theta 10")
     parser.add_argument("input", type=Path, metavar="IN",
-                        help="point cloud (.ply .pcd .txt .xyz .npy .npz .las .laz)")
+                        help=f"point cloud ({' '.join(SUPPORTED_EXTENSIONS)})")
     parser.add_argument("--out", required=True, type=Path, metavar="OUT",
                         help="output cloud; the format follows the extension (e.g. .ply)")
     parser.add_argument("--preset", choices=("auto", "paper"), default="auto",

@@ -156,9 +156,10 @@ def _check_ragged(raw: bytes, path: Path) -> None:
     """Raise on the first line whose value count differs from the first non-blank line's."""
     chars = np.frombuffer(raw, dtype=np.uint8)
     blank = np.isin(chars, np.frombuffer(b" \t\r\n\v\f", dtype=np.uint8))
-    starts = ~blank & np.concatenate([[True], blank[:-1]])  # first character of a value
-    line = np.concatenate([[0], np.cumsum(chars[:-1] == 10)])  # 0-based line of each byte
-    counts = np.bincount(line[starts], minlength=int(line[-1]) + 1)
+    starts = np.flatnonzero(~blank & np.concatenate([[True], blank[:-1]]))  # value starts
+    newlines = np.flatnonzero(chars == 10)
+    # 0-based line of each value: the newlines before it (memory per value, not per byte)
+    counts = np.bincount(np.searchsorted(newlines, starts), minlength=len(newlines) + 1)
     used = np.flatnonzero(counts)
     bad = used[counts[used] != counts[used[0]]]
     if len(bad):
