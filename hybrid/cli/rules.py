@@ -18,6 +18,7 @@ import numpy as np
 
 from hybrid.assets import DEFAULT_RULES  # what `default` means
 from hybrid.errors import InputError
+from hybrid.fileio import check_input_file, check_output_file
 from rules.defaults import DEFAULT_DELTA, MINER_DEFAULTS  # plain values: `--help` stays fast
 
 if TYPE_CHECKING:  # keep `hybrid --help` fast: rules pulls in mlxtend and scikit-learn,
@@ -177,14 +178,16 @@ def _load_miner(spec: str) -> tuple[RuleMiner, Path]:
     from rules import RuleMiner
 
     path = DEFAULT_RULES if spec == "default" else Path(spec)
-    if not path.is_file():
-        hint = (" (the default rules file is made by scripts/make_default_rules.sh)"
-                if spec == "default" else "")
-        raise InputError(f"rules file {path} does not exist{hint}")
+    if spec == "default" and not path.is_file():
+        raise InputError(f"rules file {path} does not exist (the default rules file is made "
+                         "by scripts/make_default_rules.sh)")
+    check_input_file(path, "rules file")
     return RuleMiner.from_file(path), path
 
 
 def _show(args: argparse.Namespace) -> int:
+    if args.top is not None and args.top < 0:
+        raise InputError(f"--top must be >= 0 (rules to print), got {args.top}")
     miner, path = _load_miner(args.rules)
     rules = miner.rules_
     if args.scene is not None:
@@ -195,7 +198,7 @@ def _show(args: argparse.Namespace) -> int:
     if args.sort != "scene":
         rules = sorted(rules, key=lambda r: -getattr(r, args.sort))
     if args.top is not None:
-        rules = rules[:max(args.top, 0)]
+        rules = rules[:args.top]
     params = ", ".join(f"{k}={v}" for k, v in miner.get_params().items())
     lines = [f"{path}: {len(miner.rules_)} rules from {int(miner.n_samples_.sum())} scenes "
              f"({_scene_summary(miner)})", f"parameters: {params}", ""]
@@ -221,6 +224,9 @@ def _apply(args: argparse.Namespace) -> int:
     from hybrid.data.io import read_cloud
     from hybrid.fileio import write_json
 
+    check_input_file(args.cloud, "--cloud")
+    if args.json is not None:
+        check_output_file(args.json, [args.cloud, args.scene_probs], flag="--json")
     miner, _ = _load_miner(args.rules)
     probs = _scene_probs(args.scene_probs, miner.scene_names_)
     cloud = read_cloud(args.cloud)

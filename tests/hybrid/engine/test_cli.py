@@ -51,6 +51,30 @@ def test_train_resume_evaluate(tmp_path, data, capsys):
     assert saved["settings"]["matmul_precision"] == "medium"
 
 
+def test_two_scale_train_evaluate_and_spec_mismatch(tmp_path, data, capsys):
+    run = tmp_path / "run"
+    two = [item for value in ("sampling=two_scale", "columns_per_room=2",
+                              "column_balance=balanced_cbrt", "features=[rgb,room_xyz,height]",
+                              "frame=oriented", "augment.color_dropout=0.5",
+                              "lr_schedule=cosine", "warmup_epochs=0.5",
+                              f"cache_dir={tmp_path / 'cache'}") for item in ("--set", value)]
+    assert main(["--quiet", "train", "--data", str(data), "--out", str(run), *TINY,
+                 "--set", "epochs=1", *two]) == 0
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["sampling"] == "two_scale" and saved["augment"]["color_dropout"] == 0.5
+    capsys.readouterr()
+    assert main(["--quiet", "evaluate", "--checkpoint", str(run / "last.pt"), "--data",
+                 str(data), "--split", "test", "--votes", "1"]) == 0
+    assert "segmentation  oAcc" in capsys.readouterr().out
+    # fine-tuning it on other inputs: one line naming the difference, no run written
+    assert main(["--quiet", "train", "--data", str(data), "--out", str(tmp_path / "ft"),
+                 *TINY, "--set", "epochs=1", *two[:-2], "--set", "frame=box",
+                 "--set", f"init_weights={run / 'last.pt'}"]) == 1
+    err = capsys.readouterr().err
+    assert "was trained on other inputs (frame: checkpoint 'oriented' vs data 'box')" in err
+    assert err.count("\n") == 1 and not (tmp_path / "ft" / "last.pt").exists()
+
+
 def test_train_from_config_file(tmp_path, data):
     cfg = tmp_path / "cfg.yaml"
     cfg.write_text(yaml.safe_dump({"model": {"type": "tiny_dual_test", "width": 8},
@@ -105,6 +129,16 @@ def test_help(capsys):
             main([command, "--help"])
         assert exc.value.code == 0
         assert flag in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for option in ("sampling=two_scale", "column_size=2.0", "columns_per_room=4",
+                   "column_balance=balanced_cbrt", "room_seg_loss=true",
+                   "features=[rgb,room_xyz,normals,height]", "frame=oriented",
+                   "augment.color_dropout=0.2", "augment.brightness=0.1",
+                   "augment.contrast=0.2", "augment.white_balance=0.1", "lr_schedule=cosine",
+                   "warmup_epochs=1"):
+        assert option in text, option
 
 
 def test_subprocess_entry_point(tmp_path):
