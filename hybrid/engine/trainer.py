@@ -485,9 +485,9 @@ def lr_factor(config: TrainConfig, step: int, steps_per_epoch: int) -> float:
     the cosine from 1 down to ``lr_min / lr`` at the last step.
 
     >>> from hybrid.engine.config import TrainConfig
-    >>> cfg = TrainConfig(epochs=4, lr_step=2, lr_gamma=0.5)
-    >>> [lr_factor(cfg, s, 10) for s in (0, 19, 20, 39)]
-    [1.0, 1.0, 0.5, 0.25]
+    >>> cfg = TrainConfig(epochs=6, lr_step=2, lr_gamma=0.5)
+    >>> [lr_factor(cfg, s, 10) for s in (0, 19, 20, 39, 40)]  # epochs 0, 1, 2, 3, 4
+    [1.0, 1.0, 0.5, 0.5, 0.25]
     """
     steps_per_epoch = max(int(steps_per_epoch), 1)
     warm = config.warmup_epochs * steps_per_epoch
