@@ -372,7 +372,9 @@ def test_synth_config_records_every_parameter(one_per_scene: Path) -> None:
     assert config["seed"] == 11 and config["rooms_per_scene"] == 1
     assert config["split"] == [0.6, 0.2, 0.2]
     assert config["room_params"] == {"points": SMALL, "scanners": [1, 3], "noise": 0.005,
-                                     "room_size": None, "range_falloff": 30.0}
+                                     "room_size": None, "range_falloff": 30.0,
+                                     "capture": "scanner", "yaw": 0.0, "views": 60,
+                                     "even": 0.7}
     assert config["taxonomy"]["scenes"] == list(SCENE_NAMES)
     assert config["version"] == benchmark.GENERATOR_VERSION
 

@@ -1,9 +1,11 @@
 """The synthetic indoor benchmark: single rooms and whole data sets in the S3DIS layout.
 
 A room is fully determined by ``(scene, seed)`` and the knobs: the layout, the scanner
-positions and the scan draw from three independent streams of
-``SeedSequence([seed, scene])``, so changing ``points`` or ``noise`` rescans the same
-furnished room from the same positions. A data set of ``rooms_per_scene`` rooms per
+positions (or camera walk), the scan and the random yaw draw from four independent
+streams of ``SeedSequence([seed, scene])``, so changing ``points`` or ``noise`` rescans
+the same furnished room from the same positions. Two capture modes: ``"scanner"``
+(terrestrial scanners, :mod:`.scanner`) and ``"rgbd"`` (a hand-held depth camera fused
+into voxels, :mod:`.rgbd`). A data set of ``rooms_per_scene`` rooms per
 scene draws room ``k`` of scene ``s`` with seed ``SeedSequence([seed, s, k])`` (recorded
 in ``synth_config.json``), so any room can be regenerated alone with
 :func:`generate_room`.
@@ -23,7 +25,7 @@ import logging
 import os
 import shutil
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +34,13 @@ from tqdm.auto import tqdm
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.loaders.s3dis import write_s3dis_room
 from hybrid.data.synthetic.layouts import _sample_layout, check_room_size, check_scene
-from hybrid.data.synthetic.scanner import _scan_layout, check_scan_args, place_scanners
+from hybrid.data.synthetic.rgbd import capture_rgbd
+from hybrid.data.synthetic.scanner import (
+    _scan_layout,
+    check_fraction,
+    check_scan_args,
+    place_scanners,
+)
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY
 from hybrid.errors import InputError
 from hybrid.fileio import write_json
@@ -40,11 +48,13 @@ from hybrid.fileio import write_json
 log = logging.getLogger(__name__)
 
 #: Version of the generator's output; bumped whenever the same seed gives other rooms.
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 AREA = "Area_1"
 SPLITS = ("train", "val", "test")
 _SPLIT_STREAM = 2**31 - 1  # SeedSequence key of the split shuffle (distinct from scenes)
 _MAX_SCANNERS = 8
+_MAX_VIEWS = 2000
+CAPTURES = ("scanner", "rgbd")
 
 
 @dataclass(frozen=True)
@@ -56,6 +66,10 @@ class RoomParams:
     noise: float = 0.005
     room_size: tuple[float, ...] | None = None
     range_falloff: float = 30.0
+    capture: str = "scanner"
+    yaw: float | str = 0.0
+    views: int = 60
+    even: float = 0.7
 
 
 def check_room_params(**kwargs: object) -> RoomParams:
@@ -74,8 +88,29 @@ def check_room_params(**kwargs: object) -> RoomParams:
     merged = {**asdict(RoomParams()), **kwargs}
     points, noise, falloff = check_scan_args(merged["points"], merged["noise"],
                                              merged["range_falloff"])
+    if merged["capture"] not in CAPTURES:
+        raise InputError(f"capture must be one of {', '.join(CAPTURES)}, "
+                         f"got {merged['capture']!r}")
     return RoomParams(points=points, scanners=_check_scanners(merged["scanners"]), noise=noise,
-                      room_size=check_room_size(merged["room_size"]), range_falloff=falloff)
+                      room_size=check_room_size(merged["room_size"]), range_falloff=falloff,
+                      capture=merged["capture"], yaw=check_yaw(merged["yaw"]),
+                      views=_check_count(merged["views"], "views", _MAX_VIEWS),
+                      even=check_fraction(merged["even"], "even"))
+
+
+def check_yaw(yaw: object) -> float | str:
+    """Validate a yaw in degrees (finite) or ``"random"``; returns a float or ``"random"``."""
+    if yaw == "random":
+        return "random"
+    if isinstance(yaw, str):
+        try:
+            yaw = float(yaw)
+        except ValueError:
+            yaw = None
+    if (isinstance(yaw, bool) or not isinstance(yaw, (int, float, np.integer, np.floating))
+            or not np.isfinite(yaw)):
+        raise InputError(f"yaw must be an angle in degrees or 'random', got {yaw!r}")
+    return float(yaw)
 
 
 def _check_scanners(scanners: object) -> tuple[int, int]:
@@ -92,9 +127,11 @@ def _check_scanners(scanners: object) -> tuple[int, int]:
     return lo, hi
 
 
-def _check_count(value: object, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InputError(f"{what} must be an integer >= 1, got {value!r}")
+def _check_count(value: object, what: str, most: int | None = None) -> int:
+    if (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1
+            or (most is not None and value > most)):
+        top = "" if most is None else f" and <= {most}"
+        raise InputError(f"{what} must be an integer >= 1{top}, got {value!r}")
     return int(value)
 
 
@@ -107,7 +144,8 @@ def _check_seed(seed: object) -> int:
 def generate_room(scene: str | int, seed: int, *, index: int = 1, points: int = 200_000,
                   scanners: int | tuple[int, int] = (1, 3), noise: float = 0.005,
                   room_size: tuple[float, ...] | None = None,
-                  range_falloff: float = 30.0) -> LabeledCloud:
+                  range_falloff: float = 30.0, capture: str = "scanner",
+                  yaw: float | str = 0.0, views: int = 60, even: float = 0.7) -> LabeledCloud:
     """Generate and scan one synthetic room.
 
     Parameters
@@ -128,7 +166,21 @@ def generate_room(scene: str | int, seed: int, *, index: int = 1, points: int = 
     room_size : (width, depth) or (width, depth, height), optional
         Metres (width and depth 2.5-40, height 2.2-8); None draws from the scene's ranges.
     range_falloff : float, default=30.0
-        Metres at which the return probability falls to 1/e (inf: no range dropout).
+        Metres at which the return probability falls to 1/e (inf: no range dropout);
+        scanner only.
+    capture : {"scanner", "rgbd"}, default="scanner"
+        Terrestrial scanners (:func:`~hybrid.data.synthetic.scanner.scan_layout`) or a
+        hand-held RGB-D camera fused into voxels
+        (:func:`~hybrid.data.synthetic.rgbd.capture_rgbd`, ``noise`` = depth sd at 1 m).
+    yaw : float or "random", default=0.0
+        Rotation of the room about the vertical axis in degrees ("random": uniform in
+        [0, 360) per room); the floor stays at z = 0 and the rotated room's bounding box
+        starts at x = y = 0.
+    views : int, default=60
+        Depth frames of the RGB-D walk (1-2000); rgbd only.
+    even : float, default=0.7
+        Density evening of the scanner cloud in [0, 1]
+        (:func:`~hybrid.data.synthetic.scanner.even_out`); scanner only.
 
     Returns
     -------
@@ -152,19 +204,55 @@ def generate_room(scene: str | int, seed: int, *, index: int = 1, points: int = 
     scene_index, seed = check_scene(scene), _check_seed(seed)
     index = _check_count(index, "index")
     params = check_room_params(points=points, scanners=scanners, noise=noise,
-                               room_size=room_size, range_falloff=range_falloff)
+                               room_size=room_size, range_falloff=range_falloff,
+                               capture=capture, yaw=yaw, views=views, even=even)
     return _generate(scene_index, seed, index, params)
 
 
 def _generate(scene: int, seed: int, index: int, params: RoomParams) -> LabeledCloud:
-    layout_seq, scanner_seq, scan_seq = np.random.SeedSequence([seed, scene]).spawn(3)
+    layout_seq, scanner_seq, scan_seq, yaw_seq = np.random.SeedSequence([seed, scene]).spawn(4)
     layout = _sample_layout(scene, np.random.default_rng(layout_seq), params.room_size)
     placing = np.random.default_rng(scanner_seq)
-    count = int(placing.integers(params.scanners[0], params.scanners[1] + 1))
-    origins = place_scanners(layout, count, placing)
     name = f"{DEFAULT_TAXONOMY.scenes[scene]}_{index}"
-    return _scan_layout(layout, origins, params.points, params.noise, params.range_falloff,
-                        np.random.default_rng(scan_seq), name)
+    if params.capture == "rgbd":
+        cloud = capture_rgbd(layout, points=params.points, views=params.views,
+                             noise=params.noise, rng=np.random.default_rng(scan_seq), name=name)
+    else:
+        count = int(placing.integers(params.scanners[0], params.scanners[1] + 1))
+        origins = place_scanners(layout, count, placing)
+        cloud = _scan_layout(layout, origins, params.points, params.noise,
+                             params.range_falloff, np.random.default_rng(scan_seq), name,
+                             params.even)
+    yaw = (float(np.random.default_rng(yaw_seq).uniform(0.0, 360.0)) if params.yaw == "random"
+           else params.yaw)
+    return rotate_room(cloud, yaw, layout.size) if yaw % 360 else cloud
+
+
+def rotate_room(cloud: LabeledCloud, degrees: float,
+                size: tuple[float, float, float]) -> LabeledCloud:
+    """The cloud of a ``size`` room turned by ``degrees`` about the vertical axis.
+
+    Points and normals turn about the room's centre; the result is shifted so the
+    rotated room's footprint starts at x = y = 0 (the floor stays at z = 0).
+
+    Examples
+    --------
+    >>> cloud = LabeledCloud(xyz=np.array([[4.0, 0.0, 1.0]], np.float32))
+    >>> rotate_room(cloud, 90.0, (4.0, 2.0, 3.0)).xyz.round(3).tolist()
+    [[2.0, 4.0, 1.0]]
+    """
+    a = np.radians(degrees)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    w, d = size[0], size[1]
+    corners = (np.array([[0, 0], [w, 0], [w, d], [0, d]]) - [w / 2, d / 2]) @ rot.T
+    xyz = cloud.xyz.astype(np.float64)
+    xyz[:, :2] = (xyz[:, :2] - [w / 2, d / 2]) @ rot.T - corners.min(axis=0)
+    changes = {"xyz": xyz.astype(np.float32)}
+    if cloud.normals is not None:
+        normals = cloud.normals.astype(np.float64)
+        normals[:, :2] = normals[:, :2] @ rot.T
+        changes["normals"] = normals.astype(np.float32)
+    return replace(cloud, **changes)
 
 
 def room_seed(seed: int, scene: int, k: int) -> int:
@@ -253,7 +341,7 @@ def write_benchmark(out_dir: str | os.PathLike, rooms_per_scene: int, seed: int,
         Show a tqdm progress bar over rooms.
     **room_kwargs
         Knobs of :func:`generate_room` (``points``, ``scanners``, ``noise``,
-        ``room_size``, ``range_falloff``).
+        ``room_size``, ``range_falloff``, ``capture``, ``yaw``, ``views``, ``even``).
 
     Returns
     -------

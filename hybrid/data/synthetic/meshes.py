@@ -33,6 +33,8 @@ class Part(NamedTuple):
         Instance id within the room.
     color : ndarray of shape (3,), float, 0-255
         Base colour before lighting.
+    shine : float, default=0.0
+        Specularity in [0, 1] (glass, screens, metal): depth cameras lose such returns.
     """
 
     shape: str
@@ -42,6 +44,7 @@ class Part(NamedTuple):
     label: int
     instance: int
     color: np.ndarray
+    shine: float = 0.0
 
 
 class PartMeshes(NamedTuple):

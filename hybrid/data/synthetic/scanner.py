@@ -20,8 +20,8 @@ import numpy as np
 import open3d as o3d
 
 from hybrid.data.cloud import LabeledCloud
-from hybrid.data.synthetic.layouts import RoomLayout
 from hybrid.data.synthetic.meshes import part_meshes
+from hybrid.data.synthetic.room import RoomLayout
 from hybrid.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -46,6 +46,20 @@ def check_scan_args(points: int, noise: float, range_falloff: float) -> tuple[in
     return int(points), float(noise), float(range_falloff)
 
 
+def free_floor(layout: RoomLayout, rng: np.random.Generator, clearance: float,
+               candidates: int = 512) -> np.ndarray:
+    """Random floor positions (n, 2) in the middle 70 % of the room at least
+    ``clearance`` metres from every obstacle rectangle (maybe none)."""
+    w, d, _ = layout.size
+    cand = rng.uniform([0.15 * w, 0.15 * d], [0.85 * w, 0.85 * d], size=(candidates, 2))
+    obs = layout.obstacles
+    blocked = ((cand[:, None, 0] > obs[None, :, 0] - clearance)
+               & (cand[:, None, 0] < obs[None, :, 2] + clearance)
+               & (cand[:, None, 1] > obs[None, :, 1] - clearance)
+               & (cand[:, None, 1] < obs[None, :, 3] + clearance)).any(axis=1)
+    return cand[~blocked]
+
+
 def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
                    height: float = 1.5, clearance: float = 0.35) -> np.ndarray:
     """Scanner positions on free floor, spread out (farthest-point choice).
@@ -65,15 +79,9 @@ def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
     -------
     ndarray of shape (count, 3), float64, metres
     """
-    w, d, _ = layout.size
-    cand = rng.uniform([0.15 * w, 0.15 * d], [0.85 * w, 0.85 * d], size=(512, 2))
-    obs = layout.obstacles
-    blocked = ((cand[:, None, 0] > obs[None, :, 0] - clearance)
-               & (cand[:, None, 0] < obs[None, :, 2] + clearance)
-               & (cand[:, None, 1] > obs[None, :, 1] - clearance)
-               & (cand[:, None, 1] < obs[None, :, 3] + clearance)).any(axis=1)
-    free = cand[~blocked]
+    free = free_floor(layout, rng, clearance)
     if len(free) == 0:
+        w, d, _ = layout.size
         log.warning("no free floor for a scanner in a %.1f x %.1f m room; using the centre",
                     w, d)
         free = np.array([[w / 2, d / 2]])
@@ -85,16 +93,16 @@ def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
     return np.column_stack([np.asarray(chosen), z])
 
 
-def _raycasting_scene(layout: RoomLayout) -> tuple[o3d.t.geometry.RaycastingScene, np.ndarray]:
-    """The scene (one geometry per part) and the part index of each geometry id."""
+def raycasting_scene(layout: RoomLayout) -> tuple[o3d.t.geometry.RaycastingScene, np.ndarray]:
+    """The scene (all primitives as one triangle mesh) and the part index of each
+    triangle (``primitive_ids`` of a hit -> index into ``layout.parts``)."""
     meshes = part_meshes(layout.parts)
+    part_of = np.repeat(np.arange(len(layout.parts)), np.diff(meshes.triangle_offsets))
+    # triangles index their part's vertex block: shift them to the whole vertex array
+    triangles = meshes.triangles.astype(np.int64) + meshes.vertex_offsets[part_of, None]
     scene = o3d.t.geometry.RaycastingScene()
-    gids = np.empty(len(layout.parts), dtype=np.int64)
-    for i in range(len(layout.parts)):  # one geometry per primitive
-        verts, tris = meshes.part(i)
-        gids[i] = scene.add_triangles(o3d.core.Tensor(verts), o3d.core.Tensor(tris))
-    part_of = np.full(int(gids.max()) + 1, -1, dtype=np.int64)
-    part_of[gids] = np.arange(len(gids))
+    scene.add_triangles(o3d.core.Tensor(meshes.vertices),
+                        o3d.core.Tensor(triangles.astype(np.uint32)))
     return scene, part_of
 
 
@@ -112,7 +120,7 @@ def _grid_directions(n_rays: int, rng: np.random.Generator) -> tuple[np.ndarray,
 def _cast(scene: o3d.t.geometry.RaycastingScene, origin: np.ndarray, n_rays: int,
           noise: float, range_falloff: float,
           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Kept returns of one grid: points (k,3) f32, normals (k,3) f32, geometry ids, rays cast."""
+    """Kept returns of one grid: points (k,3) f32, normals (k,3) f32, triangle ids, rays cast."""
     el, n_az = _grid_directions(n_rays, rng)
     az = (np.arange(n_az) + rng.random()) * 2 * np.pi / n_az
     cos_az, sin_az = np.cos(az).astype(np.float32), np.sin(az).astype(np.float32)
@@ -139,7 +147,7 @@ def _cast(scene: o3d.t.geometry.RaycastingScene, origin: np.ndarray, n_rays: int
         flip = np.einsum("ij,ij->i", n_k, d_k) > 0  # face the scanner
         n_k[flip] *= -1
         normals.append(n_k)
-        gids.append(hit["geometry_ids"].numpy()[keep].astype(np.int64))
+        gids.append(hit["primitive_ids"].numpy()[keep].astype(np.int64))
     return np.concatenate(xyz), np.concatenate(normals), np.concatenate(gids), len(el) * n_az
 
 
@@ -165,23 +173,26 @@ def _scan_one(scene: o3d.t.geometry.RaycastingScene, origin: np.ndarray, target:
     return xyz[pick], normals[pick], gids[pick]
 
 
-def shade(layout: RoomLayout, xyz: np.ndarray, normals: np.ndarray, base: np.ndarray,
-          rng: np.random.Generator) -> np.ndarray:
-    """Colours of scanned points under the room's lighting.
+def lit(layout: RoomLayout, xyz: np.ndarray, normals: np.ndarray,
+        base: np.ndarray) -> np.ndarray:
+    """Colours (float, 0-255 scale, unclipped) of surface points under the room's lighting.
+
+    ``base * (ambient + (1 - ambient) * min(1.2, 1.5 * direct) + sky * n_z) * gain * tint``:
+    ``direct`` sums ``|n . l| / d / (1 + (d / 3.5 m)^2)`` over the ceiling lights (shading
+    by orientation and distance), the sky term brightens upward-facing surfaces (daylight
+    from above), ``gain`` is the exposure and ``tint`` the white balance.
 
     Parameters
     ----------
     layout : RoomLayout
-        Supplies ``lights``, ``gain``, ``tint`` and ``ambient``.
+        Supplies ``lights``, ``gain``, ``tint``, ``ambient`` and ``sky``.
     xyz, normals : ndarray of shape (n, 3), float32
     base : ndarray of shape (n, 3), float
         Base colour (0-255) of the hit primitive.
-    rng : numpy.random.Generator
-        Sensor noise (sd 3 per channel).
 
     Returns
     -------
-    ndarray of shape (n, 3), uint8
+    ndarray of shape (n, 3), float32
     """
     direct = np.zeros(len(xyz), np.float32)
     for light in layout.lights.astype(np.float32):  # a few lights per room
@@ -189,14 +200,76 @@ def shade(layout: RoomLayout, xyz: np.ndarray, normals: np.ndarray, base: np.nda
         dist = np.linalg.norm(v, axis=1) + 1e-6
         direct += np.abs(np.einsum("ij,ij->i", normals, v)) / dist / (1 + (dist / 3.5) ** 2)
     light = layout.ambient + (1 - layout.ambient) * np.minimum(1.2, 1.5 * direct)
-    rgb = base * (light * layout.gain)[:, None] * layout.tint.astype(np.float32)
+    light = light + layout.sky * normals[:, 2]
+    return (base * (light * layout.gain)[:, None] * layout.tint).astype(np.float32)
+
+
+def shade(layout: RoomLayout, xyz: np.ndarray, normals: np.ndarray, base: np.ndarray,
+          rng: np.random.Generator) -> np.ndarray:
+    """:func:`lit` colours plus sensor noise (sd 3 per channel), as uint8 RGB.
+
+    Parameters
+    ----------
+    layout : RoomLayout
+    xyz, normals : ndarray of shape (n, 3), float32
+    base : ndarray of shape (n, 3), float
+        Base colour (0-255) of the hit primitive.
+    rng : numpy.random.Generator
+        Sensor noise.
+
+    Returns
+    -------
+    ndarray of shape (n, 3), uint8
+    """
+    rgb = lit(layout, xyz, normals, base)
     rgb += rng.normal(0.0, 3.0, rgb.shape).astype(np.float32)
     return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
 
 
+def cell_keys(xyz: np.ndarray, voxel: float) -> np.ndarray:
+    """One int64 key per point naming its ``voxel``-sized grid cell (n,) int64."""
+    cells = np.floor(xyz / voxel).astype(np.int64)
+    cells -= cells.min(axis=0)
+    dims = cells.max(axis=0) + 1
+    return (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+
+
+def even_out(xyz: np.ndarray, k: int, strength: float, voxel: float,
+             rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``k`` of the points, drawn to even out the density.
+
+    Each point is weighted by ``count ** -strength``, ``count`` the number of points in
+    its ``voxel``-sized cell, and ``k`` are drawn without replacement with probability
+    proportional to the weights (Efraimidis-Spirakis keys ``log(u) / weight``). Strength
+    0 is a uniform subsample (the scanner's angular density stays); 1 gives every
+    occupied cell about the same number of points (density by surface area, as the
+    spatially subsampled clouds of public data sets).
+
+    Parameters
+    ----------
+    xyz : ndarray of shape (n, 3), float
+    k : int
+        0 <= k <= n.
+    strength : float
+        In [0, 1].
+    voxel : float
+        Cell edge in metres.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of shape (k,), int64, sorted
+    """
+    _, inverse, counts = np.unique(cell_keys(xyz, voxel), return_inverse=True,
+                                   return_counts=True)
+    weight = counts[inverse].astype(np.float64) ** -strength
+    keys = np.log(rng.random(len(xyz))) / weight
+    return np.sort(np.argpartition(-keys, k - 1)[:k]) if k else np.empty(0, np.int64)
+
+
 def scan_layout(layout: RoomLayout, origins: np.ndarray, *, points: int, noise: float = 0.005,
                 range_falloff: float = 30.0, rng: np.random.Generator | None = None,
-                name: str = "") -> LabeledCloud:
+                name: str = "", even: float = 0.0) -> LabeledCloud:
     """Scan a layout from the given scanner positions into a labeled cloud.
 
     Parameters
@@ -205,7 +278,7 @@ def scan_layout(layout: RoomLayout, origins: np.ndarray, *, points: int, noise: 
     origins : array-like of shape (n_scanners, 3), metres
         Scanner positions (inside the room).
     points : int
-        Total number of points, split evenly between the scanners.
+        Total number of points (split evenly between the scanners when ``even`` is 0).
     noise : float, default=0.005
         Standard deviation of the range noise in metres.
     range_falloff : float, default=30.0
@@ -213,6 +286,10 @@ def scan_layout(layout: RoomLayout, origins: np.ndarray, *, points: int, noise: 
     rng : numpy.random.Generator, optional
         Ray offsets, dropout, noise and subsampling; default ``default_rng(0)``.
     name : str, default=""
+    even : float, default=0.0
+        Density evening in [0, 1] (:func:`even_out`): 0 keeps the raw angular density
+        of the scanners; above 0 the scanners cast ``1 + 2 * even`` times the points and
+        the registered cloud is thinned to ``points`` towards an even spacing.
 
     Returns
     -------
@@ -229,6 +306,7 @@ def scan_layout(layout: RoomLayout, origins: np.ndarray, *, points: int, noise: 
     (1000, [0, 1, 2])
     """
     points, noise, range_falloff = check_scan_args(points, noise, range_falloff)
+    even = check_fraction(even, "even")
     origins = np.asarray(origins, dtype=float)
     w, d, h = layout.size
     if origins.ndim != 2 or origins.shape[1] != 3 or len(origins) == 0:
@@ -238,22 +316,49 @@ def scan_layout(layout: RoomLayout, origins: np.ndarray, *, points: int, noise: 
         raise InputError(f"scanner positions {origins[~inside].round(2).tolist()} are outside "
                          f"the room [0, {w:g}] x [0, {d:g}] x [0, {h:g}] m")
     rng = np.random.default_rng(0) if rng is None else rng
-    return _scan_layout(layout, origins, points, noise, range_falloff, rng, name)
+    return _scan_layout(layout, origins, points, noise, range_falloff, rng, name, even)
+
+
+def check_fraction(value: object, name: str) -> float:
+    """Validate a knob in [0, 1]; returns it as a float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not (
+            0.0 <= float(value) <= 1.0):
+        raise InputError(f"{name} must be a number in [0, 1], got {value!r}")
+    return float(value)
+
+
+def labeled_cloud(layout: RoomLayout, xyz: np.ndarray, normals: np.ndarray, part: np.ndarray,
+                  rgb: np.ndarray, name: str) -> LabeledCloud:
+    """The cloud of surface points given the part each lies on (labels, instances)."""
+    labels = np.array([p.label for p in layout.parts], np.int64)[part]
+    instances = np.array([p.instance for p in layout.parts], np.int64)[part]
+    return LabeledCloud(xyz=xyz, rgb=rgb, normals=normals, labels=labels, instances=instances,
+                        scene=layout.scene, name=name)
+
+
+def part_table(layout: RoomLayout) -> tuple[np.ndarray, np.ndarray]:
+    """Base colour (n_parts, 3) float32 and shine (n_parts,) float32 of every part."""
+    return (np.array([p.color for p in layout.parts], np.float32).reshape(-1, 3),
+            np.array([p.shine for p in layout.parts], np.float32))
 
 
 def _scan_layout(layout: RoomLayout, origins: np.ndarray, points: int, noise: float,
-                 range_falloff: float, rng: np.random.Generator, name: str) -> LabeledCloud:
+                 range_falloff: float, rng: np.random.Generator, name: str,
+                 even: float = 0.0) -> LabeledCloud:
     # arguments validated by scan_layout / generate_room
-    scene, part_of = _raycasting_scene(layout)
-    shares = np.full(len(origins), points // len(origins))
-    shares[: points % len(origins)] += 1
+    scene, part_of = raycasting_scene(layout)
+    cast = int(np.ceil(points * (1 + 2 * even)))
+    shares = np.full(len(origins), cast // len(origins))
+    shares[: cast % len(origins)] += 1
     scans = [_scan_one(scene, o, int(n), noise, range_falloff, rng)
              for o, n in zip(origins, shares, strict=True) if n > 0]
-    xyz, normals, gids = (np.concatenate(a) for a in zip(*scans, strict=True))
-    part = part_of[gids]
-    labels = np.array([p.label for p in layout.parts], np.int64)[part]
-    instances = np.array([p.instance for p in layout.parts], np.int64)[part]
-    base = np.array([p.color for p in layout.parts], np.float32)[part]
-    rgb = shade(layout, xyz, normals, base, rng)
-    return LabeledCloud(xyz=xyz, rgb=rgb, normals=normals, labels=labels, instances=instances,
-                        scene=layout.scene, name=name)
+    xyz, normals, tris = (np.concatenate(a) for a in zip(*scans, strict=True))
+    if even > 0:
+        w, d, h = layout.size
+        area = 2 * w * d + 2 * (w + d) * h  # the room box; furniture adds to it
+        pick = even_out(xyz, min(points, len(xyz)), even, 3 * np.sqrt(area / cast), rng)
+        xyz, normals, tris = xyz[pick], normals[pick], tris[pick]
+    part = part_of[tris]
+    base, _ = part_table(layout)
+    rgb = shade(layout, xyz, normals, base[part], rng)
+    return labeled_cloud(layout, xyz, normals, part, rgb, name)

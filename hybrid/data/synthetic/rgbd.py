@@ -1,0 +1,208 @@
+"""Hand-held RGB-D capture of a room layout: a camera walk, depth frames, voxel fusion.
+
+The camera walks a loop around the room at hand height (1.2-1.6 m), each frame aimed
+at a piece of furniture or a wall low down, so floors and furniture fill the frames and
+the ceiling shows only at the top of shallow ones, as in hand-held scans. Each frame
+casts one ray per pixel of a Kinect-like camera (58.5 x 45.6 degrees, 0.4-4.5 m
+depth) through the same ``RaycastingScene`` as the scanner. A depth pixel is lost
+with probability ``0.85 * shine`` on specular surfaces (glass, screens, metal), up to
+0.8 on dark ones (base luminance below 60 of 255) and 0.8 at grazing incidence
+(``|cos| < 0.15``); the depth gets Gaussian noise ``noise * (0.4 + 0.6 z^2)``
+(z in metres: ``noise`` at 1 m, growing with the square of the depth as a structured-
+light sensor's does). Each frame has its own exposure (auto-exposure, sd 8 %).
+
+Fusion: the points of all frames are binned into cubic voxels whose size is tuned so
+the room gives about the requested number of voxels; in each voxel the instance seen
+most wins, and the voxel's point is the mean position, colour and normal of that
+instance's samples (noise averages out as in TSDF fusion). That gives an even,
+mesh-vertex-like spacing (about 1-2 cm for 200k points in a bedroom); the voxels are
+then subsampled to exactly ``points``.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import open3d as o3d
+
+from hybrid.data.cloud import LabeledCloud
+from hybrid.data.synthetic import scanner
+from hybrid.data.synthetic.room import RoomLayout
+
+log = logging.getLogger(__name__)
+
+#: Field of view (degrees, horizontal x vertical) and depth range (metres) of the camera.
+FOV: tuple[float, float] = (58.5, 45.6)
+DEPTH_RANGE: tuple[float, float] = (0.4, 3.0)
+_OVERSAMPLE = 3.0  # depth samples per fused point: several frames see each voxel
+
+
+def camera_path(layout: RoomLayout, views: int, rng: np.random.Generator) -> tuple[np.ndarray,
+                                                                                      np.ndarray]:
+    """Camera centres and look-at targets of a hand-held walk around the room.
+
+    Each frame aims at a random floor object (90 %) or low on a wall, from 0.7-1.4 m
+    away on the room's side of it, at 1.2-1.7 m (snapped to free floor); the
+    frames are ordered by their angle about the room's centre, a loop.
+
+    Returns
+    -------
+    centres, targets : ndarray of shape (views, 3), float64, metres
+    """
+    w, d, h = layout.size
+    free = scanner.free_floor(layout, rng, clearance=0.1)
+    if len(free) == 0:  # a crammed room: hold the camera over the furniture in the middle
+        free = np.array([[w / 2, d / 2]])
+    targets = np.column_stack([rng.uniform(0.2, w - 0.2, views), rng.uniform(0.2, d - 0.2, views),
+                               rng.uniform(0.2, 1.2, views)])
+    side = rng.integers(4, size=views)  # wall targets: on one of the four walls
+    targets[side == 0, 1], targets[side == 1, 0] = 0.0, w
+    targets[side == 2, 1], targets[side == 3, 0] = d, 0.0
+    objects = layout.objects
+    if len(objects):
+        pick = rng.integers(len(objects), size=views)
+        lo, hi, top = objects[pick, :2], objects[pick, 2:4], objects[pick, 4]
+        on_object = np.column_stack([rng.uniform(lo, hi), top * rng.uniform(0.2, 0.9, views)])
+        use = rng.random(views) < 0.9
+        targets[use] = on_object[use]
+    back = np.array([w / 2, d / 2]) - targets[:, :2]  # step back towards the middle
+    angle = np.arctan2(back[:, 1], back[:, 0]) + rng.uniform(-0.7, 0.7, views)
+    dist = rng.uniform(0.7, 1.4, views)
+    spot = targets[:, :2] + dist[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+    spot = np.clip(spot, 0.3, [w - 0.3, d - 0.3])
+    nearest = np.argmin(np.linalg.norm(spot[:, None] - free[None], axis=2), axis=1)
+    centres = np.column_stack([free[nearest], rng.uniform(1.2, 1.7, views)])
+    tour = np.argsort(np.arctan2(centres[:, 1] - d / 2, centres[:, 0] - w / 2))
+    return centres[tour], targets[tour]
+
+
+def _frame_rays(centre: np.ndarray, target: np.ndarray, width: int,
+                height: int) -> np.ndarray:
+    """Rays (width * height, 6) float32 of a pinhole camera at ``centre`` looking at
+    ``target`` (roll 0); directions have unit length along the optical axis's depth."""
+    forward = target - centre
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right) + 1e-12
+    up = np.cross(right, forward)
+    tx, ty = np.tan(np.radians(FOV[0]) / 2), np.tan(np.radians(FOV[1]) / 2)
+    u = (np.arange(width) + 0.5) / width * 2 - 1
+    v = (np.arange(height) + 0.5) / height * 2 - 1
+    uu, vv = np.meshgrid(u * tx, v * ty)
+    # t along these directions is the pixel's depth z (not its range)
+    dirs = forward + uu.reshape(-1, 1) * right + vv.reshape(-1, 1) * up
+    return np.concatenate([np.broadcast_to(centre, dirs.shape), dirs], 1).astype(np.float32)
+
+
+def capture_rgbd(layout: RoomLayout, *, points: int, views: int, noise: float,
+                 rng: np.random.Generator, name: str = "") -> LabeledCloud:
+    """Capture and fuse a room with a hand-held RGB-D camera (inputs validated by the
+    caller, :func:`hybrid.data.synthetic.generate_room`).
+
+    Parameters
+    ----------
+    layout : RoomLayout
+    points : int
+        Points of the fused cloud (exact unless the frames see fewer voxels: logged).
+    views : int
+        Number of depth frames along the walk.
+    noise : float
+        Depth noise sd at 1 m, metres.
+    rng : numpy.random.Generator
+    name : str, default=""
+
+    Returns
+    -------
+    LabeledCloud
+        As :func:`hybrid.data.synthetic.scanner.scan_layout`; normals face the camera.
+    """
+    scene, part_of = scanner.raycasting_scene(layout)
+    base, shine = scanner.part_table(layout)
+    luminance = base @ np.array([0.299, 0.587, 0.114], np.float32)
+    centres, targets = camera_path(layout, views, rng)
+    pixels = points * _OVERSAMPLE / views / 0.75  # about 3/4 of the pixels give depth
+    height = max(8, int(round(np.sqrt(pixels * 3 / 4))))
+    width = max(8, int(round(height * 4 / 3)))
+    xyz, normals, parts, colours = [], [], [], []
+    for centre, target in zip(centres, targets, strict=True):  # tens of frames
+        rays = _frame_rays(centre, target, width, height)
+        hit = scene.cast_rays(o3d.core.Tensor(rays))
+        z = hit["t_hit"].numpy()
+        ok = np.isfinite(z) & (z > DEPTH_RANGE[0]) & (z < DEPTH_RANGE[1])
+        tri = np.where(ok, hit["primitive_ids"].numpy(), 0).astype(np.int64)
+        part = part_of[tri]
+        dirs = rays[:, 3:]
+        nrm = hit["primitive_normals"].numpy()
+        cos_inc = np.abs(np.einsum("ij,ij->i", nrm, dirs)) / np.linalg.norm(dirs, axis=1)
+        lost = (0.85 * shine[part] + 0.8 * np.clip((60 - luminance[part]) / 60, 0, 1)
+                + 0.8 * (cos_inc < 0.15))
+        ok &= rng.random(len(z)) >= lost
+        z, dirs, nrm, part = z[ok], dirs[ok], nrm[ok], part[ok]
+        z = z + rng.normal(0.0, 1.0, len(z)).astype(np.float32) * noise * (0.4 + 0.6 * z**2)
+        p = centre.astype(np.float32) + dirs * z[:, None]
+        flip = np.einsum("ij,ij->i", nrm, dirs) > 0  # face the camera
+        nrm[flip] *= -1
+        exposure = float(np.exp(rng.normal(0.0, 0.08)))
+        colours.append(scanner.lit(layout, p, nrm, base[part]) * exposure)
+        xyz.append(p)
+        normals.append(nrm)
+        parts.append(part)
+    xyz, normals, parts, colours = (np.concatenate(a) for a in (xyz, normals, parts, colours))
+    instances = np.array([p.instance for p in layout.parts], np.int64)[parts]
+    fused = _fuse(xyz, normals, colours, parts, instances, points, rng)
+    xyz, normals, colours, part = fused
+    rgb = np.clip(np.rint(colours + rng.normal(0.0, 3.0, colours.shape)), 0, 255).astype(np.uint8)
+    return scanner.labeled_cloud(layout, xyz, normals, part, rgb, name)
+
+
+def _voxel_size(xyz: np.ndarray, target: int) -> float:
+    """Voxel edge (metres) giving about ``target`` occupied voxels: surfaces fill
+    voxels in proportion to 1 / edge^2, so two corrections from a first guess suffice."""
+    size = 0.02
+    for _ in range(2):
+        keys = np.sort(scanner.cell_keys(xyz, size))  # sorting beats np.unique's hashing
+        occupied = 1 + np.count_nonzero(keys[1:] != keys[:-1])
+        size *= np.sqrt(occupied / target)
+    return float(size)
+
+
+def _fuse(xyz: np.ndarray, normals: np.ndarray, colours: np.ndarray, parts: np.ndarray,
+          instances: np.ndarray, points: int, rng: np.random.Generator
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One point per voxel (the majority instance's mean), subsampled to ``points``."""
+    size = _voxel_size(xyz, int(points * 1.15))
+    for _ in range(4):  # a few voxels short: shrink them a little
+        _, voxel = np.unique(scanner.cell_keys(xyz, size), return_inverse=True)
+        # group samples by (voxel, instance); the biggest group of each voxel wins
+        groups, group_of, group_n = np.unique(voxel * (instances.max() + 1) + instances,
+                                              return_inverse=True, return_counts=True)
+        group_voxel = groups // (instances.max() + 1)
+        order = np.lexsort((-group_n, group_voxel))
+        first = np.ones(len(order), bool)
+        first[1:] = group_voxel[order[1:]] != group_voxel[order[:-1]]
+        winners = order[first]
+        if len(winners) >= points or size < 0.004:
+            break
+        size *= 0.9
+    if len(winners) < points:
+        log.warning("RGB-D frames saw %d voxels, fewer than the %d points asked", len(winners),
+                    points)
+    winners = np.sort(rng.choice(winners, min(points, len(winners)), replace=False))
+    slot = np.full(len(groups), -1, np.int64)
+    slot[winners] = np.arange(len(winners))
+    member = slot[group_of]
+    keep = member >= 0
+    m = member[keep]
+    n = np.bincount(m, minlength=len(winners)).astype(np.float64)[:, None]
+
+    def mean(values: np.ndarray) -> np.ndarray:
+        return np.stack([np.bincount(m, values[keep, c], len(winners))
+                         for c in range(values.shape[1])], 1) / n
+
+    nrm = mean(normals)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True) + 1e-12
+    part = np.empty(len(winners), np.int64)
+    part[m] = parts[keep]  # one part per instance and voxel is close enough: any sample's
+    return (mean(xyz).astype(np.float32), nrm.astype(np.float32), mean(colours).astype(np.float32),
+            part)
