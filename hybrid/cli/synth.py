@@ -9,6 +9,7 @@ from collections import Counter
 from pathlib import Path
 
 from hybrid.data.taxonomy import SCENE_TYPES
+from hybrid.errors import InputError
 
 _EPILOG = """\
 examples:
@@ -17,6 +18,10 @@ examples:
   hybrid synth --out data/synth_small --rooms 3 --points 20000 --scanners 1-2
   hybrid synth --one office --seed 7 --out office.ply
       a single room as a labeled PLY (label, instance vertex properties)
+  hybrid synth --out data/synth_rgbd --rooms 10 --capture rgbd --yaw random
+      hand-held RGB-D captures of rooms turned by a random yaw
+  hybrid synth --stats --rooms 10 --points 100000
+      measured instances per class and point shares per class in both capture modes
 
 The same seed and knobs always give byte-identical files. Element distributions per
 scene, knobs and timings: docs/synthetic.md.
@@ -41,6 +46,16 @@ def _room_size(text: str) -> tuple[float, ...]:
             f"expected W,D or W,D,H in metres (e.g. 6,4.5,2.8), got {text!r}") from None
 
 
+def _yaw(text: str) -> float | str:
+    if text == "random":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected an angle in degrees or 'random', got {text!r}") from None
+
+
 def _split(text: str) -> tuple[float, ...]:
     try:
         return tuple(float(v) for v in text.split(","))
@@ -56,8 +71,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "hospital, office, restaurant, parlor) with the 15 element classes, scanned by ray "
         "casting, and write them in the S3DIS layout with train/val/test splits.",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", required=True, type=Path,
-                        help="output folder (data set) or cloud file (with --one)")
+    parser.add_argument("--out", type=Path,
+                        help="output folder (data set), cloud file (with --one) or JSON "
+                        "file (with --stats, optional there)")
     parser.add_argument("--rooms", type=int, default=5, metavar="N",
                         help="rooms per scene (default: 5)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default: 0)")
@@ -72,6 +88,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--range-falloff", type=float, default=30.0, metavar="R",
                         help="metres at which the return probability falls to 1/e "
                         "(default: 30)")
+    parser.add_argument("--capture", choices=("scanner", "rgbd"), default="scanner",
+                        help="terrestrial scanners, or a hand-held RGB-D camera walk fused "
+                        "into voxels (default: scanner)")
+    parser.add_argument("--yaw", type=_yaw, default=0.0, metavar="DEG|random",
+                        help="turn every room about the vertical axis by DEG degrees, or "
+                        "by a random angle per room (default: 0)")
+    parser.add_argument("--views", type=int, default=60, metavar="V",
+                        help="depth frames per room with --capture rgbd (default: 60)")
+    parser.add_argument("--even", type=float, default=0.7, metavar="E",
+                        help="scanner density evening in [0, 1]: 0 keeps the raw angular "
+                        "density, 1 spreads points by surface area (default: 0.7)")
     parser.add_argument("--split", type=_split, default=(0.6, 0.2, 0.2), metavar="TR,VA,TE",
                         help="train,val,test fractions per scene (default: 0.6,0.2,0.2)")
     parser.add_argument("--overwrite", action="store_true",
@@ -79,6 +106,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--one", choices=SCENE_TYPES, metavar="SCENE",
                         help="write one room of SCENE to the cloud file --out (.ply, .npz, "
                         "...) instead of a data set")
+    parser.add_argument("--stats", action="store_true",
+                        help="measure --rooms rooms per scene in both capture modes and "
+                        "print instances and point shares per class (Markdown); --out "
+                        "FILE.json also saves them")
     parser.set_defaults(func=_run)
 
 
@@ -86,8 +117,20 @@ def _run(args: argparse.Namespace) -> int:
     from hybrid.data.synthetic import generate_room, write_benchmark
 
     knobs = {"points": args.points, "scanners": args.scanners, "noise": args.noise,
-             "room_size": args.room_size, "range_falloff": args.range_falloff}
+             "room_size": args.room_size, "range_falloff": args.range_falloff,
+             "capture": args.capture, "yaw": args.yaw, "views": args.views, "even": args.even}
     started = time.perf_counter()
+    if args.stats:
+        from hybrid.data.synthetic.stats import room_statistics, statistics_tables
+        from hybrid.fileio import write_json
+
+        stats = room_statistics(args.rooms, args.seed, **knobs)
+        if args.out is not None:
+            write_json(args.out, stats)
+        print(statistics_tables(stats), end="")
+        return 0
+    if args.out is None:
+        raise InputError("--out is required (a data-set folder, or a cloud file with --one)")
     if args.one:
         from hybrid.data.io import write_cloud
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybrid.cli.main import main
@@ -147,12 +147,15 @@ def test_layout_occurrence_statistics_match_the_design() -> None:
 
 @settings(max_examples=20, deadline=None)
 @given(scene=st.sampled_from(SCENE_NAMES), seed=st.integers(0, 2**31))
+@example(scene="hospital", seed=276436)  # curtains once reached through the next wall
+@example(scene="conference", seed=276434)
 def test_every_primitive_stays_in_the_room(scene: str, seed: int) -> None:
     layout = sample_layout(scene, np.random.default_rng(seed))
     w, d, h = layout.size
     verts = part_meshes(layout.parts).vertices
-    assert verts.min(axis=0).min() >= -0.1 - 1e-5  # door leaves / panes sit just behind the walls
-    assert (verts.max(axis=0) <= np.array([w, d, h]) + 0.1 + 1e-5).all()  # float32 vertices
+    # door frames (7 cm) and panes sit just behind the walls; float32 vertices
+    assert verts.min(axis=0).min() >= -0.1 - 1e-5
+    assert (verts.max(axis=0) <= np.array([w, d, h]) + 0.1 + 1e-5).all()
     assert set(layout.instance_labels) <= set(range(len(CLASSES)))
     assert len(layout.instance_names) == len(layout.instance_labels)
 

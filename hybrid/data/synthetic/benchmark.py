@@ -33,7 +33,12 @@ from tqdm.auto import tqdm
 
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.loaders.s3dis import write_s3dis_room
-from hybrid.data.synthetic.layouts import _sample_layout, check_room_size, check_scene
+from hybrid.data.synthetic.layouts import (
+    RoomLayout,
+    _sample_layout,
+    check_room_size,
+    check_scene,
+)
 from hybrid.data.synthetic.rgbd import capture_rgbd
 from hybrid.data.synthetic.scanner import (
     _scan_layout,
@@ -209,9 +214,20 @@ def generate_room(scene: str | int, seed: int, *, index: int = 1, points: int = 
     return _generate(scene_index, seed, index, params)
 
 
+def _streams(scene: int, seed: int) -> list[np.random.SeedSequence]:
+    """Seeds of the layout, the scanner positions or camera walk, the scan, the yaw."""
+    return np.random.SeedSequence([seed, scene]).spawn(4)
+
+
+def _layout(scene: int, seed: int, params: RoomParams) -> RoomLayout:
+    """The furnished room that :func:`_generate` captures."""
+    return _sample_layout(scene, np.random.default_rng(_streams(scene, seed)[0]),
+                          params.room_size)
+
+
 def _generate(scene: int, seed: int, index: int, params: RoomParams) -> LabeledCloud:
-    layout_seq, scanner_seq, scan_seq, yaw_seq = np.random.SeedSequence([seed, scene]).spawn(4)
-    layout = _sample_layout(scene, np.random.default_rng(layout_seq), params.room_size)
+    _, scanner_seq, scan_seq, yaw_seq = _streams(scene, seed)
+    layout = _layout(scene, seed, params)
     placing = np.random.default_rng(scanner_seq)
     name = f"{DEFAULT_TAXONOMY.scenes[scene]}_{index}"
     if params.capture == "rgbd":

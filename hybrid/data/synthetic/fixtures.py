@@ -27,7 +27,7 @@ def door(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
 
     Openings wider than :data:`DOUBLE_DOOR` get two leaves hinged at both jambs. A
     closed leaf sits just behind the wall plane; an open one swings into the room by up
-    to 100 degrees (at most one leaf width). Some leaves have a glass panel.
+    to 90 degrees (at most one leaf width). Some leaves have a glass panel.
     """
     w, _, h = size
     frame, panel, metal = paint("door"), paint("door"), paint("metal")
@@ -38,7 +38,7 @@ def door(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
     leaf = w / leaves
     glazed = rng.random() < 0.25
     for side in ((-1, 1) if leaves == 2 else (-1,)):
-        angle = 0.0 if rng.random() < 0.4 else rng.uniform(0.15, 1.75)
+        angle = 0.0 if rng.random() < 0.4 else rng.uniform(0.15, np.pi / 2)
         # leaf and handle centres relative to the hinge at x = side * w/2, swung by `angle`
         c, s = np.cos(angle), -side * np.sin(angle)
         rot = np.array([[c, -s], [s, c]])
@@ -76,7 +76,8 @@ def window(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
         prims.append(box(0, 0.09, -0.065, w + 0.2, 0.18, 0.03, frame))
     if rng.random() < 0.3:
         cloth, cw = paint("linen"), rng.uniform(0.25, CURTAIN_REACH + 0.1)
-        prims += [box(sx * (w / 2 + cw / 2 - 0.1), 0.15, h / 2 + 0.1, cw, 0.04, h + 0.5, cloth)
+        # from 0.1 m under the sill to 0.2 m over the opening (the placement leaves 0.25 m)
+        prims += [box(sx * (w / 2 + cw / 2 - 0.1), 0.15, h / 2 + 0.05, cw, 0.04, h + 0.3, cloth)
                   for sx in (-1, 1)]
     return Built(prims)
 

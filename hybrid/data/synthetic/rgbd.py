@@ -1,13 +1,15 @@
 """Hand-held RGB-D capture of a room layout: a camera walk, depth frames, voxel fusion.
 
-The camera walks a loop around the room at hand height (1.2-1.6 m), each frame aimed
-at a piece of furniture or a wall low down, so floors and furniture fill the frames and
-the ceiling shows only at the top of shallow ones, as in hand-held scans. Each frame
-casts one ray per pixel of a Kinect-like camera (58.5 x 45.6 degrees, 0.4-4.5 m
-depth) through the same ``RaycastingScene`` as the scanner. A depth pixel is lost
-with probability ``0.85 * shine`` on specular surfaces (glass, screens, metal), up to
-0.8 on dark ones (base luminance below 60 of 255) and 0.8 at grazing incidence
-(``|cos| < 0.15``); the depth gets Gaussian noise ``noise * (0.4 + 0.6 z^2)``
+The camera walks a loop around the room at hand height (1.2-1.7 m), each frame aimed
+at a piece of furniture (or low on a wall) from 0.7-1.4 m, so floors and furniture
+fill the frames and the ceiling shows only at the top of shallow ones, as in hand-held
+scans (:func:`camera_path`). Each frame
+casts one ray per pixel of a Kinect-like camera (58.5 x 45.6 degrees, 0.4-3 m
+depth) through the same ``RaycastingScene`` as the scanner. A depth pixel is lost on
+specular surfaces unless seen near normal incidence (``|cos| >= shine``: glass 0.9,
+screens 0.8, metal 0.35), on dark surfaces beyond ``3 m * luminance / 60`` (base
+luminance of 0-255; dark cloth and screens stay holes unless seen up close), at grazing
+incidence (``|cos| < 0.15``) and at random (5 %); the depth gets Gaussian noise ``noise * (0.4 + 0.6 z^2)``
 (z in metres: ``noise`` at 1 m, growing with the square of the depth as a structured-
 light sensor's does). Each frame has its own exposure (auto-exposure, sd 8 %).
 
@@ -135,9 +137,10 @@ def capture_rgbd(layout: RoomLayout, *, points: int, views: int, noise: float,
         dirs = rays[:, 3:]
         nrm = hit["primitive_normals"].numpy()
         cos_inc = np.abs(np.einsum("ij,ij->i", nrm, dirs)) / np.linalg.norm(dirs, axis=1)
-        lost = (0.85 * shine[part] + 0.8 * np.clip((60 - luminance[part]) / 60, 0, 1)
-                + 0.8 * (cos_inc < 0.15))
-        ok &= rng.random(len(z)) >= lost
+        # specular surfaces return only near normal incidence, dark ones only up close
+        reach = DEPTH_RANGE[1] * np.clip(luminance[part] / 60, 0.1, 1.0)
+        ok &= (cos_inc >= np.maximum(shine[part], 0.15)) & (z <= reach)
+        ok &= rng.random(len(z)) >= 0.05
         z, dirs, nrm, part = z[ok], dirs[ok], nrm[ok], part[ok]
         z = z + rng.normal(0.0, 1.0, len(z)).astype(np.float32) * noise * (0.4 + 0.6 * z**2)
         p = centre.astype(np.float32) + dirs * z[:, None]
@@ -200,9 +203,11 @@ def _fuse(xyz: np.ndarray, normals: np.ndarray, colours: np.ndarray, parts: np.n
         return np.stack([np.bincount(m, values[keep, c], len(winners))
                          for c in range(values.shape[1])], 1) / n
 
+    part, one = np.empty(len(winners), np.int64), np.empty((len(winners), 3), np.float32)
+    part[m], one[m] = parts[keep], normals[keep]  # any sample's part and normal
     nrm = mean(normals)
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True) + 1e-12
-    part = np.empty(len(winners), np.int64)
-    part[m] = parts[keep]  # one part per instance and voxel is close enough: any sample's
+    length = np.linalg.norm(nrm, axis=1, keepdims=True)
+    # both faces of a thin part in one voxel cancel out: keep one sample's normal there
+    nrm = np.where(length > 0.5, nrm / np.maximum(length, 1e-12), one)
     return (mean(xyz).astype(np.float32), nrm.astype(np.float32), mean(colours).astype(np.float32),
             part)

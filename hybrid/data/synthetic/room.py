@@ -70,7 +70,8 @@ class RoomLayout:
 
     def add_box(self, center: tuple[float, float, float], size: tuple[float, float, float],
                 label: str, *, yaw: float = 0.0,
-                color: tuple[float, float, float] = (128.0, 128.0, 128.0)) -> int:
+                color: tuple[float, float, float] = (128.0, 128.0, 128.0),
+                shine: float = 0.0) -> int:
         """Add a box as a new instance (for hand-made test rooms); returns its instance id.
 
         Parameters
@@ -83,13 +84,15 @@ class RoomLayout:
             Rotation about z, radians.
         color : (float, float, float), default=(128, 128, 128)
             Base colour 0-255.
+        shine : float, default=0.0
+            Specularity in [0, 1] (see ``Part.shine``).
 
         The box's footprint becomes an obstacle for scanner placement.
         """
         instance = self._new_instance(DEFAULT_TAXONOMY.class_index(label), label)
         center_a, size_a = np.asarray(center, float), np.asarray(size, float)
         self.parts.append(Part("box", center_a, size_a, yaw, self.instance_labels[-1],
-                               instance, np.asarray(color, float)))
+                               instance, np.asarray(color, float), float(shine)))
         rect = footprint((center_a[0], center_a[1], 0.0, yaw), size_a)
         self.obstacles = np.vstack([self.obstacles, rect])
         self.objects = np.vstack([self.objects, [*rect, center_a[2] + size_a[2] / 2]])
