@@ -31,6 +31,7 @@ import open3d as o3d
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.synthetic import scanner
 from hybrid.data.synthetic.room import RoomLayout
+from hybrid.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -152,6 +153,8 @@ def capture_rgbd(layout: RoomLayout, *, points: int, views: int, noise: float,
         normals.append(nrm)
         parts.append(part)
     xyz, normals, parts, colours = (np.concatenate(a) for a in (xyz, normals, parts, colours))
+    if len(xyz) == 0:
+        raise InputError(f"none of the {views} RGB-D frames saw a surface; use more views")
     instances = np.array([p.instance for p in layout.parts], np.int64)[parts]
     fused = _fuse(xyz, normals, colours, parts, instances, points, rng)
     xyz, normals, colours, part = fused
