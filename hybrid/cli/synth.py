@@ -68,8 +68,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "synth", help="generate the synthetic indoor benchmark (S3DIS layout)",
         description="Generate synthetic rooms of the six scene types (bedroom, conference, "
-        "hospital, office, restaurant, parlor) with the 15 element classes, scanned by ray "
-        "casting, and write them in the S3DIS layout with train/val/test splits.",
+        "hospital, office, restaurant, parlor) with the 15 element classes, captured by ray "
+        "casting (terrestrial scanners, or a hand-held RGB-D camera), and write them in the "
+        "S3DIS layout with train/val/test splits.",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path,
                         help="output folder (data set), cloud file (with --one) or JSON "
@@ -82,7 +83,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--scanners", type=_scanners, default=(1, 3), metavar="K|LO-HI",
                         help="scanner positions per room, a count or a range (default: 1-3)")
     parser.add_argument("--noise", type=float, default=0.005, metavar="M",
-                        help="range noise standard deviation in metres (default: 0.005)")
+                        help="range noise standard deviation in metres; with --capture "
+                        "rgbd the depth noise at 1 m (default: 0.005)")
     parser.add_argument("--room-size", type=_room_size, default=None, metavar="W,D[,H]",
                         help="force the room size in metres (default: drawn per scene)")
     parser.add_argument("--range-falloff", type=float, default=30.0, metavar="R",
