@@ -225,7 +225,8 @@ def _place_grid(room: Room, el: Element, count: int, parent: Placed | None) -> l
 
 def _place_cluster(room: Room, el: Element, count: int, parent: Placed | None) -> list:
     """Desks in a block in the middle of the room: two rows back to back (one row when
-    the room is narrow), the rows along the room's long side; fewer desks if needed."""
+    the room is narrow), the rows along the room's long side, 0.9 m kept free in front
+    of each desk for its chair; fewer desks if needed."""
     size, seed = room.model(el)
     w, d = size[0], size[1]
     along_x = room.width >= room.depth
@@ -245,7 +246,10 @@ def _place_cluster(room: Room, el: Element, count: int, parent: Placed | None) -
             x, y = (room.width / 2 + u, room.depth / 2 + v) if along_x else \
                 (room.width / 2 - v, room.depth / 2 + u)
             pose = (x, y, 0.0, facing + (0.0 if along_x else np.pi / 2))
-            if room.fits(pose, size):
+            # keep 0.9 m free in front of each desk for its chair
+            c, s = np.cos(pose[3]), np.sin(pose[3])
+            seat_zone = (x - s * 0.45, y + c * 0.45, 0.0, pose[3])
+            if room.fits(pose, size) and room.fits(seat_zone, size + [0.0, 0.9, 0.0]):
                 out.append(room.build(el, size, seed, pose, floor=True))
     return out
 
