@@ -68,10 +68,12 @@ def test_chairs_stand_in_rows_at_tables_and_desks() -> None:
     layout = sample_layout("conference", np.random.default_rng(3))
     names = np.array(layout.instance_names)
     assert (names == "chair").sum() >= 6  # around the meeting table
-    office = sample_layout("office", np.random.default_rng(1))
-    names = office.instance_names
-    desks = names.count("desk") + names.count("desk block")
-    assert desks >= 2 and names.count("desk chair") + names.count("block chair") >= desks - 1
+    desks = chairs = 0
+    for office in _layouts("office", 6):  # a desk by a door may lose its chair to the swing
+        names = office.instance_names
+        desks += names.count("desk") + names.count("desk block")
+        chairs += names.count("desk chair") + names.count("block chair")
+    assert desks >= 6 * 3 and chairs >= 0.8 * desks
     # clutter stands on the desks: parts of "desk things" above the floor, at desk height
     things = {i for i, n in enumerate(names) if n in ("desk things", "monitor")}
     z = [p.center[2] - p.size[2] / 2 for p in office.parts if p.instance in things]
