@@ -1,15 +1,19 @@
 """Terrestrial-scanner simulation of a room layout with Open3D's ``RaycastingScene``.
 
-Each primitive of the layout is one triangle mesh (geometry id -> class, instance and
-colour). A scanner at about 1.5 m casts rays on a regular spherical grid (azimuth x
-elevation, elevation -60 to +90 degrees: the tripod hides the cone below it); the first
-hit is the point, so occlusion shadows come for free and the areal density falls with
-range (a fixed angular step spreads over r^2). A return is kept with probability
-``exp(-range / range_falloff) * (0.3 + 0.7 |cos incidence|)``, the range gets Gaussian
-noise, and rays are subsampled (or the grid refined) so the cloud has exactly the
-requested number of points. Colours are the primitive's base colour lit by the room's
-ceiling lights (ambient + Lambert term with distance fall-off), per-room gain and tint,
-and sensor noise.
+All primitives of the layout go into the scene as one triangle mesh (triangle id ->
+part -> class, instance and colour). A scanner at about 1.5 m casts rays on a regular
+spherical grid (azimuth x elevation, elevation -60 to +90 degrees: the tripod hides the
+cone below it); the first hit is the point, so occlusion shadows come for free and the
+areal density falls with range (a fixed angular step spreads over r^2). A return is
+kept with probability ``exp(-range / range_falloff) * (0.3 + 0.7 |cos incidence|)``,
+the range gets Gaussian noise, and rays are subsampled (or the grid refined) so the
+cloud has exactly the requested number of points; with density evening
+(:func:`even_out`) the scanners cast more and the registered cloud is thinned towards
+an even spacing. Colours are the primitive's base colour under the room's lighting
+(:func:`lit`: ceiling lights with orientation and distance fall-off, daylight from
+above, exposure and white balance) plus sensor noise. The RGB-D capture
+(:mod:`hybrid.data.synthetic.rgbd`) shares the scene, the lighting and the cloud
+assembly.
 """
 
 from __future__ import annotations
