@@ -153,6 +153,13 @@ def _wall_unit(probability: float) -> Element:
                    ((0.8, 1.1), (0.2, 0.3), (0.25, 0.32)), "wall_mount", elevation=(2.1, 2.3))
 
 
+def _cupboards() -> Element:
+    """Tall cupboards, lockers and shelving units along the walls (``other``): what
+    lines the walls of real rooms and hides much of them."""
+    return Element("cupboard", "cabinet", "other", 0.95, (2, 4),
+                   ((1.2, 2.4), (0.4, 0.6), (1.8, 2.2)), "wall")
+
+
 def _free(name: str, kind: str, probability: float, count: tuple[int, int],
           size: tuple[Range, Range, Range], label: str = "other") -> Element:
     return Element(name, kind, label, probability, count, size, "free",
@@ -202,6 +209,7 @@ SCENES: dict[str, SceneSpec] = {
         Element("bookshelf", "bookshelf", "bookshelf", 0.65, (1, 1), _BOOKSHELF, "wall"),
         Element("sofa", "sofa", "sofa", 0.6, (1, 1), ((1.0, 1.8), (0.8, 0.95), (0.75, 0.9)), "wall"),
         Element("cushion", "cushion", "cushion", 0.85, (1, 2), _CUSHION, "on", parent="sofa"),
+        _cupboards(),
         Element("wardrobe", "cabinet", "other", 0.85, (1, 2), ((0.8, 1.6), (0.55, 0.65), (1.9, 2.2)),
                 "wall"),
         Element("dresser", "cabinet", "other", 0.5, (1, 1), ((0.8, 1.4), (0.45, 0.55), (0.75, 1.0)),
@@ -232,6 +240,7 @@ SCENES: dict[str, SceneSpec] = {
                 ((0.3, 0.4), (1.6, 2.0), (1.7, 1.9)), "beside", parent="hospital bed"),
         Element("patient monitor", "monitor_stand", "other", 0.4, (1, 1),
                 ((0.5, 0.6), (0.5, 0.6), (1.3, 1.6)), "near", parent="hospital bed"),
+        _cupboards(),
         Element("cabinet", "cabinet", "other", 0.8, (1, 3), _CABINET, "wall"),
         _on("cabinet things", "cabinet", 0.5, (1, 3)),
         Element("locker", "cabinet", "other", 0.5, (1, 3), ((0.5, 0.8), (0.5, 0.6), (1.8, 2.0)),
@@ -256,7 +265,8 @@ SCENES: dict[str, SceneSpec] = {
         Element("flip chart", "board_stand", "board", 0.3, (1, 1), _BOARD_STAND, "wall"),
         Element("credenza", "cabinet", "other", 0.7, (1, 3), _CABINET, "wall"),
         _on("credenza things", "credenza", 0.6, (1, 3)),
-        Element("bookshelf", "bookshelf", "bookshelf", 0.5, (1, 1), _BOOKSHELF, "wall"),
+        Element("bookshelf", "bookshelf", "bookshelf", 0.7, (1, 1), _BOOKSHELF, "wall"),
+        _cupboards(),
         _free("plant", "plant", 0.5, (1, 2), _PLANT), _free("bin", "bin", 0.5, (1, 1), _BIN),
         _free("coat rack", "coat_rack", 0.3, (1, 1), _COAT_RACK),
         Element("boxes", "carton", "other", 0.2, (1, 2), _CARTON, "wall", same_model=False),
@@ -268,19 +278,20 @@ SCENES: dict[str, SceneSpec] = {
         Element("desk chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat", parent="desk"),
         _on("monitor", "desk", 0.85, (1, 2), "monitor", _MONITOR),
         _on("desk things", "desk", 0.9, (1, 4)),
+        Element("bookshelf", "bookshelf", "bookshelf", 0.92, (1, 4), _BOOKSHELF, "wall"),
+        _on("shelf-top boxes", "bookshelf", 0.3, (1, 2), "carton", ((0.25, 0.4), (0.2, 0.3),
+                                                                    (0.15, 0.3))),
         Element("desk block", "desk", "table", 0.5, (2, 6), _DESK, "cluster"),
         Element("block chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat",
                 parent="desk block"),
         _on("block monitor", "desk block", 0.85, (1, 2), "monitor", _MONITOR),
         _on("block things", "desk block", 0.9, (1, 4)),
-        Element("bookshelf", "bookshelf", "bookshelf", 0.92, (1, 4), _BOOKSHELF, "wall"),
-        _on("shelf-top boxes", "bookshelf", 0.3, (1, 2), "carton", ((0.25, 0.4), (0.2, 0.3),
-                                                                    (0.15, 0.3))),
-        Element("sofa", "sofa", "sofa", 0.7, (1, 1), _SOFA, "wall"),
+        Element("sofa", "sofa", "sofa", 0.85, (1, 1), _SOFA, "wall"),
         Element("cushion", "cushion", "cushion", 0.9, (1, 3), _CUSHION, "on", parent="sofa"),
         Element("coffee table", "table", "table", 0.7, (1, 1),
                 ((0.8, 1.2), (0.5, 0.7), (0.38, 0.5)), "front", parent="sofa"),
         _on("magazines", "coffee table", 0.5, (1, 2)),
+        _cupboards(),
         _free("visitor chair", "chair", 0.3, (1, 2), _CHAIR, label="chair"),
         Element("cabinet", "cabinet", "other", 0.8, (1, 4), _CABINET, "wall"),
         _on("cabinet things", "cabinet", 0.5, (1, 3)),
@@ -308,6 +319,7 @@ SCENES: dict[str, SceneSpec] = {
         Element("cushion", "cushion", "cushion", 0.8, (1, 2), _CUSHION, "on", parent="booth sofa"),
         Element("booth table", "table", "table", 0.7, (1, 1),
                 ((0.8, 1.4), (0.6, 0.8), (0.72, 0.76)), "front", parent="booth sofa"),
+        _cupboards(),
         _free("plant", "plant", 0.6, (1, 3), _PLANT), _free("bin", "bin", 0.3, (1, 1), _BIN),
         _free("coat rack", "coat_rack", 0.3, (1, 1), _COAT_RACK),
         Element("boxes", "carton", "other", 0.2, (1, 2), _CARTON, "wall", same_model=False),
@@ -326,6 +338,7 @@ SCENES: dict[str, SceneSpec] = {
         Element("side table", "nightstand", "table", 0.5, (1, 1), _NIGHTSTAND, "beside",
                 parent="sofa"),
         _on("table lamp", "side table", 0.5, (1, 1), "lamp", _TABLE_LAMP),
+        _cupboards(),
         Element("armchair", "armchair", "chair", 0.7, (1, 2),
                 ((0.7, 0.95), (0.7, 0.9), (0.75, 0.95)), "near", parent="coffee table"),
         Element("tv stand", "cabinet", "other", 0.6, (1, 1), ((1.2, 1.8), (0.4, 0.5), (0.45, 0.6)),
