@@ -28,7 +28,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from hybrid.data.synthetic.benchmark import _generate, check_room_params, room_seed
+from hybrid.data.synthetic import check_room_params, generate_room, room_seed
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY
 from hybrid.fileio import write_json
 
@@ -48,7 +48,7 @@ def _rooms(knobs: dict, rooms: int, seed: int) -> tuple:
     knobs = dict(knobs)
     seed += knobs.pop("seed", 0)
     params = check_room_params(**{**BASE, **knobs})
-    return params, [_generate(s, room_seed(seed, s, k), k, params)
+    return params, [generate_room(s, room_seed(seed, s, k), index=k, **asdict(params))
                     for s in range(len(DEFAULT_TAXONOMY.scenes)) for k in range(1, rooms + 1)]
 
 
