@@ -6,7 +6,8 @@ The energy of a labeling ``y`` of a graph with nodes ``v`` and edges ``(i, j)`` 
 
 with plain arrays: ``unary`` (n_nodes, n_labels), ``edges`` (n_edges, 2), ``weights``
 (n_edges,). :func:`solve` minimises it with alpha-expansion (default), alpha-beta swap,
-ICM or brute force; :class:`SegmentMRF` and :class:`VoxelMRF` build the energy from
+ICM or brute force; :func:`contrast_weights` gives GrabCut-style edge factors
+(boundary, colour contrast, normal angle); :class:`SegmentMRF` and :class:`VoxelMRF` build the energy from
 per-point class probabilities (DetS3DMRF and Det3DMRF of seed 001). No torch, no
 ``hybrid``: the package stands alone.
 
@@ -17,6 +18,7 @@ per-point class probabilities (DetS3DMRF and Det3DMRF of seed 001). No torch, no
 """
 
 from mrf._validation import check_graph
+from mrf.contrast import contrast_beta, contrast_weights
 from mrf.energy import energy, pairwise_weights, unary_from_point_probs
 from mrf.result import Move, MRFResult
 from mrf.segment_mrf import SegmentMRF, segment_mrf
@@ -40,6 +42,8 @@ __all__ = [
     "alpha_expansion",
     "brute_force",
     "check_graph",
+    "contrast_beta",
+    "contrast_weights",
     "energy",
     "icm",
     "pairwise_weights",

@@ -7,7 +7,7 @@ import importlib
 
 import pytest
 
-MODULES = ["mrf", "mrf.energy", "mrf.solvers", "mrf.segment_mrf", "mrf.voxel"]
+MODULES = ["mrf", "mrf.energy", "mrf.solvers", "mrf.segment_mrf", "mrf.voxel", "mrf.contrast"]
 
 
 @pytest.mark.parametrize("name", MODULES)
