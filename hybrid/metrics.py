@@ -19,6 +19,9 @@ micro_f        F from the pooled TP, FP, FN: equals ``oacc`` for single-label po
 macro_f        mean of ``f1`` over classes present (as for ``miou``)
 =============  =========================================================================
 
+Calibration of probabilities: :func:`expected_calibration_error` (ECE, 15 equal-width
+confidence bins, as Guo et al., "On calibration of modern neural networks", ICML 2017).
+
 Per-class values of a class absent from both truth and prediction are NaN (0/0) and
 never enter a mean. For a present class, an undefined precision (never predicted) or
 recall (never true) is 0, as scikit-learn's ``zero_division=0``; so ``macro_f`` equals
@@ -191,6 +194,70 @@ def segmentation_scores(
         recall=recall, f1=f1, present=present, support=truth.astype(np.int64),
         class_names=names,
     )
+
+
+def expected_calibration_error(probs: np.ndarray, labels: np.ndarray, n_bins: int = 15,
+                               ignore_index: int = -1) -> float:
+    """Expected calibration error of class probabilities.
+
+    Each sample's confidence is its largest probability, its prediction the argmax.
+    Confidences fall into ``n_bins`` equal-width bins ``(b/n, (b+1)/n]`` (a confidence of
+    exactly 0 joins the first); ``ECE = sum_b |B_b| / n * |acc(B_b) - conf(B_b)|`` with
+    ``acc`` the fraction of right predictions and ``conf`` the mean confidence in the bin.
+
+    Parameters
+    ----------
+    probs : array-like of shape (n_samples, n_classes), float in [0, 1]
+        One probability row per sample (points or scenes).
+    labels : array-like of shape (n_samples,), int
+        True class of each sample.
+    n_bins : int, default=15
+    ignore_index : int, default=-1
+        Samples with this label are left out.
+
+    Returns
+    -------
+    float
+        In [0, 1]; NaN when no sample is left.
+
+    Raises
+    ------
+    ValueError
+        On a shape mismatch, probabilities outside [0, 1], labels outside
+        ``[0, n_classes)`` or ``n_bins < 1``.
+
+    Examples
+    --------
+    >>> p = [[0.9, 0.1], [0.8, 0.2], [0.6, 0.4], [0.3, 0.7]]
+    >>> round(expected_calibration_error(p, [0, 1, 0, 1], n_bins=5), 6)
+    0.25
+    """
+    probs = np.asarray(probs, dtype=np.float64)
+    labels = _as_labels(labels, "labels")
+    if probs.ndim != 2 or probs.shape[0] != labels.shape[0] or probs.shape[1] == 0:
+        raise ValueError(f"probs must have shape (n_samples, n_classes) with one row per "
+                         f"label, got {probs.shape} for {labels.shape[0]} labels")
+    if probs.size and (not np.isfinite(probs).all() or probs.min() < 0 or probs.max() > 1 + 1e-6):
+        raise ValueError("probs must be finite probabilities in [0, 1]; apply a softmax first")
+    if int(n_bins) != n_bins or n_bins < 1:
+        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    keep = labels != ignore_index
+    probs, labels = probs[keep], labels[keep]
+    if labels.size and (labels.min() < 0 or labels.max() >= probs.shape[1]):
+        raise ValueError(f"labels lie in [{labels.min()}, {labels.max()}] but probs has "
+                         f"{probs.shape[1]} classes")
+    if not labels.size:
+        return float("nan")
+    confidence = probs.max(axis=1)
+    right = (probs.argmax(axis=1) == labels).astype(np.float64)
+    edges = np.linspace(0.0, 1.0, int(n_bins) + 1)
+    # (lo, hi] bins: a confidence equal to an edge belongs to the bin below it
+    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, int(n_bins) - 1)
+    count = np.bincount(bins, minlength=int(n_bins))
+    gap = np.abs(np.bincount(bins, weights=right, minlength=int(n_bins))
+                 - np.bincount(bins, weights=confidence, minlength=int(n_bins)))
+    # sum_b |B_b|/n * |acc_b - conf_b| = sum_b |sum right - sum conf| / n
+    return float(gap[count > 0].sum() / labels.size)
 
 
 def _as_labels(a: np.ndarray, what: str) -> np.ndarray:

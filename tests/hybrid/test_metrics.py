@@ -8,7 +8,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn import metrics as skm
 
-from hybrid.metrics import SegmentationScores, confusion_matrix, segmentation_scores
+from hybrid.metrics import (
+    SegmentationScores,
+    confusion_matrix,
+    expected_calibration_error,
+    segmentation_scores,
+)
 
 # rows = truth, columns = prediction
 HAND = np.array([[5, 1, 0],
@@ -186,3 +191,49 @@ def test_confusion_matrix_rejects_bad_input(args, match):
 def test_segmentation_scores_rejects_bad_input(matrix, names, match):
     with pytest.raises(ValueError, match=match):
         segmentation_scores(matrix, class_names=names)
+
+
+def test_ece_of_hand_computed_bins():
+    probs = [[0.9, 0.1, 0.0], [0.1, 0.8, 0.1], [0.6, 0.4, 0.0], [0.3, 0.0, 0.7], [0.5, 0.5, 0.0]]
+    labels = [0, 0, 0, 2, -1]
+    # 5 bins of width 0.2; confidences 0.9 (right), 0.8 (wrong, on an edge: bin (0.6, 0.8]),
+    # 0.6 (right, bin (0.4, 0.6]), 0.7 (right); the last sample is ignored
+    # |1 - 0.9| * 1/4 + |0.5 - 0.75| * 2/4 + |1 - 0.6| * 1/4 = 0.025 + 0.125 + 0.1
+    assert expected_calibration_error(probs, labels, n_bins=5) == pytest.approx(0.25)
+    # one bin: |accuracy - mean confidence| = |3/4 - 3/4|
+    assert expected_calibration_error(probs, labels, n_bins=1) == pytest.approx(0.0)
+
+
+def test_ece_of_perfect_and_of_overconfident_predictions():
+    assert expected_calibration_error(np.eye(3), [0, 1, 2]) == 0.0
+    assert expected_calibration_error(np.eye(3), [1, 2, 0]) == 1.0
+    assert np.isnan(expected_calibration_error(np.eye(2), [-1, -1]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 20))
+def test_ece_matches_per_bin_loop(seed, n, n_bins):
+    rng = np.random.default_rng(seed)
+    probs = rng.dirichlet(np.ones(4), n)
+    labels = rng.integers(0, 4, n)
+    conf, right = probs.max(axis=1), probs.argmax(axis=1) == labels
+    expected = 0.0
+    for b in range(n_bins):
+        lo, hi = b / n_bins, (b + 1) / n_bins
+        inside = (conf > lo) & (conf <= hi) if b else conf <= hi
+        if inside.any():
+            expected += inside.mean() * abs(right[inside].mean() - conf[inside].mean())
+    assert expected_calibration_error(probs, labels, n_bins) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize(("probs", "labels", "kwargs", "match"), [
+    (np.ones(3), [0, 0, 0], {}, r"probs must have shape \(n_samples, n_classes\)"),
+    (np.ones((2, 2)) / 2, [0, 0, 0], {}, "one row per label"),
+    ([[0.5, 1.5]], [0], {}, r"probabilities in \[0, 1\]"),
+    ([[0.5, 0.5]], [2], {}, r"labels lie in \[2, 2\] but probs has 2 classes"),
+    ([[0.5, 0.5]], [0], {"n_bins": 0}, "n_bins must be a positive integer"),
+    ([[0.5, 0.5]], [0.5], {}, "integer class indices"),
+])
+def test_ece_rejects_bad_input(probs, labels, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        expected_calibration_error(probs, labels, **kwargs)
