@@ -60,10 +60,13 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
 
 
 def load_config(cls: type[T], path: str | os.PathLike | None = None,
-                overrides: Iterable[str] = ()) -> T:
-    """Defaults of ``cls``, updated by the YAML/JSON file at ``path``, then by
-    ``key=value`` overrides (values parsed as YAML scalars: ``0.5``, ``true``, ``[1,2]``)."""
+                overrides: Iterable[str] = (), *, base: Mapping[str, Any] | None = None) -> T:
+    """Defaults of ``cls``, updated by ``base`` (a partial nested mapping, e.g. fitted
+    values), then by the YAML/JSON file at ``path``, then by ``key=value`` overrides
+    (values parsed as YAML scalars: ``0.5``, ``true``, ``[1,2]``)."""
     data: dict = config_to_dict(cls())
+    if base is not None:
+        _merge(data, base, cls.__name__)
     if path is not None:
         path = Path(path)
         if not path.is_file():

@@ -239,25 +239,57 @@ def expected_calibration_error(probs: np.ndarray, labels: np.ndarray, n_bins: in
                          f"label, got {probs.shape} for {labels.shape[0]} labels")
     if probs.size and (not np.isfinite(probs).all() or probs.min() < 0 or probs.max() > 1 + 1e-6):
         raise ValueError("probs must be finite probabilities in [0, 1]; apply a softmax first")
-    if int(n_bins) != n_bins or n_bins < 1:
-        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
     keep = labels != ignore_index
     probs, labels = probs[keep], labels[keep]
     if labels.size and (labels.min() < 0 or labels.max() >= probs.shape[1]):
         raise ValueError(f"labels lie in [{labels.min()}, {labels.max()}] but probs has "
                          f"{probs.shape[1]} classes")
-    if not labels.size:
+    return binned_calibration_error(probs.max(axis=1), probs.argmax(axis=1) == labels, n_bins)
+
+
+def binned_calibration_error(confidence: np.ndarray, right: np.ndarray, n_bins: int = 15
+                             ) -> float:
+    """ECE from each sample's confidence and whether its prediction was right.
+
+    The same value as :func:`expected_calibration_error`, from two flat arrays, so that
+    rooms can be pooled without keeping their probability matrices.
+
+    Parameters
+    ----------
+    confidence : array-like of shape (n_samples,), float in [0, 1]
+        Largest probability of each sample.
+    right : array-like of shape (n_samples,), bool
+        Whether the argmax was the true class.
+    n_bins : int, default=15
+
+    Returns
+    -------
+    float
+        NaN for no samples.
+
+    Examples
+    --------
+    >>> e = binned_calibration_error([0.9, 0.8, 0.6, 0.7], [True, False, True, True], n_bins=5)
+    >>> round(e, 6)
+    0.25
+    """
+    confidence = np.asarray(confidence, dtype=np.float64).ravel()
+    right = np.asarray(right, dtype=np.float64).ravel()
+    if confidence.shape != right.shape:
+        raise ValueError(f"confidence and right must have the same length, got "
+                         f"{confidence.size} and {right.size}")
+    if int(n_bins) != n_bins or n_bins < 1:
+        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    if not confidence.size:
         return float("nan")
-    confidence = probs.max(axis=1)
-    right = (probs.argmax(axis=1) == labels).astype(np.float64)
-    edges = np.linspace(0.0, 1.0, int(n_bins) + 1)
+    n_bins = int(n_bins)
+    edges = np.linspace(0.0, 1.0, n_bins + 1)
     # (lo, hi] bins: a confidence equal to an edge belongs to the bin below it
-    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, int(n_bins) - 1)
-    count = np.bincount(bins, minlength=int(n_bins))
-    gap = np.abs(np.bincount(bins, weights=right, minlength=int(n_bins))
-                 - np.bincount(bins, weights=confidence, minlength=int(n_bins)))
+    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, n_bins - 1)
+    gap = np.abs(np.bincount(bins, weights=right, minlength=n_bins)
+                 - np.bincount(bins, weights=confidence, minlength=n_bins))
     # sum_b |B_b|/n * |acc_b - conf_b| = sum_b |sum right - sum conf| / n
-    return float(gap[count > 0].sum() / labels.size)
+    return float(gap.sum() / confidence.size)
 
 
 def _as_labels(a: np.ndarray, what: str) -> np.ndarray:

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from hybrid.config import load_config
-from hybrid.pipeline import MODES, PipelineConfig
+from hybrid.pipeline import MODES, PipelineConfig, load_pipeline_config
 
 #: (flag, config key, type, help) for the parameters users change most.
 _SHORTCUTS = (
@@ -16,6 +15,9 @@ _SHORTCUTS = (
                                       "(default 0.1)"),
     ("--preset", "segmentation.preset", str, "region-growing preset: auto or paper"),
     ("--device", "inference.device", str, "torch device for the model (default: cpu)"),
+    ("--calibration", "calibration.file", str, "calibration file from `hybrid calibrate`, "
+                                               "'auto' (default: the bundled one with the "
+                                               "bundled model) or 'none'"),
 )
 
 
@@ -35,7 +37,7 @@ def add_pipeline_options(parser: argparse.ArgumentParser) -> None:
 
 
 def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
-    """Defaults < --config file < --set overrides < shortcut flags."""
+    """Defaults < calibration file < --config file < --set overrides < shortcut flags."""
     overrides = list(args.set)
     if args.mode is not None:
         overrides.append(f"mode={args.mode}")
@@ -45,4 +47,4 @@ def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
             overrides.append(f"{key}={value}")
-    return load_config(PipelineConfig, args.config, overrides)
+    return load_pipeline_config(args.config, overrides, model=args.model)

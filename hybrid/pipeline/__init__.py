@@ -6,20 +6,24 @@ without loading torch; the labeler and its result load on first use.
 """
 
 from hybrid.pipeline.config import (
+    EDGE_WEIGHTS,
     MODES,
+    CalibrationConfig,
     InferenceConfig,
     MRFConfig,
     PipelineConfig,
     RulesConfig,
     SegmentationConfig,
     VoxelConfig,
+    load_pipeline_config,
 )
 
-_LAZY = {"HybridLabeler": "labeler",
+_LAZY = {"HybridLabeler": "labeler", "PreparedCloud": "labeler",
          "LabelingResult": "result", "MRFSummary": "result", "REPORT_SCHEMA": "result"}
 
-__all__ = ["MODES", "InferenceConfig", "MRFConfig", "PipelineConfig", "RulesConfig",
-           "SegmentationConfig", "VoxelConfig", *_LAZY]
+__all__ = ["EDGE_WEIGHTS", "MODES", "CalibrationConfig", "InferenceConfig", "MRFConfig",
+           "PipelineConfig", "RulesConfig", "SegmentationConfig", "VoxelConfig",
+           "load_pipeline_config", *_LAZY]
 
 
 def __getattr__(name: str):

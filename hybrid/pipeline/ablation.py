@@ -1,6 +1,7 @@
-"""The labelings of seed 001 Table 2 and the scene accuracy of seed 000, with and
+"""The labelings of [DetSMRF] Table 2 and the scene accuracy of [Dual-task], with and
 without rules, over a data split: one inference and one segmentation per room, every
-mode scored from its own confusion matrix."""
+mode scored from its own confusion matrix, and the calibration error (ECE) of the
+class and scene probabilities."""
 
 from __future__ import annotations
 
@@ -11,15 +12,16 @@ import numpy as np
 from tqdm import tqdm
 
 from hybrid.data.cloud import LabeledCloud
-from hybrid.metrics import segmentation_scores
+from hybrid.metrics import binned_calibration_error, segmentation_scores
 from hybrid.pipeline.config import MODES
-from hybrid.pipeline.labeler import HybridLabeler
+from hybrid.pipeline.labeler import HybridLabeler, PreparedCloud
 
 logger = logging.getLogger(__name__)
 
 
 def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
-                   modes: Sequence[str] = tuple(MODES), *, progress: bool = True) -> dict:
+                   modes: Sequence[str] = tuple(MODES), *, progress: bool = True,
+                   prepared: Sequence[PreparedCloud] | None = None) -> dict:
     """Score every labeling mode and the scene decision on labeled rooms.
 
     Parameters
@@ -30,6 +32,11 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
     rooms : iterable of LabeledCloud
         Rooms with point labels and a scene label.
     modes : sequence of str, default=all of :data:`MODES`
+    progress : bool, default=True
+        A progress bar over the rooms.
+    prepared : sequence of PreparedCloud, optional
+        :meth:`HybridLabeler.prepare` of each room (same order), to score another
+        configuration without running inference and segmentation again.
 
     Returns
     -------
@@ -48,16 +55,26 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
     scene_right_rules = dict.fromkeys(modes, 0)
     model_right = changed = fixed = broken = 0
     timings: dict[str, float] = {}
+    point_conf, point_right, scene_conf, scene_right = [], [], [], []
     scene_mode = "segment_mrf" if "segment_mrf" in modes else modes[0]
-    for room in tqdm(rooms, desc="rooms", unit="room", disable=not progress or None):
+    for k, room in enumerate(tqdm(rooms, desc="rooms", unit="room",
+                                  disable=not progress or None)):
         if room.scene < 0 or not room.has_labels:
             raise ValueError(f"room {room.name!r} has no scene or point labels to score")
-        results = labeler.label_modes(room, modes)
+        results = (labeler.label_modes(room, modes) if prepared is None
+                   else labeler.label_prepared(room, prepared[k], modes))
         for mode, result in results.items():
             confusion[mode] += result.confusion(room.labels)
             scene_right_rules[mode] += result.scene == room.scene_name
         result = results[scene_mode]
+        labeled = room.labels >= 0
+        probs = result.point_probs[labeled]
+        point_conf.append(probs.max(axis=1))
+        point_right.append(probs.argmax(axis=1) == room.labels[labeled])
         right = result.model_scene == room.scene_name
+        if result.scene_probs is not None:
+            scene_conf.append(float(result.scene_probs.max()))
+            scene_right.append(right)
         model_right += right
         if result.scene != result.model_scene:
             changed += 1
@@ -69,7 +86,15 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
         "rooms": len(rooms), "scene_mode": scene_mode,
         "oacc_model": model_right / len(rooms),
         "oacc_rules": scene_right_rules[scene_mode] / len(rooms),
-        "changed": changed, "fixed": fixed, "broken": broken}, "timings": timings}
+        "changed": changed, "fixed": fixed, "broken": broken},
+        "calibration": {
+            "ece_class": binned_calibration_error(np.concatenate(point_conf),
+                                                  np.concatenate(point_right)),
+            "ece_scene": binned_calibration_error(scene_conf, scene_right),
+            "class_temperature": labeler.config.calibration.class_temperature,
+            "scene_temperature": labeler.config.calibration.scene_temperature,
+            "file": labeler.config.calibration.file},
+        "timings": timings}
     for mode in modes:
         scores = segmentation_scores(confusion[mode], taxonomy.classes)
         report["modes"][mode] = {
@@ -92,4 +117,9 @@ def format_table(report: dict) -> str:
     lines.append(f"scene oAcc over {sc['rooms']} rooms: model {sc['oacc_model']:.4f}, with rules "
                  f"{sc['oacc_rules']:.4f} ({sc['changed']} changed: {sc['fixed']} fixed, "
                  f"{sc['broken']} broken)")
+    cal = report.get("calibration")
+    if cal:
+        lines.append(f"ECE (15 bins): classes {cal['ece_class']:.4f}, scenes "
+                     f"{cal['ece_scene']:.4f} (temperatures {cal['class_temperature']:.3g} / "
+                     f"{cal['scene_temperature']:.3g}, calibration {cal['file']})")
     return "\n".join(lines)

@@ -1,22 +1,26 @@
 """`HybridLabeler`: the data flow of SPEC.md, stage by stage.
 
 cloud -> inference (dual-task PointNet++, V votes, 3-NN interpolation: P (N,C), s (S))
+      -> temperatures of the calibration (P and s)
       -> region growing (segments, adjacency, segment normals)
       -> unaries (geometric mean) + Potts/normal pairwise -> alpha-expansion
       -> point labels -> elements present -> rules correct s when top-2 are close.
 
-The four labelings of seed 001 Table 2 share the inference and segmentation stages, so
-:meth:`HybridLabeler.label_modes` computes all of them from one pass.
+The four labelings of [DetSMRF] Table 2 share the inference and segmentation stages, so
+:meth:`HybridLabeler.label_modes` computes all of them from one pass;
+:meth:`HybridLabeler.prepare` and :meth:`HybridLabeler.label_prepared` split that pass so
+a calibration can label one inference under many configurations.
 """
 
 from __future__ import annotations
 
+import copy
 import logging
 import os
 import time
 import warnings
 from collections.abc import Iterable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,16 +29,53 @@ import mrf
 import rules
 import segmentation
 from hybrid.assets import DEFAULT_RULES
+from hybrid.calibration.temperature import apply_temperature
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.errors import CheckpointError, InputError
-from hybrid.pipeline.config import MODES, PipelineConfig
+from hybrid.pipeline.config import MODES, PipelineConfig, load_pipeline_config
 from hybrid.pipeline.result import LabelingResult, MRFSummary
 
 logger = logging.getLogger(__name__)
 
 #: Grey given to the model for clouds without colour (the model was trained with rgb).
 NEUTRAL_GREY = 128
+
+
+@dataclass
+class PreparedCloud:
+    """The stages every labeling of one cloud shares.
+
+    Attributes
+    ----------
+    point_probs : ndarray of shape (n_points, n_classes), float32
+        The model's class probabilities, before any temperature.
+    scene_probs : ndarray of shape (n_scenes,), float32, or None
+        The model's scene probabilities, before any temperature.
+    grower : segmentation.RegionGrowing
+        The fitted region growing (``grower.segmentation_``, ``grower.params_``).
+    timings : dict of str to float
+        Seconds of inference and segmentation.
+    """
+
+    point_probs: np.ndarray
+    scene_probs: np.ndarray | None
+    grower: segmentation.RegionGrowing
+    timings: dict
+
+
+def edge_factors(seg: segmentation.Segmentation, edge_weights: str) -> np.ndarray | None:
+    """Per-edge factors of the segment MRF's pairwise term (``mrf.edge_weights``).
+
+    ``uniform``: None (w_ij = 1); ``contact``: the contact counts; ``contrast``:
+    :func:`mrf.contrast_weights` of the contact counts, mean colours and normals. The
+    result is the ``contact`` argument of :func:`mrf.pairwise_weights` (mean 1 there).
+    """
+    if edge_weights == "contact":
+        return seg.contact
+    if edge_weights == "contrast":
+        return mrf.contrast_weights(seg.edges, seg.colors, seg.normals, seg.contact)
+    return None
 
 
 class HybridLabeler:
@@ -71,11 +112,16 @@ class HybridLabeler:
     def from_files(cls, checkpoint: str | os.PathLike | None = None,
                    rules_path: str | os.PathLike | None = None, *,
                    config: PipelineConfig | None = None) -> HybridLabeler:
-        """Load a checkpoint and a rules file; None means the bundled demo ones."""
+        """Load a checkpoint and a rules file; None means the bundled demo ones.
+
+        Without ``config`` the defaults are used with the calibration
+        :func:`~hybrid.pipeline.load_pipeline_config` picks (the bundled calibration for
+        the bundled model); a given ``config`` is used as it is.
+        """
         from hybrid.engine.checkpoint import load_model
         from hybrid.infer import demo_model_path
 
-        config = config or PipelineConfig()
+        config = config or load_pipeline_config(model=checkpoint)
         checkpoint = Path(checkpoint) if checkpoint is not None else demo_model_path()
         if not checkpoint.is_file():
             raise CheckpointError(f"checkpoint {checkpoint} does not exist")
@@ -96,10 +142,11 @@ class HybridLabeler:
 
     def label_modes(self, cloud: LabeledCloud, modes: Iterable[str]) -> dict[str, LabelingResult]:
         """Label one cloud with several modes, sharing inference and segmentation."""
-        modes = tuple(modes)
-        unknown = [m for m in modes if m not in MODES]
-        if unknown:
-            raise InputError(f"unknown mode(s) {unknown}; choose from {', '.join(MODES)}")
+        modes = _check_modes(modes)
+        return self.label_prepared(cloud, self.prepare(cloud), modes)
+
+    def prepare(self, cloud: LabeledCloud) -> PreparedCloud:
+        """Run the shared stages on one cloud: inference and region growing."""
         self._check_cloud(cloud)
         timings: dict[str, float] = {}
         clock = time.perf_counter()
@@ -110,24 +157,38 @@ class HybridLabeler:
                                   "per-point class probabilities")
         clock = time.perf_counter()
         grower = self._segment(cloud)
-        seg = grower.segmentation_
         timings["segmentation"] = time.perf_counter() - clock
         timings.update({f"segmentation.{k}": v for k, v in grower.timings_.items()})
+        return PreparedCloud(prediction.point_probs, prediction.scene_probs, grower, timings)
 
+    def label_prepared(self, cloud: LabeledCloud, prepared: PreparedCloud,
+                       modes: Iterable[str]) -> dict[str, LabelingResult]:
+        """Label one cloud with several modes from its :meth:`prepare` output.
+
+        The calibration's temperatures and every other value of this labeler's config
+        apply here, so one :class:`PreparedCloud` can be labeled under many configs.
+        """
+        modes = _check_modes(modes)
+        cal = self.config.calibration
+        point_probs = apply_temperature(prepared.point_probs, cal.class_temperature)
+        scene_probs = (None if prepared.scene_probs is None
+                       else apply_temperature(prepared.scene_probs, cal.scene_temperature))
+        grower, timings = prepared.grower, prepared.timings
+        seg = grower.segmentation_
         results = {}
         for mode in modes:
             stage_times = dict(timings)
             clock = time.perf_counter()
-            labels, summary = self._labeling(mode, cloud, prediction.point_probs, seg)
+            labels, summary = self._labeling(mode, cloud, point_probs, seg)
             stage_times["labeling"] = time.perf_counter() - clock
             clock = time.perf_counter()
-            correction = self._correct_scene(prediction.scene_probs, labels)
+            correction = self._correct_scene(scene_probs, labels)
             stage_times["rules"] = time.perf_counter() - clock
             stage_times["total"] = (stage_times["inference"] + stage_times["segmentation"]
                                     + stage_times["labeling"] + stage_times["rules"])
             results[mode] = LabelingResult(
                 labels=labels, segment_ids=seg.point_segment,
-                point_probs=prediction.point_probs, scene_probs=prediction.scene_probs,
+                point_probs=point_probs, scene_probs=scene_probs,
                 correction=correction, mrf=summary, n_segments=seg.n_segments,
                 n_edges=len(seg.edges), timings=stage_times,
                 config=replace(self.config, mode=mode), taxonomy=self.taxonomy,
@@ -176,8 +237,9 @@ class HybridLabeler:
         if mode == "point_argmax":
             return point_argmax, None
         if mode == "voxel_mrf":
-            vox = mrf.VoxelMRF(voxel_size=self.config.voxel.voxel_size,
-                               connectivity=self.config.voxel.connectivity, lam=cfg.lam,
+            voxel = self.config.voxel
+            vox = mrf.VoxelMRF(voxel_size=voxel.voxel_size, connectivity=voxel.connectivity,
+                               lam=cfg.lam if voxel.lam is None else voxel.lam,
                                floor=cfg.floor, method=cfg.method,
                                max_cycles=cfg.max_cycles).fit(cloud.xyz, probs)
             return vox.point_labels_, MRFSummary.from_result(vox.result_, len(vox.coords_),
@@ -188,7 +250,7 @@ class HybridLabeler:
             segment_labels = unary.argmin(axis=1)[seg.point_segment]
             summary = None
         else:
-            contact = seg.contact if cfg.edge_weights == "contact" else None
+            contact = edge_factors(seg, cfg.edge_weights)
             model = mrf.SegmentMRF(lam=cfg.lam, eta=cfg.eta, floor=cfg.floor,
                                    method=cfg.method, max_cycles=cfg.max_cycles)
             model.fit(probs, seg.point_segment, seg.edges, seg.normals, contact)
@@ -202,8 +264,23 @@ class HybridLabeler:
         if scene_probs is None or self.rules is None or not self.config.rules.enabled:
             return None
         counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.num_classes)
-        present = self.rules.present_elements(counts)
+        present = presence_rules(self.rules, self.config).present_elements(counts)
         return self.rules.correct(scene_probs, present, delta=self.config.rules.delta)
+
+
+def _check_modes(modes: Iterable[str]) -> tuple[str, ...]:
+    modes = tuple(modes)
+    unknown = [m for m in modes if m not in MODES]
+    if unknown:
+        raise InputError(f"unknown mode(s) {unknown}; choose from {', '.join(MODES)}")
+    return modes
+
+
+def presence_rules(miner: rules.RuleMiner, config: PipelineConfig) -> rules.RuleMiner:
+    """``miner``, or a copy with the presence thresholds ``config.rules`` overrides."""
+    params = {key: value for key in ("presence_min_points", "presence_min_fraction")
+              if (value := getattr(config.rules, key)) is not None}
+    return copy.copy(miner).set_params(**params) if params else miner
 
 
 def check_rules_taxonomy(miner: rules.RuleMiner, taxonomy: Taxonomy) -> None:

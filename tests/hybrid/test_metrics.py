@@ -10,6 +10,7 @@ from sklearn import metrics as skm
 
 from hybrid.metrics import (
     SegmentationScores,
+    binned_calibration_error,
     confusion_matrix,
     expected_calibration_error,
     segmentation_scores,
@@ -237,3 +238,17 @@ def test_ece_matches_per_bin_loop(seed, n, n_bins):
 def test_ece_rejects_bad_input(probs, labels, kwargs, match):
     with pytest.raises(ValueError, match=match):
         expected_calibration_error(probs, labels, **kwargs)
+
+
+def test_binned_ece_pools_rooms_like_the_whole():
+    rng = np.random.default_rng(5)
+    probs = rng.dirichlet(np.ones(3), 50)
+    labels = rng.integers(0, 3, 50)
+    conf, right = probs.max(axis=1), probs.argmax(axis=1) == labels
+    assert binned_calibration_error(conf, right) == pytest.approx(
+        expected_calibration_error(probs, labels))
+    assert np.isnan(binned_calibration_error([], []))
+    with pytest.raises(ValueError, match="same length, got 2 and 1"):
+        binned_calibration_error([0.5, 0.5], [True])
+    with pytest.raises(ValueError, match="n_bins must be a positive integer"):
+        binned_calibration_error([0.5], [True], n_bins=2.5)

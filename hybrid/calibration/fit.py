@@ -1,0 +1,421 @@
+"""`Calibrator`: fit the pipeline's free values on a validation split.
+
+One :meth:`HybridLabeler.prepare` per room (inference and region growing, the
+expensive stages) is cached; every candidate is scored from that cache:
+
+1. **Temperatures** of the class and of the scene probabilities: the T minimising the
+   NLL of the true labels (:func:`fit_temperature`; class NLL over at most
+   ``nll_points`` labeled points drawn from all rooms).
+2. **Segment MRF**: every ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
+   calibrated class probabilities; the one with the best pooled mIoU of the segment-MRF
+   labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
+   validation rooms). Ties go to the earlier grid entry.
+3. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels).
+4. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
+   MRF and the calibrated scene probabilities; the best scene accuracy with rules wins,
+   ties going to the one that changes fewest scenes, then to the smaller delta.
+
+Finally the rooms are labeled by the pipeline itself with the starting config and with
+the fitted one (:func:`hybrid.pipeline.ablation.evaluate_modes`): the ``before`` and
+``after`` scores of the calibration file.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+from datetime import datetime, timezone
+
+import numpy as np
+from tqdm import tqdm
+
+import mrf
+from hybrid.calibration.file import Calibration
+from hybrid.calibration.grids import (
+    DEFAULT_DELTAS,
+    DEFAULT_ETAS,
+    DEFAULT_LAMS,
+    DEFAULT_PRESENCE_FRACTIONS,
+    DEFAULT_PRESENCE_POINTS,
+    DEFAULT_VOXEL_LAMS,
+)
+from hybrid.calibration.temperature import apply_temperature, fit_temperature, temperature_nll
+from hybrid.data.cloud import LabeledCloud
+from hybrid.errors import InputError
+from hybrid.metrics import confusion_matrix, segmentation_scores
+from hybrid.pipeline.ablation import evaluate_modes
+from hybrid.pipeline.config import EDGE_WEIGHTS, PipelineConfig
+from hybrid.pipeline.labeler import HybridLabeler, PreparedCloud, edge_factors, presence_rules
+
+logger = logging.getLogger(__name__)
+
+
+
+class Calibrator:
+    """Fit temperatures, MRF and rules values of a :class:`HybridLabeler` on labeled rooms.
+
+    Parameters
+    ----------
+    temperatures : bool, default=True
+        Fit the class and scene temperatures; False keeps the labeler's.
+    lams, etas : sequence of float
+        Segment-MRF grid of lambda (>= 0) and eta (in [0, 1]).
+    edge_weights : sequence of str, default=all of :data:`~hybrid.pipeline.EDGE_WEIGHTS`
+    voxel_lams : sequence of float, optional
+        Voxel-MRF lambda grid; empty: keep ``voxel.lam``.
+    deltas : sequence of float in [0, 1]
+        Rules delta grid; empty: keep the rules values.
+    presence_min_points : sequence of int >= 1
+    presence_min_fractions : sequence of float in [0, 1]
+        Presence-threshold grids of the rules.
+    nll_points : int, default=200000
+        Most labeled points the class temperature is fitted on.
+    seed : int, default=0
+        Draw of those points.
+
+    Attributes
+    ----------
+    prepared_ : list of PreparedCloud
+        The cached inference and segmentation of every room.
+    class_temperature_, scene_temperature_ : float
+    mrf_ : dict
+        ``lam``, ``eta``, ``edge_weights`` chosen.
+    voxel_lam_ : float or None
+    rules_ : dict
+        ``delta``, ``presence_min_points``, ``presence_min_fraction`` chosen (empty
+        without rules).
+    search_ : dict
+        Every candidate's score.
+    validation_ : dict
+        ``before`` and ``after`` reports of :func:`~hybrid.pipeline.ablation.evaluate_modes`.
+    config_ : PipelineConfig
+        The labeler's config with the fitted values.
+    calibration_ : Calibration
+        Everything above as a calibration file (``calibration_.save(path)``).
+
+    Examples
+    --------
+    >>> cal = Calibrator().fit(HybridLabeler.from_files(), val_rooms)   # doctest: +SKIP
+    >>> cal.calibration_.save("calibration.json")                      # doctest: +SKIP
+    """
+
+    def __init__(self, *, temperatures: bool = True, lams: Sequence[float] = DEFAULT_LAMS,
+                 etas: Sequence[float] = DEFAULT_ETAS,
+                 edge_weights: Sequence[str] = tuple(EDGE_WEIGHTS),
+                 voxel_lams: Sequence[float] = DEFAULT_VOXEL_LAMS,
+                 deltas: Sequence[float] = DEFAULT_DELTAS,
+                 presence_min_points: Sequence[int] = DEFAULT_PRESENCE_POINTS,
+                 presence_min_fractions: Sequence[float] = DEFAULT_PRESENCE_FRACTIONS,
+                 nll_points: int = 200_000, seed: int = 0) -> None:
+        self.temperatures = temperatures
+        self.lams = lams
+        self.etas = etas
+        self.edge_weights = edge_weights
+        self.voxel_lams = voxel_lams
+        self.deltas = deltas
+        self.presence_min_points = presence_min_points
+        self.presence_min_fractions = presence_min_fractions
+        self.nll_points = nll_points
+        self.seed = seed
+
+    def check_params(self) -> None:
+        """Validate the grids (``fit`` does it too); raises :class:`InputError`."""
+        def floats(name: str, low: float, high: float, allow_empty: bool) -> None:
+            values = list(getattr(self, name))
+            if not values and not allow_empty:
+                raise InputError(f"{name} needs at least one value")
+            bad = [v for v in values if isinstance(v, bool) or not isinstance(v, int | float)
+                   or not low <= v <= high]
+            if bad:
+                raise InputError(f"{name} must hold numbers in [{low}, {high}], got {bad}")
+
+        floats("lams", 0.0, float("inf"), False)
+        floats("etas", 0.0, 1.0, False)
+        floats("voxel_lams", 0.0, float("inf"), True)
+        floats("deltas", 0.0, 1.0, True)
+        floats("presence_min_fractions", 0.0, 1.0, True)
+        unknown = [w for w in self.edge_weights if w not in EDGE_WEIGHTS]
+        if unknown or not list(self.edge_weights):
+            raise InputError(f"edge_weights must be a non-empty subset of "
+                             f"{', '.join(EDGE_WEIGHTS)}, got {list(self.edge_weights)}")
+        points = list(self.presence_min_points)
+        if any(isinstance(p, bool) or not isinstance(p, int) or p < 1 for p in points):
+            raise InputError(f"presence_min_points must hold integers >= 1, got {points}")
+        if int(self.nll_points) != self.nll_points or self.nll_points < 1:
+            raise InputError(f"nll_points must be a positive integer, got {self.nll_points!r}")
+
+    def fit(self, labeler: HybridLabeler, rooms: Sequence[LabeledCloud], *,
+            progress: bool = True, fitted_on: dict | None = None,
+            prepared: Sequence[PreparedCloud] | None = None) -> Calibrator:
+        """Fit every value on ``rooms`` (labeled, with scenes).
+
+        Parameters
+        ----------
+        labeler : HybridLabeler
+            Its model, rules and config (the starting point: ``before``).
+        rooms : sequence of LabeledCloud
+            Validation rooms with point labels and a scene label.
+        progress : bool, default=True
+        fitted_on : dict, optional
+            Provenance written into the file (data set, split, model, rules).
+        prepared : sequence of PreparedCloud, optional
+            ``labeler.prepare(room)`` of every room, when already computed.
+
+        Returns
+        -------
+        self
+        """
+        self.check_params()
+        started = time.perf_counter()
+        rooms = list(rooms)
+        if not rooms:
+            raise InputError("calibration needs at least one labeled room")
+        for room in rooms:
+            if room.scene < 0 or not room.has_labels:
+                raise InputError(f"room {room.name!r} has no scene or point labels to fit on")
+        base = labeler.config
+        if prepared is None:
+            prepared = [labeler.prepare(room) for room in
+                        tqdm(rooms, desc="inference + segmentation", unit="room",
+                             disable=not progress or None)]
+        elif len(prepared) != len(rooms):
+            raise InputError(f"prepared has {len(prepared)} entries for {len(rooms)} rooms")
+        self.prepared_ = list(prepared)
+        has_scene = all(p.scene_probs is not None for p in self.prepared_)
+
+        self._fit_temperatures(rooms, base, has_scene)
+        probs = [apply_temperature(p.point_probs, self.class_temperature_)
+                 for p in self.prepared_]
+        truth = [_RoomTruth(room, p, labeler.taxonomy.num_classes) for room, p
+                 in zip(rooms, self.prepared_, strict=True)]
+        self.search_ = {"temperature": {
+            "class_nll_before": self._class_nll(rooms, 1.0),
+            "class_nll_after": self._class_nll(rooms, self.class_temperature_),
+            "scene_nll_before": self._scene_nll(rooms, 1.0) if has_scene else None,
+            "scene_nll_after": (self._scene_nll(rooms, self.scene_temperature_)
+                                if has_scene else None)}}
+        labels = self._fit_segment_mrf(probs, truth, base, progress)
+        self._fit_voxel_mrf(rooms, probs, truth, base, progress)
+        config = replace(
+            base, calibration=replace(base.calibration, file="<fitted>",
+                                      class_temperature=self.class_temperature_,
+                                      scene_temperature=self.scene_temperature_),
+            mrf=replace(base.mrf, **self.mrf_),
+            voxel=replace(base.voxel, lam=self.voxel_lam_))
+        self.rules_ = {}
+        if labeler.rules is not None and base.rules.enabled and has_scene and list(self.deltas):
+            self._fit_rules(rooms, labels, truth, labeler, config)
+            config = replace(config, rules=replace(config.rules, **self.rules_))
+        self.config_ = config
+
+        after = HybridLabeler(labeler.model, labeler.rules, config=config)
+        self.validation_ = {
+            "before": _summary(evaluate_modes(labeler, rooms, progress=progress,
+                                              prepared=self.prepared_)),
+            "after": _summary(evaluate_modes(after, rooms, progress=progress,
+                                             prepared=self.prepared_))}
+        self.seconds_ = time.perf_counter() - started
+        values = {"calibration": {"class_temperature": self.class_temperature_,
+                                  "scene_temperature": self.scene_temperature_},
+                  "mrf": dict(self.mrf_), "voxel": {"lam": self.voxel_lam_}}
+        if self.rules_:
+            values["rules"] = dict(self.rules_)
+        from hybrid import __version__
+
+        self.calibration_ = Calibration(
+            values=values, validation=self.validation_,
+            fitted_on={"rooms": len(rooms), **(fitted_on or {})}, search=self.search_,
+            meta={"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                  "hybrid": __version__, "seconds": round(self.seconds_, 1),
+                  "grid": self._grid()})
+        return self
+
+    # --- stages ---------------------------------------------------------------------------
+
+    def _grid(self) -> dict:
+        return {"lams": list(self.lams), "etas": list(self.etas),
+                "edge_weights": list(self.edge_weights), "voxel_lams": list(self.voxel_lams),
+                "deltas": list(self.deltas), "presence_min_points": list(self.presence_min_points),
+                "presence_min_fractions": list(self.presence_min_fractions),
+                "temperatures": self.temperatures, "nll_points": self.nll_points}
+
+    def _class_samples(self, rooms: Sequence[LabeledCloud]) -> tuple[np.ndarray, np.ndarray]:
+        # labeled points of every room, at most nll_points in all (a uniform draw)
+        if not hasattr(self, "_samples"):
+            probs = np.concatenate([p.point_probs[r.labels >= 0]
+                                    for r, p in zip(rooms, self.prepared_, strict=True)])
+            labels = np.concatenate([r.labels[r.labels >= 0] for r in rooms])
+            if len(labels) > self.nll_points:
+                pick = np.random.default_rng(self.seed).choice(len(labels), self.nll_points,
+                                                               replace=False)
+                probs, labels = probs[pick], labels[pick]
+            self._samples = probs, labels
+        return self._samples
+
+    def _class_nll(self, rooms: Sequence[LabeledCloud], temperature: float) -> float:
+        return temperature_nll(*self._class_samples(rooms), temperature)
+
+    def _scene_nll(self, rooms: Sequence[LabeledCloud], temperature: float) -> float:
+        return temperature_nll(np.stack([p.scene_probs for p in self.prepared_]),
+                               np.array([r.scene for r in rooms]), temperature)
+
+    def _fit_temperatures(self, rooms: Sequence[LabeledCloud], base: PipelineConfig,
+                          has_scene: bool) -> None:
+        cal = base.calibration
+        self.class_temperature_ = float(cal.class_temperature)
+        self.scene_temperature_ = float(cal.scene_temperature)
+        if not self.temperatures:
+            return
+        self.class_temperature_ = fit_temperature(*self._class_samples(rooms))
+        if has_scene:
+            self.scene_temperature_ = fit_temperature(
+                np.stack([p.scene_probs for p in self.prepared_]),
+                np.array([r.scene for r in rooms]))
+        logger.info("temperatures: classes %.3f, scenes %.3f", self.class_temperature_,
+                    self.scene_temperature_)
+
+    def _fit_segment_mrf(self, probs: list[np.ndarray], truth: list[_RoomTruth],
+                         base: PipelineConfig, progress: bool) -> list[np.ndarray]:
+        cfg = base.mrf
+        keys = [(w, eta, lam) for w in self.edge_weights for eta in self.etas
+                for lam in self.lams]
+        confusion = {key: np.zeros((truth[0].n_classes,) * 2, np.int64) for key in keys}
+        labels: dict[tuple, list[np.ndarray]] = {key: [] for key in keys}
+        for p, t, room_probs in tqdm(list(zip(self.prepared_, truth, probs, strict=True)),
+                                     desc="segment MRF grid", unit="room",
+                                     disable=not progress or None):
+            seg = p.grower.segmentation_
+            unary = mrf.unary_from_point_probs(room_probs, seg.point_segment, cfg.floor,
+                                               num_segments=seg.n_segments)
+            for w in self.edge_weights:
+                factors = edge_factors(seg, w)
+                for eta in self.etas:
+                    for lam in self.lams:
+                        weights = mrf.pairwise_weights(seg.normals, seg.edges, lam, eta, factors)
+                        node = mrf.solve(unary, seg.edges, weights, cfg.method,
+                                         max_cycles=cfg.max_cycles).labels
+                        confusion[(w, eta, lam)] += t.segment_confusion(node)
+                        labels[(w, eta, lam)].append(node)
+        scores = {key: segmentation_scores(m) for key, m in confusion.items()}
+        best = max(keys, key=lambda k: (round(scores[k].miou, 12), round(scores[k].oacc, 12),
+                                        -keys.index(k)))
+        self.mrf_ = {"edge_weights": best[0], "eta": float(best[1]), "lam": float(best[2])}
+        self.search_["segment_mrf"] = [
+            {"edge_weights": w, "eta": eta, "lam": lam, "miou": scores[(w, eta, lam)].miou,
+             "oacc": scores[(w, eta, lam)].oacc} for (w, eta, lam) in keys]
+        logger.info("segment MRF: %s (val mIoU %.4f)", self.mrf_, scores[best].miou)
+        return labels[best]
+
+    def _fit_voxel_mrf(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray],
+                       truth: list[_RoomTruth], base: PipelineConfig, progress: bool) -> None:
+        self.voxel_lam_ = base.voxel.lam
+        if not list(self.voxel_lams):
+            return
+        cfg, vox = base.mrf, base.voxel
+        n = truth[0].n_classes
+        confusion = {lam: np.zeros((n, n), np.int64) for lam in self.voxel_lams}
+        for room, room_probs in tqdm(list(zip(rooms, probs, strict=True)),
+                                     desc="voxel MRF grid", unit="room",
+                                     disable=not progress or None):
+            ids, coords = mrf.voxelize(room.xyz, vox.voxel_size)
+            edges = mrf.voxel_edges(coords, vox.connectivity)
+            unary = mrf.unary_from_point_probs(room_probs, ids, cfg.floor,
+                                               num_segments=len(coords))
+            for lam in self.voxel_lams:
+                node = mrf.solve(unary, edges, np.full(len(edges), float(lam)), cfg.method,
+                                 max_cycles=cfg.max_cycles).labels
+                confusion[lam] += confusion_matrix(room.labels, node[ids], n)
+        scores = {lam: segmentation_scores(m) for lam, m in confusion.items()}
+        lams = list(self.voxel_lams)
+        best = max(lams, key=lambda v: (round(scores[v].miou, 12), round(scores[v].oacc, 12),
+                                        -lams.index(v)))
+        self.voxel_lam_ = float(best)
+        self.search_["voxel_mrf"] = [{"lam": lam, "miou": scores[lam].miou,
+                                      "oacc": scores[lam].oacc} for lam in lams]
+
+    def _fit_rules(self, rooms: Sequence[LabeledCloud], labels: list[np.ndarray],
+                   truth: list[_RoomTruth], labeler: HybridLabeler,
+                   config: PipelineConfig) -> None:
+        miner = labeler.rules
+        scene_probs = [apply_temperature(p.scene_probs, self.scene_temperature_)
+                       for p in self.prepared_]
+        counts = [t.class_counts(node) for t, node in zip(truth, labels, strict=True)]
+        names = labeler.taxonomy.scenes
+        # presence candidates nearest the rules file's own thresholds first (tie-break)
+        own_points, own_fraction = miner.presence_min_points, miner.presence_min_fraction
+        presence = sorted(
+            ((int(m), float(f)) for m in self.presence_min_points
+             for f in self.presence_min_fractions),
+            key=lambda mf: (abs(np.log(mf[0] / own_points)),
+                            abs(np.log((mf[1] + 1e-9) / (own_fraction + 1e-9)))))
+        if not presence:
+            presence = [(own_points, own_fraction)]
+        candidates = []
+        for m, f in presence:
+            rules_config = replace(config, rules=replace(
+                config.rules, presence_min_points=m, presence_min_fraction=f))
+            present = [presence_rules(miner, rules_config).present_elements(c) for c in counts]
+            for delta in sorted(self.deltas):
+                right = changed = 0
+                for room, probs, elements in zip(rooms, scene_probs, present, strict=True):
+                    correction = miner.correct(probs, elements, delta=float(delta))
+                    right += correction.scene == names[room.scene]
+                    changed += correction.changed
+                candidates.append({"delta": float(delta), "presence_min_points": m,
+                                   "presence_min_fraction": f,
+                                   "scene_oacc": right / len(rooms), "changed": changed})
+        best = max(range(len(candidates)), key=lambda i: (
+            round(candidates[i]["scene_oacc"], 12), -candidates[i]["changed"], -i))
+        chosen = candidates[best]
+        self.rules_ = {k: chosen[k] for k in ("delta", "presence_min_points",
+                                               "presence_min_fraction")}
+        self.search_["rules"] = candidates
+        logger.info("rules: %s (val scene oAcc %.4f)", self.rules_, chosen["scene_oacc"])
+
+
+class _RoomTruth:
+    """Per-segment truth histograms of one room, to score segment labelings fast."""
+
+    def __init__(self, room: LabeledCloud, prepared: PreparedCloud, n_classes: int) -> None:
+        seg = prepared.grower.segmentation_
+        self.n_classes = n_classes
+        ids, labels = seg.point_segment, room.labels
+        inside, labeled = ids >= 0, labels >= 0
+        use = inside & labeled
+        # hist[v, c]: labeled points of true class c in segment v
+        self.hist = np.bincount(ids[use] * n_classes + labels[use],
+                                minlength=seg.n_segments * n_classes
+                                ).reshape(seg.n_segments, n_classes)
+        argmax = prepared.point_probs.argmax(axis=1)
+        # points outside every segment keep their own argmax (as the labeler does)
+        self.outside = confusion_matrix(labels[~inside], argmax[~inside], n_classes)
+        self.sizes = seg.sizes
+        self.outside_counts = np.bincount(argmax[~inside], minlength=n_classes)
+
+    def segment_confusion(self, node_labels: np.ndarray) -> np.ndarray:
+        """Confusion matrix (rows = truth) of the points under a segment labeling."""
+        onehot = np.zeros((len(node_labels), self.n_classes), np.int64)
+        onehot[np.arange(len(node_labels)), node_labels] = 1
+        return self.hist.T @ onehot + self.outside
+
+    def class_counts(self, node_labels: np.ndarray) -> np.ndarray:
+        """Points per predicted class (all points) under a segment labeling."""
+        return (np.bincount(node_labels, weights=self.sizes, minlength=self.n_classes)
+                .astype(np.int64) + self.outside_counts)
+
+
+def _summary(report: dict) -> dict:
+    # the figures a calibration file keeps (no confusion matrices or per-class lists)
+    return {"modes": {mode: {k: s[k] for k in ("oacc", "macc", "miou", "micro_f", "macro_f",
+                                               "scene_oacc_rules")}
+                      for mode, s in report["modes"].items()},
+            "scene": report["scene"], "ece": {"class": report["calibration"]["ece_class"],
+                                              "scene": report["calibration"]["ece_scene"]}}
+
+
+def calibrate(labeler: HybridLabeler, rooms: Sequence[LabeledCloud], **params) -> Calibration:
+    """Functional :class:`Calibrator`: the fitted :class:`Calibration` (``params`` are
+    :class:`Calibrator`'s)."""
+    return Calibrator(**params).fit(labeler, rooms).calibration_

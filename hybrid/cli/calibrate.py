@@ -1,0 +1,150 @@
+"""`hybrid calibrate`: fit temperatures, MRF and rules values on a validation split."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+
+_EPILOG = """\
+examples:
+  hybrid calibrate --data out/synth --out calibration.json
+      fit for the bundled model on the val split of a `hybrid synth` data set
+  hybrid calibrate --data D --model run/best.pt --rules rules.json --out run/calibration.json
+  hybrid label room.ply --model run/best.pt --calibration run/calibration.json
+
+The fit starts from the uncalibrated defaults (or --config/--set/--calibration FILE);
+inference and segmentation run once per room, every grid point is scored from that cache.
+"""
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def _ints(text: str) -> list[int]:
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+def _names(text: str) -> list[str]:
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from hybrid.calibration import grids as fit
+    from hybrid.pipeline import EDGE_WEIGHTS
+
+    def show(values) -> str:
+        return ",".join(str(v) for v in values)
+
+    parser = subparsers.add_parser(
+        "calibrate", help="fit temperatures, MRF and rules values on a validation split",
+        description="Run inference and region growing once per room of SPLIT, then fit: "
+        "temperatures of the class and scene probabilities (NLL), the segment MRF's "
+        "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
+        "mIoU), the rules' delta and presence thresholds (best scene accuracy with rules). "
+        "Writes a versioned calibration file with the fitted values and the validation "
+        "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
+        "`hybrid label --calibration FILE` applies it.",
+        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", required=True, help="data set root (S3DIS layout)")
+    parser.add_argument("--split", default="val", help="split to fit on (default val)")
+    parser.add_argument("--out", required=True, type=Path, help="calibration file to write")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    parser.add_argument("--limit", type=int, help="fit on the first N rooms only")
+    parser.add_argument("--cache-dir", help="cache for parsed rooms (npz)")
+    grid = parser.add_argument_group("search grids (comma-separated)")
+    grid.add_argument("--lams", type=_floats, default=list(fit.DEFAULT_LAMS),
+                      help=f"segment-MRF lambda (default {show(fit.DEFAULT_LAMS)})")
+    grid.add_argument("--etas", type=_floats, default=list(fit.DEFAULT_ETAS),
+                      help=f"normal gate eta (default {show(fit.DEFAULT_ETAS)})")
+    grid.add_argument("--edge-weights", type=_names, default=list(EDGE_WEIGHTS),
+                      help=f"weightings to compare (default {show(EDGE_WEIGHTS)})")
+    grid.add_argument("--voxel-lams", type=_floats, default=list(fit.DEFAULT_VOXEL_LAMS),
+                      help=f"voxel-MRF lambda; empty keeps it (default "
+                           f"{show(fit.DEFAULT_VOXEL_LAMS)})")
+    grid.add_argument("--deltas", type=_floats, default=list(fit.DEFAULT_DELTAS),
+                      help=f"rules delta; empty keeps the rules values (default "
+                           f"{show(fit.DEFAULT_DELTAS)})")
+    grid.add_argument("--presence-points", type=_ints, default=list(fit.DEFAULT_PRESENCE_POINTS),
+                      help=f"rules presence_min_points (default "
+                           f"{show(fit.DEFAULT_PRESENCE_POINTS)})")
+    grid.add_argument("--presence-fractions", type=_floats,
+                      default=list(fit.DEFAULT_PRESENCE_FRACTIONS),
+                      help=f"rules presence_min_fraction (default "
+                           f"{show(fit.DEFAULT_PRESENCE_FRACTIONS)})")
+    grid.add_argument("--no-temperatures", action="store_true",
+                      help="keep the temperatures of the starting config")
+    grid.add_argument("--nll-points", type=int, default=200_000,
+                      help="labeled points the class temperature is fitted on (default 200000)")
+    add_pipeline_options(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hybrid.assets import DEFAULT_RULES
+    from hybrid.calibration import Calibrator
+    from hybrid.calibration.file import file_sha256
+    from hybrid.config import config_to_dict
+    from hybrid.engine.dataset import load_split
+    from hybrid.errors import InputError
+    from hybrid.infer import demo_model_path
+    from hybrid.pipeline import HybridLabeler
+
+    if args.out.exists() and not args.overwrite:
+        raise InputError(f"{args.out} exists; pass --overwrite to replace it")
+    if args.limit is not None and args.limit < 1:
+        raise InputError(f"--limit must be >= 1, got {args.limit}")
+    if args.calibration is None:
+        args.calibration = "none"  # fit from the uncalibrated defaults
+    config = pipeline_config(args)
+    calibrator = Calibrator(
+        temperatures=not args.no_temperatures, lams=args.lams, etas=args.etas,
+        edge_weights=args.edge_weights, voxel_lams=args.voxel_lams, deltas=args.deltas,
+        presence_min_points=args.presence_points,
+        presence_min_fractions=args.presence_fractions, nll_points=args.nll_points)
+    calibrator.check_params()  # before the model and the rooms load
+    labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
+    rooms = load_split(args.data, args.split, args.cache_dir)[: args.limit]
+    model = Path(args.model) if args.model else demo_model_path()
+    rules = Path(args.rules) if args.rules else DEFAULT_RULES
+    fitted_on = {"data": str(args.data), "split": args.split,
+                 "model": str(args.model) if args.model else "bundled",
+                 "model_sha256": file_sha256(model),
+                 "rules": (str(args.rules) if args.rules else "bundled")
+                 if labeler.rules is not None else None,
+                 "rules_sha256": file_sha256(rules) if labeler.rules is not None else None,
+                 "config": config_to_dict(config)}
+    calibrator.fit(labeler, rooms, fitted_on=fitted_on)
+    calibrator.calibration_.save(args.out)
+    print(format_calibration(calibrator.calibration_.to_dict()))
+    print(f"calibration: {args.out} ({calibrator.seconds_:.0f} s)")
+    return 0
+
+
+def format_calibration(data: dict) -> str:
+    """Fitted values and the before/after validation figures as plain text."""
+    values = data["values"]
+    lines = ["fitted: " + "; ".join(f"{section}: " + ", ".join(f"{k}={v}" for k, v in items.items())
+                                    for section, items in values.items())]
+    before, after = data["validation"]["before"], data["validation"]["after"]
+    lines.append(f"{'validation':<16}{'before mIoU':>12}{'after mIoU':>12}"
+                 f"{'before oAcc':>12}{'after oAcc':>12}")
+    for mode in after["modes"]:
+        b, a = before["modes"][mode], after["modes"][mode]
+        lines.append(f"{mode:<16}{b['miou']:>12.4f}{a['miou']:>12.4f}{b['oacc']:>12.4f}"
+                     f"{a['oacc']:>12.4f}")
+    for label, key in (("scene (model)", "oacc_model"), ("scene (rules)", "oacc_rules")):
+        lines.append(f"{label:<16}{before['scene'][key]:>12.4f}{after['scene'][key]:>12.4f}")
+    for label, key in (("ECE classes", "class"), ("ECE scenes", "scene")):
+        lines.append(f"{label:<16}{before['ece'][key]:>12.4f}{after['ece'][key]:>12.4f}")
+    lines.append(f"rules changed {after['scene']['changed']} scene(s): {after['scene']['fixed']} "
+                 f"fixed, {after['scene']['broken']} broken")
+    return "\n".join(lines)
