@@ -1,0 +1,221 @@
+"""Calibrator and the pipeline's calibration hooks on tiny synthetic rooms (untrained
+model: the assertions are about the fit's contracts, checked against the pipeline)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import mrf
+from hybrid.calibration import Calibration, Calibrator, apply_temperature, fit_temperature
+from hybrid.cli.main import main
+from hybrid.data.synthetic import generate_room, write_benchmark
+from hybrid.errors import InputError
+from hybrid.pipeline import HybridLabeler
+from hybrid.pipeline.ablation import evaluate_modes
+from hybrid.pipeline.labeler import edge_factors, presence_rules
+
+GRID = {"lams": (0.0, 0.5, 3.0), "etas": (0.0, 0.8), "voxel_lams": (0.0, 0.5),
+        "deltas": (0.0, 0.2, 1.0), "presence_min_points": (20, 200),
+        "presence_min_fractions": (0.005,)}
+
+
+@pytest.fixture(scope="module")
+def rooms():
+    return [generate_room(scene, k, points=2500) for scene, k in
+            (("bedroom", 1), ("office", 2), ("parlor", 3))]
+
+
+@pytest.fixture(scope="module")
+def fitted(labeler, rooms):
+    return Calibrator(**GRID).fit(labeler, rooms, progress=False, fitted_on={"data": "tiny"})
+
+
+def test_temperatures_minimise_the_nll_of_the_cached_inference(fitted, rooms):
+    probs = np.concatenate([p.point_probs for p in fitted.prepared_])
+    labels = np.concatenate([r.labels for r in rooms])
+    assert fitted.class_temperature_ == pytest.approx(fit_temperature(probs, labels), rel=1e-6)
+    scenes = np.stack([p.scene_probs for p in fitted.prepared_])
+    assert fitted.scene_temperature_ == pytest.approx(
+        fit_temperature(scenes, [r.scene for r in rooms]), rel=1e-6)
+
+
+def test_chosen_mrf_is_the_best_pipeline_labeling(fitted, labeler, rooms):
+    # every grid point scored again by the pipeline itself from the same cache
+    base = fitted.config_
+    scores = {}
+    for entry in fitted.search_["segment_mrf"]:
+        config = replace(base, mrf=replace(base.mrf, lam=entry["lam"], eta=entry["eta"],
+                                           edge_weights=entry["edge_weights"]))
+        report = evaluate_modes(HybridLabeler(labeler.model, labeler.rules, config=config),
+                                rooms, ["segment_mrf"], progress=False,
+                                prepared=fitted.prepared_)
+        scores[(entry["edge_weights"], entry["eta"], entry["lam"])] = report["modes"][
+            "segment_mrf"]["miou"]
+        assert report["modes"]["segment_mrf"]["miou"] == pytest.approx(entry["miou"])
+    assert len(scores) == 3 * 2 * 3
+    chosen = (fitted.mrf_["edge_weights"], fitted.mrf_["eta"], fitted.mrf_["lam"])
+    assert scores[chosen] == pytest.approx(max(scores.values()))
+    after = fitted.validation_["after"]["modes"]
+    assert after["segment_mrf"]["miou"] == pytest.approx(scores[chosen])
+    # lam = 0 is in the grid, so the MRF is never below the segment argmax on the fit rooms
+    assert after["segment_mrf"]["miou"] >= after["segment_argmax"]["miou"] - 1e-12
+
+
+def test_chosen_rules_and_voxel_lambda_are_the_best(fitted):
+    best_voxel = max(e["miou"] for e in fitted.search_["voxel_mrf"])
+    assert fitted.validation_["after"]["modes"]["voxel_mrf"]["miou"] == pytest.approx(best_voxel)
+    candidates = fitted.search_["rules"]
+    assert len(candidates) == 3 * 2
+    best = max(c["scene_oacc"] for c in candidates)
+    assert fitted.validation_["after"]["scene"]["oacc_rules"] == pytest.approx(best)
+    chosen = [c for c in candidates if all(c[k] == v for k, v in fitted.rules_.items())]
+    assert chosen[0]["scene_oacc"] == best
+    # ties go to the fewest changed scenes
+    assert chosen[0]["changed"] == min(c["changed"] for c in candidates
+                                       if c["scene_oacc"] == best)
+
+
+def test_file_holds_values_scores_and_provenance(fitted, tmp_path):
+    path = fitted.calibration_.save(tmp_path / "cal.json")
+    data = json.loads(path.read_text())
+    assert data["values"]["mrf"] == fitted.mrf_
+    assert data["values"]["rules"] == fitted.rules_
+    assert data["fitted_on"] == {"rooms": 3, "data": "tiny"}
+    for when in ("before", "after"):
+        assert set(data["validation"][when]) == {"modes", "scene", "ece"}
+        assert 0 <= data["validation"][when]["ece"]["class"] <= 1
+    applied = Calibration.load(path).apply(fitted.config_)
+    assert applied.mrf.lam == fitted.mrf_["lam"]
+
+
+def test_before_scores_are_the_starting_pipeline(fitted, labeler, rooms):
+    report = evaluate_modes(labeler, rooms, progress=False, prepared=fitted.prepared_)
+    before = fitted.validation_["before"]
+    for mode, scores in report["modes"].items():
+        assert before["modes"][mode]["miou"] == pytest.approx(scores["miou"])
+    assert before["ece"]["class"] == pytest.approx(report["calibration"]["ece_class"])
+    assert before["scene"]["oacc_rules"] == pytest.approx(report["scene"]["oacc_rules"])
+
+
+def test_labeler_applies_the_temperatures(labeler, rooms):
+    room = rooms[0]
+    prepared = labeler.prepare(room)
+    config = replace(labeler.config, calibration=replace(
+        labeler.config.calibration, class_temperature=2.0, scene_temperature=0.5))
+    hot = HybridLabeler(labeler.model, labeler.rules, config=config)
+    result = hot.label_prepared(room, prepared, ["segment_argmax"])["segment_argmax"]
+    np.testing.assert_allclose(result.point_probs, apply_temperature(prepared.point_probs, 2.0),
+                               rtol=1e-6)
+    np.testing.assert_allclose(result.scene_probs, apply_temperature(prepared.scene_probs, 0.5),
+                               rtol=1e-6)
+    report = result.to_report(room)
+    assert report["config"]["calibration"]["class_temperature"] == 2.0
+
+
+def test_contrast_weights_reach_the_segment_mrf(labeler, rooms):
+    room = rooms[1]
+    prepared = labeler.prepare(room)
+    config = replace(labeler.config, mrf=replace(labeler.config.mrf, edge_weights="contrast",
+                                                 lam=2.0))
+    result = HybridLabeler(labeler.model, labeler.rules, config=config).label_prepared(
+        room, prepared, ["segment_mrf"])["segment_mrf"]
+    seg = prepared.grower.segmentation_
+    factors = edge_factors(seg, "contrast")
+    np.testing.assert_allclose(
+        factors, mrf.contrast_weights(seg.edges, seg.colors, seg.normals, seg.contact))
+    expected = mrf.SegmentMRF(lam=2.0, eta=0.8).fit(prepared.point_probs, seg.point_segment,
+                                                    seg.edges, seg.normals, factors)
+    assert result.mrf.final_energy == pytest.approx(expected.result_.energy)
+    assert edge_factors(seg, "uniform") is None
+    np.testing.assert_array_equal(edge_factors(seg, "contact"), seg.contact)
+
+
+def test_presence_overrides_apply_to_a_copy(labeler):
+    miner = labeler.rules
+    config = replace(labeler.config, rules=replace(labeler.config.rules,
+                                                   presence_min_points=7))
+    changed = presence_rules(miner, config)
+    assert changed is not miner and changed.presence_min_points == 7
+    assert miner.presence_min_points != 7
+    counts = np.zeros(15, np.int64)
+    counts[3] = 8
+    counts[0] = 100000  # 8 points are far below any fraction threshold
+    assert "door" in changed.present_elements(counts)
+    assert "door" not in miner.present_elements(counts)
+    assert presence_rules(miner, labeler.config) is miner
+
+
+@pytest.mark.parametrize(("params", "match"), [
+    ({"lams": ()}, "lams needs at least one value"),
+    ({"lams": (-1.0,)}, r"lams must hold numbers in \[0.0, inf\]"),
+    ({"etas": (1.5,)}, r"etas must hold numbers in \[0.0, 1.0\]"),
+    ({"edge_weights": ("bogus",)}, "edge_weights must be a non-empty subset of uniform"),
+    ({"presence_min_points": (0,)}, "presence_min_points must hold integers >= 1"),
+    ({"nll_points": 0}, "nll_points must be a positive integer"),
+])
+def test_bad_grids_are_refused(params, match):
+    with pytest.raises(InputError, match=match):
+        Calibrator(**params).check_params()
+
+
+def test_unlabeled_or_no_rooms_are_refused(labeler, rooms):
+    with pytest.raises(InputError, match="at least one labeled room"):
+        Calibrator().fit(labeler, [], progress=False)
+    with pytest.raises(InputError, match="no scene or point labels"):
+        Calibrator().fit(labeler, [replace(rooms[0], scene=-1)], progress=False)
+
+
+def test_calibrate_command_and_label_with_the_file(capsys, tmp_path, checkpoint, rules_file,
+                                                   rooms):
+    root = write_benchmark(tmp_path / "data", 2, seed=5, points=2500, progress=False,
+                           split=(0.5, 0.5, 0.0))
+    out = tmp_path / "cal.json"
+    common = ["--model", str(checkpoint), "--rules", str(rules_file),
+              "--set", "inference.votes=1", "--set", "inference.n_points=1024"]
+    args = ["calibrate", "--data", str(root), "--out", str(out), "--limit", "2", "--lams", "0,1",
+            "--etas", "0.8", "--voxel-lams", "", "--deltas", "0,0.3", "--presence-points",
+            "50", "--presence-fractions", "0.005", *common]
+    assert main(["--quiet", *args]) == 0, capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert "segment_mrf" in captured.out and "ECE classes" in captured.out
+    data = json.loads(out.read_text())
+    assert data["fitted_on"]["split"] == "val" and data["fitted_on"]["rooms"] == 2
+    assert data["values"]["mrf"]["lam"] in (0.0, 1.0)
+    assert data["values"]["voxel"]["lam"] is None  # empty grid keeps it
+    # an existing file is kept unless --overwrite
+    assert main(args) == 1
+    assert "exists; pass --overwrite" in capsys.readouterr().err
+    # hybrid label applies it, and the report says so
+    cloud = tmp_path / "room.ply"
+    from hybrid.data.io import write_cloud
+    write_cloud(cloud, rooms[0])
+    code = main(["label", str(cloud), "--out", str(tmp_path / "lab"), "--no-png",
+                 "--calibration", str(out), "--set", "rules.delta=0.45", *common])
+    assert code == 0, capsys.readouterr().err
+    report = json.loads((tmp_path / "lab" / "room.report.json").read_text())
+    assert report["config"]["calibration"]["file"] == str(out)
+    assert report["config"]["calibration"]["class_temperature"] == pytest.approx(
+        data["values"]["calibration"]["class_temperature"])
+    assert report["config"]["mrf"]["lam"] == data["values"]["mrf"]["lam"]
+    assert report["config"]["rules"]["delta"] == 0.45  # --set beats the calibration
+    code = main(["label", str(cloud), "--out", str(tmp_path / "lab2"), "--no-png",
+                 "--calibration", "none", *common])
+    assert code == 0, capsys.readouterr().err
+    report = json.loads((tmp_path / "lab2" / "room.report.json").read_text())
+    assert report["config"]["calibration"]["file"] == "none"
+
+
+def test_calibrate_command_errors_are_one_line(capsys, tmp_path, checkpoint):
+    code = main(["calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "c.json"),
+                 "--model", str(checkpoint), "--etas", "2"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1
+    assert "etas must hold numbers in [0.0, 1.0]" in err
+    assert not (tmp_path / "c.json").exists()
+    code = main(["label", "x.ply", "--calibration", str(tmp_path / "missing.json")])
+    err = capsys.readouterr().err
+    assert code == 1 and "calibration file" in err and "does not exist" in err
