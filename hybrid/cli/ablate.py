@@ -24,11 +24,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--limit", type=int, help="score only the first N rooms")
     parser.add_argument("--cache-dir", help="cache for parsed rooms (npz)")
     parser.add_argument("--out", type=Path, help="also write the scores as JSON")
+    parser.add_argument("--compare", metavar="CALIBRATION",
+                        help="also score the same inference and segmentation with this "
+                             "calibration (a file, auto or none), e.g. --compare none for "
+                             "before/after figures of the calibration")
     add_pipeline_options(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from hybrid.engine.dataset import load_split
     from hybrid.errors import InputError
     from hybrid.fileio import write_json
@@ -40,8 +46,22 @@ def run(args: argparse.Namespace) -> int:
     if args.limit is not None and args.limit < 1:
         raise InputError(f"--limit must be >= 1, got {args.limit}")
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
+    other = None
+    if args.compare is not None:
+        args.calibration = args.compare
+        other = HybridLabeler(labeler.model, labeler.rules, config=pipeline_config(args))
     rooms = load_split(args.data, args.split, args.cache_dir)[: args.limit]
-    report = evaluate_modes(labeler, rooms, modes)
+    if other is None:
+        report = evaluate_modes(labeler, rooms, modes)
+    else:
+        # one inference and segmentation per room serve both calibrations
+        prepared = [labeler.prepare(room) for room in
+                    tqdm(rooms, desc="inference + segmentation", unit="room", disable=None)]
+        report = evaluate_modes(labeler, rooms, modes, prepared=prepared)
+        report["compare"] = evaluate_modes(other, rooms, modes, prepared=prepared)
+        print(f"== calibration {other.config.calibration.file}")
+        print(format_table(report["compare"]))
+        print(f"== calibration {labeler.config.calibration.file}")
     print(format_table(report))
     if args.out:
         write_json(args.out, {**report, "data": args.data, "split": args.split})

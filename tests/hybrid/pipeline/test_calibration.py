@@ -207,6 +207,18 @@ def test_calibrate_command_and_label_with_the_file(capsys, tmp_path, checkpoint,
     assert code == 0, capsys.readouterr().err
     report = json.loads((tmp_path / "lab2" / "room.report.json").read_text())
     assert report["config"]["calibration"]["file"] == "none"
+    # ablate --compare scores both calibrations from one inference
+    scores = tmp_path / "scores.json"
+    code = main(["--quiet", "ablate", "--data", str(root), "--split", "val", "--limit", "2",
+                 "--modes", "point_argmax,segment_mrf", "--calibration", str(out),
+                 "--compare", "none", "--out", str(scores), *common])
+    assert code == 0, capsys.readouterr().err
+    both = json.loads(scores.read_text())
+    assert both["calibration"]["file"] == str(out) and both["compare"]["calibration"]["file"] == "none"
+    # a temperature never moves the argmax
+    assert both["modes"]["point_argmax"]["confusion"] == both["compare"]["modes"][
+        "point_argmax"]["confusion"]
+    assert "== calibration none" in capsys.readouterr().out
 
 
 def test_calibrate_command_errors_are_one_line(capsys, tmp_path, checkpoint):
