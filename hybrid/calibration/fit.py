@@ -6,7 +6,7 @@ expensive stages) is cached; every candidate is scored from that cache:
 1. **Temperatures** of the class and of the scene probabilities: the T minimising the
    NLL of the true labels (:func:`fit_temperature`; class NLL over at most
    ``nll_points`` labeled points drawn from all rooms).
-2. **Segment MRF**: every ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
+2. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
    calibrated class probabilities; the one with the best pooled mIoU of the segment-MRF
    labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
    validation rooms). Ties go to the earlier grid entry.
@@ -29,6 +29,7 @@ from dataclasses import replace
 from datetime import datetime, timezone
 
 import numpy as np
+from sklearn.base import BaseEstimator
 from tqdm import tqdm
 
 import mrf
@@ -46,14 +47,20 @@ from hybrid.data.cloud import LabeledCloud
 from hybrid.errors import InputError
 from hybrid.metrics import confusion_matrix, segmentation_scores
 from hybrid.pipeline.ablation import evaluate_modes
-from hybrid.pipeline.config import EDGE_WEIGHTS, PipelineConfig
-from hybrid.pipeline.labeler import HybridLabeler, PreparedCloud, edge_factors, presence_rules
+from hybrid.pipeline.config import EDGE_WEIGHTS, UNARY_SCALES, PipelineConfig
+from hybrid.pipeline.labeler import (
+    HybridLabeler,
+    PreparedCloud,
+    presence_rules,
+    segment_unary,
+    segment_weights,
+)
 
 logger = logging.getLogger(__name__)
 
 
 
-class Calibrator:
+class Calibrator(BaseEstimator):
     """Fit temperatures, MRF and rules values of a :class:`HybridLabeler` on labeled rooms.
 
     Parameters
@@ -63,6 +70,7 @@ class Calibrator:
     lams, etas : sequence of float
         Segment-MRF grid of lambda (>= 0) and eta (in [0, 1]).
     edge_weights : sequence of str, default=all of :data:`~hybrid.pipeline.EDGE_WEIGHTS`
+    unary_scales : sequence of str, default=all of :data:`~hybrid.pipeline.UNARY_SCALES`
     voxel_lams : sequence of float, optional
         Voxel-MRF lambda grid; empty: keep ``voxel.lam``.
     deltas : sequence of float in [0, 1]
@@ -81,7 +89,7 @@ class Calibrator:
         The cached inference and segmentation of every room.
     class_temperature_, scene_temperature_ : float
     mrf_ : dict
-        ``lam``, ``eta``, ``edge_weights`` chosen.
+        ``lam``, ``eta``, ``edge_weights``, ``unary_scale`` chosen.
     voxel_lam_ : float or None
     rules_ : dict
         ``delta``, ``presence_min_points``, ``presence_min_fraction`` chosen (empty
@@ -104,6 +112,7 @@ class Calibrator:
     def __init__(self, *, temperatures: bool = True, lams: Sequence[float] = DEFAULT_LAMS,
                  etas: Sequence[float] = DEFAULT_ETAS,
                  edge_weights: Sequence[str] = tuple(EDGE_WEIGHTS),
+                 unary_scales: Sequence[str] = tuple(UNARY_SCALES),
                  voxel_lams: Sequence[float] = DEFAULT_VOXEL_LAMS,
                  deltas: Sequence[float] = DEFAULT_DELTAS,
                  presence_min_points: Sequence[int] = DEFAULT_PRESENCE_POINTS,
@@ -113,6 +122,7 @@ class Calibrator:
         self.lams = lams
         self.etas = etas
         self.edge_weights = edge_weights
+        self.unary_scales = unary_scales
         self.voxel_lams = voxel_lams
         self.deltas = deltas
         self.presence_min_points = presence_min_points
@@ -140,6 +150,10 @@ class Calibrator:
         if unknown or not list(self.edge_weights):
             raise InputError(f"edge_weights must be a non-empty subset of "
                              f"{', '.join(EDGE_WEIGHTS)}, got {list(self.edge_weights)}")
+        unknown = [u for u in self.unary_scales if u not in UNARY_SCALES]
+        if unknown or not list(self.unary_scales):
+            raise InputError(f"unary_scales must be a non-empty subset of "
+                             f"{', '.join(UNARY_SCALES)}, got {list(self.unary_scales)}")
         points = list(self.presence_min_points)
         if any(isinstance(p, bool) or not isinstance(p, int) or p < 1 for p in points):
             raise InputError(f"presence_min_points must hold integers >= 1, got {points}")
@@ -236,7 +250,8 @@ class Calibrator:
 
     def _grid(self) -> dict:
         return {"lams": list(self.lams), "etas": list(self.etas),
-                "edge_weights": list(self.edge_weights), "voxel_lams": list(self.voxel_lams),
+                "edge_weights": list(self.edge_weights),
+                "unary_scales": list(self.unary_scales), "voxel_lams": list(self.voxel_lams),
                 "deltas": list(self.deltas), "presence_min_points": list(self.presence_min_points),
                 "presence_min_fractions": list(self.presence_min_fractions),
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
@@ -279,32 +294,30 @@ class Calibrator:
     def _fit_segment_mrf(self, probs: list[np.ndarray], truth: list[_RoomTruth],
                          base: PipelineConfig, progress: bool) -> list[np.ndarray]:
         cfg = base.mrf
-        keys = [(w, eta, lam) for w in self.edge_weights for eta in self.etas
-                for lam in self.lams]
+        keys = [(u, w, eta, lam) for u in self.unary_scales for w in self.edge_weights
+                for eta in self.etas for lam in self.lams]
         confusion = {key: np.zeros((truth[0].n_classes,) * 2, np.int64) for key in keys}
         labels: dict[tuple, list[np.ndarray]] = {key: [] for key in keys}
         for p, t, room_probs in tqdm(list(zip(self.prepared_, truth, probs, strict=True)),
                                      desc="segment MRF grid", unit="room",
                                      disable=not progress or None):
             seg = p.grower.segmentation_
-            unary = mrf.unary_from_point_probs(room_probs, seg.point_segment, cfg.floor,
-                                               num_segments=seg.n_segments)
-            for w in self.edge_weights:
-                factors = edge_factors(seg, w)
-                for eta in self.etas:
-                    for lam in self.lams:
-                        weights = mrf.pairwise_weights(seg.normals, seg.edges, lam, eta, factors)
-                        node = mrf.solve(unary, seg.edges, weights, cfg.method,
-                                         max_cycles=cfg.max_cycles).labels
-                        confusion[(w, eta, lam)] += t.segment_confusion(node)
-                        labels[(w, eta, lam)].append(node)
+            unaries = {u: segment_unary(room_probs, seg, cfg.floor, u) for u in self.unary_scales}
+            for u, w, eta, lam in keys:
+                weights = segment_weights(seg, lam, eta, w)
+                node = mrf.solve(unaries[u], seg.edges, weights, cfg.method,
+                                 max_cycles=cfg.max_cycles).labels
+                confusion[(u, w, eta, lam)] += t.segment_confusion(node)
+                labels[(u, w, eta, lam)].append(node)
         scores = {key: segmentation_scores(m) for key, m in confusion.items()}
         best = max(keys, key=lambda k: (round(scores[k].miou, 12), round(scores[k].oacc, 12),
                                         -keys.index(k)))
-        self.mrf_ = {"edge_weights": best[0], "eta": float(best[1]), "lam": float(best[2])}
+        self.mrf_ = {"unary_scale": best[0], "edge_weights": best[1], "eta": float(best[2]),
+                     "lam": float(best[3])}
         self.search_["segment_mrf"] = [
-            {"edge_weights": w, "eta": eta, "lam": lam, "miou": scores[(w, eta, lam)].miou,
-             "oacc": scores[(w, eta, lam)].oacc} for (w, eta, lam) in keys]
+            {"unary_scale": u, "edge_weights": w, "eta": eta, "lam": lam,
+             "miou": scores[(u, w, eta, lam)].miou, "oacc": scores[(u, w, eta, lam)].oacc}
+            for (u, w, eta, lam) in keys]
         logger.info("segment MRF: %s (val mIoU %.4f)", self.mrf_, scores[best].miou)
         return labels[best]
 

@@ -39,7 +39,7 @@ def _names(text: str) -> list[str]:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     from hybrid.calibration import grids as fit
-    from hybrid.pipeline import EDGE_WEIGHTS
+    from hybrid.pipeline import EDGE_WEIGHTS, UNARY_SCALES
 
     def show(values) -> str:
         return ",".join(str(v) for v in values)
@@ -49,7 +49,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run inference and region growing once per room of SPLIT, then fit: "
         "temperatures of the class and scene probabilities (NLL), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
-        "mIoU), the rules' delta and presence thresholds (best scene accuracy with rules). "
+        "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best scene accuracy with rules). "
         "Writes a versioned calibration file with the fitted values and the validation "
         "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
         "`hybrid label --calibration FILE` applies it.",
@@ -67,6 +67,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help=f"normal gate eta (default {show(fit.DEFAULT_ETAS)})")
     grid.add_argument("--edge-weights", type=_names, default=list(EDGE_WEIGHTS),
                       help=f"weightings to compare (default {show(EDGE_WEIGHTS)})")
+    grid.add_argument("--unary-scales", type=_names, default=list(UNARY_SCALES),
+                      help=f"segment data terms to compare (default {show(UNARY_SCALES)})")
     grid.add_argument("--voxel-lams", type=_floats, default=list(fit.DEFAULT_VOXEL_LAMS),
                       help=f"voxel-MRF lambda; empty keeps it (default "
                            f"{show(fit.DEFAULT_VOXEL_LAMS)})")
@@ -107,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     config = pipeline_config(args)
     calibrator = Calibrator(
         temperatures=not args.no_temperatures, lams=args.lams, etas=args.etas,
-        edge_weights=args.edge_weights, voxel_lams=args.voxel_lams, deltas=args.deltas,
+        edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
         presence_min_fractions=args.presence_fractions, nll_points=args.nll_points)
     calibrator.check_params()  # before the model and the rooms load

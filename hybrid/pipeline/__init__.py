@@ -8,6 +8,7 @@ without loading torch; the labeler and its result load on first use.
 from hybrid.pipeline.config import (
     EDGE_WEIGHTS,
     MODES,
+    UNARY_SCALES,
     CalibrationConfig,
     InferenceConfig,
     MRFConfig,
@@ -22,7 +23,7 @@ _LAZY = {"HybridLabeler": "labeler", "PreparedCloud": "labeler",
          "LabelingResult": "result", "MRFSummary": "result", "REPORT_SCHEMA": "result"}
 
 __all__ = ["EDGE_WEIGHTS", "MODES", "CalibrationConfig", "InferenceConfig", "MRFConfig",
-           "PipelineConfig", "RulesConfig", "SegmentationConfig", "VoxelConfig",
+           "PipelineConfig", "RulesConfig", "SegmentationConfig", "UNARY_SCALES", "VoxelConfig",
            "load_pipeline_config", *_LAZY]
 
 

@@ -32,6 +32,12 @@ EDGE_WEIGHTS: dict[str, str] = {
                 "(GrabCut-style, mrf.contrast_weights)",
 }
 
+#: Data-term scalings of the segment MRF (``mrf.unary_scale``).
+UNARY_SCALES: dict[str, str] = {
+    "mean": "negative log geometric mean per segment ([DetSMRF])",
+    "size": "the same times |segment| / mean |segment| (the point-level data term)",
+}
+
 
 @dataclass
 class SegmentationConfig:
@@ -65,6 +71,8 @@ class MRFConfig:
     max_cycles: int = 100
     #: a key of EDGE_WEIGHTS: "uniform" (w_ij = 1, the papers), "contact" or "contrast"
     edge_weights: str = "uniform"
+    #: a key of UNARY_SCALES: "mean" (the papers) or "size" (segments weigh by their points)
+    unary_scale: str = "mean"
 
 
 @dataclass
@@ -139,6 +147,9 @@ class PipelineConfig:
         if self.mrf.edge_weights not in EDGE_WEIGHTS:
             raise ValueError(f"mrf.edge_weights must be one of {', '.join(EDGE_WEIGHTS)}, "
                              f"got {self.mrf.edge_weights!r}")
+        if self.mrf.unary_scale not in UNARY_SCALES:
+            raise ValueError(f"mrf.unary_scale must be one of {', '.join(UNARY_SCALES)}, "
+                             f"got {self.mrf.unary_scale!r}")
         if not 0.0 <= self.rules.delta <= 1.0:
             raise ValueError(f"rules.delta must lie in [0, 1], got {self.rules.delta}")
         _check_calibrated_values(self)

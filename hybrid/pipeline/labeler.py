@@ -64,6 +64,31 @@ class PreparedCloud:
     timings: dict
 
 
+def segment_unary(probs: np.ndarray, seg: segmentation.Segmentation, floor: float,
+                  unary_scale: str = "mean") -> np.ndarray:
+    """Segment data costs (n_segments, n_classes) of the segment MRF (``mrf.unary_scale``).
+
+    ``mean``: [DetSMRF]'s negative log geometric mean, ``Ψ_v`` (every segment weighs the
+    same, whatever its size). ``size``: ``Ψ_v · |Ω_v| / mean |Ω|``, i.e. the point-level
+    data term ``Σ_{x∈Ω_v} −ln p(y|x)`` over the segment rescaled so that the mean scale
+    is 1 and λ keeps its meaning; with ``contact`` edge weights this is the point-level
+    Potts energy on the k-NN graph restricted to segment-constant labelings, so large
+    segments are hard to flip and small ones follow their neighbours.
+    """
+    unary = mrf.unary_from_point_probs(probs, seg.point_segment, floor,
+                                       num_segments=seg.n_segments)
+    if unary_scale == "size":
+        sizes = seg.sizes.astype(np.float64)
+        unary = unary * (sizes / sizes.mean())[:, None]
+    return unary
+
+
+def segment_weights(seg: segmentation.Segmentation, lam: float, eta: float,
+                    edge_weights: str) -> np.ndarray:
+    """Gated Potts weights ``λ · f_ij · [|<n_i,n_j>| > η]`` of the segment MRF (n_edges,)."""
+    return mrf.pairwise_weights(seg.normals, seg.edges, lam, eta, edge_factors(seg, edge_weights))
+
+
 def edge_factors(seg: segmentation.Segmentation, edge_weights: str) -> np.ndarray | None:
     """Per-edge factors of the segment MRF's pairwise term (``mrf.edge_weights``).
 
@@ -245,17 +270,15 @@ class HybridLabeler:
             return vox.point_labels_, MRFSummary.from_result(vox.result_, len(vox.coords_),
                                                              len(vox.edges_))
         if mode == "segment_argmax":
-            unary = mrf.unary_from_point_probs(probs, seg.point_segment, cfg.floor,
-                                               num_segments=seg.n_segments)
+            unary = segment_unary(probs, seg, cfg.floor)
             segment_labels = unary.argmin(axis=1)[seg.point_segment]
             summary = None
         else:
-            contact = edge_factors(seg, cfg.edge_weights)
-            model = mrf.SegmentMRF(lam=cfg.lam, eta=cfg.eta, floor=cfg.floor,
-                                   method=cfg.method, max_cycles=cfg.max_cycles)
-            model.fit(probs, seg.point_segment, seg.edges, seg.normals, contact)
-            segment_labels = model.point_labels_
-            summary = MRFSummary.from_result(model.result_, seg.n_segments, len(seg.edges))
+            result = mrf.solve(segment_unary(probs, seg, cfg.floor, cfg.unary_scale), seg.edges,
+                               segment_weights(seg, cfg.lam, cfg.eta, cfg.edge_weights),
+                               cfg.method, max_cycles=cfg.max_cycles)
+            segment_labels = result.labels[seg.point_segment]
+            summary = MRFSummary.from_result(result, seg.n_segments, len(seg.edges))
         # points the sparse filter removed have no segment: they keep their own argmax
         return np.where(seg.point_segment >= 0, segment_labels, point_argmax), summary
 

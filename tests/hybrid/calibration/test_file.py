@@ -103,6 +103,7 @@ def test_bad_files_are_refused(tmp_path, content, match):
     ("rules.presence_min_points=0", "presence_min_points must be an integer >= 1"),
     ("rules.presence_min_fraction=2", r"presence_min_fraction must lie in \[0, 1\]"),
     ("mrf.edge_weights=bogus", "edge_weights must be one of uniform, contact, contrast"),
+    ("mrf.unary_scale=sum", "unary_scale must be one of mean, size"),
 ])
 def test_bad_calibrated_values_are_refused(override, match):
     with pytest.raises(InputError, match=match):

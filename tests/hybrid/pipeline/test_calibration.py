@@ -16,7 +16,7 @@ from hybrid.data.synthetic import generate_room, write_benchmark
 from hybrid.errors import InputError
 from hybrid.pipeline import HybridLabeler
 from hybrid.pipeline.ablation import evaluate_modes
-from hybrid.pipeline.labeler import edge_factors, presence_rules
+from hybrid.pipeline.labeler import edge_factors, presence_rules, segment_unary
 
 GRID = {"lams": (0.0, 0.5, 3.0), "etas": (0.0, 0.8), "voxel_lams": (0.0, 0.5),
         "deltas": (0.0, 0.2, 1.0), "presence_min_points": (20, 200),
@@ -49,15 +49,17 @@ def test_chosen_mrf_is_the_best_pipeline_labeling(fitted, labeler, rooms):
     scores = {}
     for entry in fitted.search_["segment_mrf"]:
         config = replace(base, mrf=replace(base.mrf, lam=entry["lam"], eta=entry["eta"],
-                                           edge_weights=entry["edge_weights"]))
+                                           edge_weights=entry["edge_weights"],
+                                           unary_scale=entry["unary_scale"]))
         report = evaluate_modes(HybridLabeler(labeler.model, labeler.rules, config=config),
                                 rooms, ["segment_mrf"], progress=False,
                                 prepared=fitted.prepared_)
-        scores[(entry["edge_weights"], entry["eta"], entry["lam"])] = report["modes"][
+        scores[(entry["unary_scale"], entry["edge_weights"], entry["eta"], entry["lam"])] = report["modes"][
             "segment_mrf"]["miou"]
         assert report["modes"]["segment_mrf"]["miou"] == pytest.approx(entry["miou"])
-    assert len(scores) == 3 * 2 * 3
-    chosen = (fitted.mrf_["edge_weights"], fitted.mrf_["eta"], fitted.mrf_["lam"])
+    assert len(scores) == 2 * 3 * 2 * 3
+    chosen = (fitted.mrf_["unary_scale"], fitted.mrf_["edge_weights"], fitted.mrf_["eta"],
+              fitted.mrf_["lam"])
     assert scores[chosen] == pytest.approx(max(scores.values()))
     after = fitted.validation_["after"]["modes"]
     assert after["segment_mrf"]["miou"] == pytest.approx(scores[chosen])
@@ -127,11 +129,36 @@ def test_contrast_weights_reach_the_segment_mrf(labeler, rooms):
     factors = edge_factors(seg, "contrast")
     np.testing.assert_allclose(
         factors, mrf.contrast_weights(seg.edges, seg.colors, seg.normals, seg.contact))
-    expected = mrf.SegmentMRF(lam=2.0, eta=0.8).fit(prepared.point_probs, seg.point_segment,
-                                                    seg.edges, seg.normals, factors)
-    assert result.mrf.final_energy == pytest.approx(expected.result_.energy)
+    unary = mrf.unary_from_point_probs(prepared.point_probs, seg.point_segment,
+                                       num_segments=seg.n_segments)
+    weights = mrf.pairwise_weights(seg.normals, seg.edges, 2.0, 0.8, factors)
+    labels = np.where(seg.point_segment >= 0, result.labels, -1)
+    node = np.zeros(seg.n_segments, np.int64)
+    node[seg.point_segment[seg.point_segment >= 0]] = labels[seg.point_segment >= 0]
+    assert result.mrf.final_energy == pytest.approx(mrf.energy(node, unary, seg.edges, weights))
     assert edge_factors(seg, "uniform") is None
     np.testing.assert_array_equal(edge_factors(seg, "contact"), seg.contact)
+
+
+def test_size_scaled_unaries_weigh_segments_by_their_points(labeler, rooms):
+    prepared = labeler.prepare(rooms[2])
+    seg = prepared.grower.segmentation_
+    mean = segment_unary(prepared.point_probs, seg, 1e-6)
+    size = segment_unary(prepared.point_probs, seg, 1e-6, "size")
+    np.testing.assert_allclose(size, mean * seg.sizes[:, None] / seg.sizes.mean())
+    # the point-level data term: sum over the segment's points of -ln p, over the mean size
+    v = int(np.argmax(seg.sizes))
+    points = prepared.point_probs[seg.point_segment == v].astype(np.float64)
+    np.testing.assert_allclose(size[v], -np.log(np.maximum(points, 1e-6)).sum(axis=0)
+                               / seg.sizes.mean(), rtol=1e-6)
+    config = replace(labeler.config, mrf=replace(labeler.config.mrf, unary_scale="size"))
+    result = HybridLabeler(labeler.model, labeler.rules, config=config).label_prepared(
+        rooms[2], prepared, ["segment_mrf"])["segment_mrf"]
+    node = np.zeros(seg.n_segments, np.int64)
+    inside = seg.point_segment >= 0
+    node[seg.point_segment[inside]] = result.labels[inside]
+    weights = mrf.pairwise_weights(seg.normals, seg.edges, 0.5, 0.8)
+    assert result.mrf.final_energy == pytest.approx(mrf.energy(node, size, seg.edges, weights))
 
 
 def test_presence_overrides_apply_to_a_copy(labeler):
@@ -155,6 +182,7 @@ def test_presence_overrides_apply_to_a_copy(labeler):
     ({"etas": (1.5,)}, r"etas must hold numbers in \[0.0, 1.0\]"),
     ({"edge_weights": ("bogus",)}, "edge_weights must be a non-empty subset of uniform"),
     ({"presence_min_points": (0,)}, "presence_min_points must hold integers >= 1"),
+    ({"unary_scales": ("sum",)}, "unary_scales must be a non-empty subset of mean, size"),
     ({"nll_points": 0}, "nll_points must be a positive integer"),
 ])
 def test_bad_grids_are_refused(params, match):
