@@ -108,3 +108,16 @@ def test_bad_files_are_refused(tmp_path, content, match):
 def test_bad_calibrated_values_are_refused(override, match):
     with pytest.raises(InputError, match=match):
         load_pipeline_config(overrides=[override, "calibration.file=none"])
+
+
+def test_the_shipped_calibration_belongs_to_the_bundled_model():
+    # a retrained demo model must ship with a refitted calibration (docs/pipeline.md)
+    shipped = Calibration.load(calfile.BUNDLED_CALIBRATION)
+    assert shipped.fitted_on["model_sha256"] == calfile.file_sha256(calfile.DEMO_MODEL)
+    assert shipped.fitted_on["split"] == "val"
+    assert {"before", "after"} <= set(shipped.validation)
+    config = load_pipeline_config()
+    assert config.calibration.file == str(calfile.BUNDLED_CALIBRATION)
+    assert config.mrf.lam == shipped.values["mrf"]["lam"]
+    assert config.calibration.class_temperature == shipped.values["calibration"][
+        "class_temperature"]

@@ -259,3 +259,15 @@ def test_calibrate_command_errors_are_one_line(capsys, tmp_path, checkpoint):
     code = main(["label", "x.ply", "--calibration", str(tmp_path / "missing.json")])
     err = capsys.readouterr().err
     assert code == 1 and "calibration file" in err and "does not exist" in err
+
+
+def test_calibrator_is_a_scikit_learn_estimator():
+    from sklearn.base import clone
+
+    cal = Calibrator(lams=(0.0, 1.0), deltas=())
+    copy = clone(cal)
+    assert copy.get_params() == cal.get_params() and copy is not cal
+    assert copy.set_params(etas=(0.5,)).etas == (0.5,)
+    with pytest.raises(ValueError, match="Invalid parameter 'lamda'"):
+        cal.set_params(lamda=1)
+    assert not hasattr(cal, "calibration_")  # nothing fitted before fit()
