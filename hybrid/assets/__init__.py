@@ -1,7 +1,9 @@
-"""Files shipped with the package: the demo model and the default rules file.
+"""Files shipped with the package: the demo model, the default rules file and the
+demo model's calibration.
 
 ``demo_model.pt`` / ``demo_model.json`` come from ``scripts/train_demo_model.sh``;
-``rules_default.json`` from ``scripts/make_default_rules.sh``.
+``rules_default.json`` from ``scripts/make_default_rules.sh``; ``calibration.json`` from
+``hybrid calibrate`` on the benchmark's val split (docs/pipeline.md).
 """
 
 from pathlib import Path
