@@ -33,6 +33,7 @@ from sklearn.base import BaseEstimator
 from tqdm import tqdm
 
 import mrf
+from hybrid import __version__
 from hybrid.calibration.file import Calibration
 from hybrid.calibration.grids import (
     DEFAULT_DELTAS,
@@ -236,8 +237,6 @@ class Calibrator(BaseEstimator):
                   "mrf": dict(self.mrf_), "voxel": {"lam": self.voxel_lam_}}
         if self.rules_:
             values["rules"] = dict(self.rules_)
-        from hybrid import __version__
-
         self.calibration_ = Calibration(
             values=values, validation=self.validation_,
             fitted_on={"rooms": len(rooms), **(fitted_on or {})}, search=self.search_,
@@ -257,17 +256,16 @@ class Calibrator(BaseEstimator):
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
 
     def _class_samples(self, rooms: Sequence[LabeledCloud]) -> tuple[np.ndarray, np.ndarray]:
-        # labeled points of every room, at most nll_points in all (a uniform draw)
-        if not hasattr(self, "_samples"):
-            probs = np.concatenate([p.point_probs[r.labels >= 0]
-                                    for r, p in zip(rooms, self.prepared_, strict=True)])
-            labels = np.concatenate([r.labels[r.labels >= 0] for r in rooms])
-            if len(labels) > self.nll_points:
-                pick = np.random.default_rng(self.seed).choice(len(labels), self.nll_points,
-                                                               replace=False)
-                probs, labels = probs[pick], labels[pick]
-            self._samples = probs, labels
-        return self._samples
+        # labeled points of every room, at most nll_points in all (a seeded uniform draw,
+        # so every call of one fit sees the same points)
+        probs = np.concatenate([p.point_probs[r.labels >= 0]
+                                for r, p in zip(rooms, self.prepared_, strict=True)])
+        labels = np.concatenate([r.labels[r.labels >= 0] for r in rooms])
+        if len(labels) > self.nll_points:
+            pick = np.random.default_rng(self.seed).choice(len(labels), self.nll_points,
+                                                           replace=False)
+            probs, labels = probs[pick], labels[pick]
+        return probs, labels
 
     def _class_nll(self, rooms: Sequence[LabeledCloud], temperature: float) -> float:
         return temperature_nll(*self._class_samples(rooms), temperature)
