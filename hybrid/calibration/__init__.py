@@ -7,21 +7,16 @@ the rules' delta and presence thresholds (scene accuracy with rules). The result
 versioned :class:`Calibration` file that :func:`hybrid.pipeline.load_pipeline_config`
 applies as a configuration layer (``hybrid calibrate``; docs/pipeline.md).
 
-The package imports no torch; the calibrator loads on first use.
+Everything loads on first use, so `hybrid --help` (which reads the default grids from
+:mod:`hybrid.calibration.grids`) imports neither scipy nor torch.
 """
 
-from hybrid.calibration.file import (
-    BUNDLED_CALIBRATION,
-    CALIBRATION_FORMAT,
-    Calibration,
-    resolve_calibration,
-)
-from hybrid.calibration.temperature import apply_temperature, fit_temperature, temperature_nll
+_LAZY = {"BUNDLED_CALIBRATION": "file", "CALIBRATION_FORMAT": "file", "Calibration": "file",
+         "resolve_calibration": "file", "apply_temperature": "temperature",
+         "fit_temperature": "temperature", "temperature_nll": "temperature",
+         "Calibrator": "fit", "calibrate": "fit"}
 
-_LAZY = {"Calibrator": "fit", "calibrate": "fit"}
-
-__all__ = ["BUNDLED_CALIBRATION", "CALIBRATION_FORMAT", "Calibration", "apply_temperature",
-           "fit_temperature", "resolve_calibration", "temperature_nll", *_LAZY]
+__all__ = list(_LAZY)
 
 
 def __getattr__(name: str):
