@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+from hybrid.cli.pipeline_options import (
+    add_pipeline_options,
+    check_pipeline_files,
+    pipeline_config,
+)
 
 _EPILOG = """\
 examples:
@@ -107,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
     if args.calibration is None:
         args.calibration = "none"  # fit from the uncalibrated defaults
     config = pipeline_config(args)
+    check_pipeline_files(args, config)
     calibrator = Calibrator(
         temperatures=not args.no_temperatures, lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,

@@ -1,4 +1,4 @@
-"""`hybrid segment`: region-growing oversegmentation of a point-cloud file (seed 001,
+"""`hybrid segment`: region-growing oversegmentation of a point-cloud file ([DetSMRF],
 Algorithm 1; the `segmentation` package).
 
 Writes the cloud with a ``segment`` field (-1 = removed by the sparse filter) and a
@@ -16,7 +16,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.errors import InputError
+from hybrid.fileio import check_input_file, check_output_file
 from hybrid.report.colors import segment_colors
 
 #: (auto, paper) value of every parameter, spelled out so that `hybrid --help` need not
@@ -44,7 +46,7 @@ def _default(name: str) -> str:
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "segment", help="oversegment a point cloud by region growing",
-        description="Oversegment IN by normal- and colour-based region growing (seed 001, "
+        description="Oversegment IN by normal- and colour-based region growing ([DetSMRF], "
         "Algorithm 1): sparse-point filter, normals and curvature, curvature-ordered growing, "
         "colour and small-region merging. Writes OUT with a 'segment' field and one colour "
         "per segment; prints segment count, stage timings and, if IN has labels, the ASA. "
@@ -52,7 +54,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "'paper' (40 neighbours within 1 cm, for dense RGB-D fusion only).",
         epilog="example: hybrid segment room.ply --out room_segments.ply --theta 10")
     parser.add_argument("input", type=Path, metavar="IN",
-                        help="point cloud (.ply .pcd .txt .xyz .npy .npz .las .laz)")
+                        help=f"point cloud ({' '.join(SUPPORTED_EXTENSIONS)})")
     parser.add_argument("--out", required=True, type=Path, metavar="OUT",
                         help="output cloud; the format follows the extension (e.g. .ply)")
     parser.add_argument("--preset", choices=("auto", "paper"), default="auto",
@@ -128,16 +130,17 @@ def _run(args: argparse.Namespace) -> int:
     from hybrid.data.io import read_cloud, write_cloud
     from segmentation import RegionGrowing, achievable_segmentation_accuracy
 
-    if args.out.exists() and not args.overwrite:
-        raise InputError(f"{args.out} exists; pass --overwrite to replace it")
-    if args.out.resolve() == args.input.resolve():
-        raise InputError(f"--out {args.out} is the input file; inputs are never modified")
+    check_input_file(args.input, "input cloud")
+    check_output_file(args.out, [args.input], overwrite=args.overwrite)
     estimator = RegionGrowing(preset=args.preset, use_color=not args.no_color,
                               **{name: getattr(args, name) for name in PRESET_VALUES})
     with tqdm(total=8, desc=f"segment {args.input.name}", unit="stage", disable=None) as bar:
         bar.set_postfix_str("read")
         cloud = read_cloud(args.input)
         bar.update()
+        reason = cloud.degeneracy()
+        if reason:
+            logging.getLogger(__name__).warning("%s: %s", args.input, reason)
         if not args.no_color and cloud.rgb is None:
             raise InputError(f"{args.input} has no colours; pass --no-color to grow on "
                              "normals only")
@@ -148,8 +151,9 @@ def _run(args: argparse.Namespace) -> int:
             estimator.fit(cloud.xyz, cloud.rgb, cloud.normals if args.file_normals else None)
         seg = estimator.segmentation_
         bar.set_postfix_str("write")
-        out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name)
-        write_cloud(args.out, out, extra={"segment": seg.point_segment})
+        out = LabeledCloud(cloud.xyz, rgb=segment_colors(seg.point_segment), name=cloud.name,
+                           origin=cloud.origin)
+        write_cloud(args.out, out, extra={"segment": seg.point_segment}, template=args.input)
         bar.update()
 
     removed = int((~seg.assigned).sum())
