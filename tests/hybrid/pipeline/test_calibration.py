@@ -256,6 +256,10 @@ def test_calibrate_command_errors_are_one_line(capsys, tmp_path, checkpoint):
     assert code == 1 and err.count("\n") == 1
     assert "etas must hold numbers in [0.0, 1.0]" in err
     assert not (tmp_path / "c.json").exists()
+    code = main(["calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "c.json"),
+                 "--model", str(tmp_path / "missing.pt")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "missing.pt" in err
     code = main(["label", "x.ply", "--calibration", str(tmp_path / "missing.json")])
     err = capsys.readouterr().err
     assert code == 1 and "calibration file" in err and "does not exist" in err
