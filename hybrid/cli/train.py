@@ -1,5 +1,5 @@
 """`hybrid train`: train the dual-task PointNet++ (or a baseline) on rooms in the S3DIS
-layout (seed 000 §3-4; :mod:`hybrid.engine.trainer`).
+layout ([Dual-task] §3-4; :mod:`hybrid.engine.trainer`).
 
 Multi-GPU / multi-node: launch the same command through ``torchrun``, e.g.
 ``torchrun --nproc_per_node=4 -m hybrid.cli.main train --data D --out R``.
@@ -25,8 +25,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "config.yaml, metrics.csv/.json, best.pt, last.pt and epoch_XXXX.pt. Options are set "
         "in a YAML/JSON file (--config) and/or as key=value overrides, e.g. epochs=10 "
         "n_points=2048 storage=full-task model.tasks=[seg] augment.scale_low=0.9 "
-        "seg_weights=balanced_cbrt; init_weights=CHECKPOINT fine-tunes another run's weights "
-        "(e.g. hybrid/assets/demo_model.pt); matmul_precision=medium multiplies in bfloat16 "
+        "seg_weights=balanced_cbrt. Sampling: sampling=room (default, the paper's: every "
+        "sample from the whole room) or sampling=two_scale (segmentation on vertical columns "
+        "of column_size=2.0 metres, columns_per_room=4 per room and epoch, the scene on "
+        "whole-room samples; column_balance=balanced_cbrt draws columns around rare classes "
+        "more often; room_seg_loss=true also trains segmentation on whole rooms). Inputs: "
+        "features=[rgb,room_xyz,normals,height] (normals: covariance normals facing the room "
+        "centre; height: metres above the floor), frame=oriented (room_xyz from the oriented "
+        "box: the same whatever the room's yaw). Augmentation for real scans: "
+        "augment.color_dropout=0.2 augment.brightness=0.1 augment.contrast=0.2 "
+        "augment.white_balance=0.1 (augment.rotate_z is on by default). Schedules: "
+        "lr_schedule=step (lr_step, lr_gamma) or lr_schedule=cosine (lr_min), with "
+        "warmup_epochs=1. init_weights=CHECKPOINT fine-tunes another run's weights "
+        "(e.g. hybrid/assets/demo_model.pt; its input features must match); "
+        "matmul_precision=medium multiplies in bfloat16 "
         "(about 1.25x faster steps on CPUs with AMX). Under torchrun it trains with "
         "DistributedDataParallel (nccl on GPUs, gloo on CPUs); docs/training.md has more.",
     )
