@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybrid.cli.main import main
@@ -146,12 +146,15 @@ def test_layout_occurrence_statistics_match_the_design() -> None:
 
 @settings(max_examples=20, deadline=None)
 @given(scene=st.sampled_from(SCENE_NAMES), seed=st.integers(0, 2**31))
+@example(scene="hospital", seed=276436)  # curtains once reached through the next wall
+@example(scene="conference", seed=276434)
 def test_every_primitive_stays_in_the_room(scene: str, seed: int) -> None:
     layout = sample_layout(scene, np.random.default_rng(seed))
     w, d, h = layout.size
     verts = part_meshes(layout.parts).vertices
-    assert verts.min(axis=0).min() >= -0.1 - 1e-5  # door leaves / panes sit just behind the walls
-    assert (verts.max(axis=0) <= np.array([w, d, h]) + 0.1 + 1e-5).all()  # float32 vertices
+    # door frames (7 cm) and panes sit just behind the walls; float32 vertices
+    assert verts.min(axis=0).min() >= -0.1 - 1e-5
+    assert (verts.max(axis=0) <= np.array([w, d, h]) + 0.1 + 1e-5).all()
     assert set(layout.instance_labels) <= set(range(len(CLASSES)))
     assert len(layout.instance_names) == len(layout.instance_labels)
 
@@ -371,7 +374,9 @@ def test_synth_config_records_every_parameter(one_per_scene: Path) -> None:
     assert config["seed"] == 11 and config["rooms_per_scene"] == 1
     assert config["split"] == [0.6, 0.2, 0.2]
     assert config["room_params"] == {"points": SMALL, "scanners": [1, 3], "noise": 0.005,
-                                     "room_size": None, "range_falloff": 30.0}
+                                     "room_size": None, "range_falloff": 30.0,
+                                     "capture": "scanner", "yaw": 0.0, "views": 60,
+                                     "even": 0.7}
     assert config["taxonomy"]["scenes"] == list(SCENE_NAMES)
     assert config["version"] == benchmark.GENERATOR_VERSION
 
