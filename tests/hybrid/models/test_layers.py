@@ -11,7 +11,7 @@ import torch.nn.functional as F
 
 from hybrid.errors import InputError
 from hybrid.models import ops
-from hybrid.models.ops.grouped_mlp import fused_grouped_mlp
+from hybrid.models.ops.grouped_mlp import _Balls, fused_grouped_mlp
 from hybrid.models.pointnet2_layers import (
     ClassifierHead,
     FeaturePropagation,
@@ -119,6 +119,88 @@ def test_fused_kernel_eval_mode_gradients():
     theirs = torch.autograd.grad(expected.sum(), [feats, *plain.parameters()])
     for a, e in zip(ours, theirs, strict=True):
         torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
+
+
+def test_distinct_rows_collapse_the_copies_of_each_balls_first_entry():
+    idx = torch.tensor([[3, 1, 3, 3],    # padded ball: 3 stands for 3 rows
+                        [2, 2, 2, 2],    # one neighbour: 2 stands for all 4
+                        [0, 1, 2, 3],    # full ball
+                        [5, 3, 5, 1]])   # a copy of the first entry between others
+    balls = _Balls.of(idx, torch.float64)
+    assert balls.src.tolist() == [3, 1, 2, 0, 1, 2, 3, 5, 3, 1]
+    assert balls.ball.tolist() == [0, 0, 1, 2, 2, 2, 2, 3, 3, 3]
+    assert balls.m.tolist() == [3, 1, 4, 1, 1, 1, 1, 2, 1, 1]
+    assert balls.off.tolist() == [0, 2, 3, 7, 10] and balls.padded == 16 and balls.has_copies
+    # chunks of about 3 rows, whole balls, at least one ball each
+    assert balls.spans(3) == [(0, 2), (2, 3), (3, 4)]
+    assert balls.spans(1) == [(0, 1), (1, 2), (2, 3), (3, 4)]
+    assert balls.spans(100) == [(0, 4)]
+    assert not _Balls.of(idx[2:3], torch.float64).has_copies
+
+
+def after_first(layer: GroupedMLP) -> list[torch.Tensor]:
+    """Parameters behind the first Linear (which the fused kernel gets applied)."""
+    return [p for name, p in layer.named_parameters() if not name.startswith("mlp.linears.0.")]
+
+
+def padded_reference(mlp: SharedMLP, first, centre_term, idx):
+    """The plain modules on every padded row (what GroupedMLP runs off the cpu backend)."""
+    return F.relu(mlp.tail(ops.group(first, idx) - centre_term.unsqueeze(2), pool_dim=2))
+
+
+# balls with one neighbour (only copies), full balls (none), copies between other
+# entries, a duplicate that is not the first entry (kept as its own row), clouds whose
+# distinct rows are not a multiple of the chunk size
+AWKWARD_IDX = torch.tensor([[[4, 4, 4, 4, 4], [0, 1, 2, 3, 5], [6, 2, 6, 6, 6]],
+                            [[1, 3, 3, 1, 1], [5, 5, 5, 5, 5], [2, 0, 4, 6, 1]]])
+
+
+@pytest.mark.parametrize("training", [True, False])
+@pytest.mark.parametrize("chunk_rows", [1, 4, 7, 10**6])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_distinct_rows_give_the_padded_values_gradients_and_statistics(training, chunk_rows,
+                                                                       threads):
+    torch.manual_seed(1)
+    layer = GroupedMLP(2, (4, 6, 5)).double()
+    for norm in layer.mlp.norms:  # negative scales too: the last layer then pools a minimum
+        norm.weight.data.uniform_(0.5, 1.5).mul_(torch.randint(0, 2, norm.weight.shape) * 2 - 1)
+        norm.bias.data.uniform_(-0.3, 0.3)
+    plain = copy.deepcopy(layer).train(training)
+    layer.train(training)
+    first = rand(2, 7, 4, seed=3).requires_grad_()
+    centre_term = rand(2, 3, 4, seed=4).requires_grad_()
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        got = F.relu(fused_grouped_mlp(first, centre_term, AWKWARD_IDX, layer.mlp.linears[1:],
+                                       layer.mlp.norms, training, chunk_rows=chunk_rows))
+        grad_out = rand(*got.shape, seed=5) - 0.5
+        ours = torch.autograd.grad(got, [first, centre_term, *after_first(layer)], grad_out)
+    finally:
+        torch.set_num_threads(before)
+    expected = padded_reference(plain.mlp, first, centre_term, AWKWARD_IDX)
+    theirs = torch.autograd.grad(expected, [first, centre_term, *after_first(plain)],
+                                 grad_out)
+    torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-10)
+    for a, e in zip(ours, theirs, strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
+    for a, e in zip(layer.buffers(), plain.buffers(), strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-10, atol=1e-12)
+    assert float(ours[0].abs().sum()) > 0 and float(ours[1].abs().sum()) > 0
+
+
+def test_distinct_rows_in_prediction_mode():
+    torch.manual_seed(2)
+    layer = GroupedMLP(2, (4, 6, 5)).double().eval()
+    for norm in layer.mlp.norms:
+        norm.running_mean.uniform_(-0.1, 0.1)
+        norm.running_var.uniform_(0.5, 2.0)
+    first, centre_term = rand(2, 7, 4, seed=6), rand(2, 3, 4, seed=7)
+    with torch.no_grad():
+        got = F.relu(fused_grouped_mlp(first, centre_term, AWKWARD_IDX, layer.mlp.linears[1:],
+                                       layer.mlp.norms, False, chunk_rows=3))
+        expected = padded_reference(layer.mlp, first, centre_term, AWKWARD_IDX)
+    torch.testing.assert_close(got, expected, rtol=1e-12, atol=1e-12)
 
 
 def test_fused_kernel_errors():

@@ -236,3 +236,32 @@ def test_builds_and_predicts_in_a_fresh_process():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=300)
     assert out.stdout.strip() == "['scene_logits', 'seg_logits']"
+
+
+@pytest.mark.parametrize("n", [150, 37])
+def test_dual_task_fused_path_matches_plain_modules(n):
+    # every ball MLP of the model under the cpu backend (distinct rows with multiplicities,
+    # fused kernel) against the plain modules on the padded rows: outputs, gradients of
+    # every parameter, BatchNorm running statistics, in training and then in eval mode
+    torch.manual_seed(0)
+    fused = build_model({"type": "dual_task_pointnet2"}).double()
+    plain = copy.deepcopy(fused)
+    x = points(2, n, seed=4).double()
+    outs = []
+    for model, backend in ((fused, None), (plain, "torch")):
+        torch.manual_seed(5)  # the same FPS starts and dropout masks
+        with ops.use_backend(backend):
+            out = model.train()(x)
+            loss = out["seg_logits"].square().mean() + out["scene_logits"].square().mean()
+            grads = torch.autograd.grad(loss, list(model.parameters()))
+            with torch.no_grad():
+                pred = model.eval()(x)
+        outs.append((out, grads, pred))
+    (out_a, grads_a, pred_a), (out_b, grads_b, pred_b) = outs
+    for key in ("seg_logits", "scene_logits"):
+        torch.testing.assert_close(out_a[key], out_b[key], rtol=1e-8, atol=1e-8)
+        torch.testing.assert_close(pred_a[key], pred_b[key], rtol=1e-8, atol=1e-8)
+    for (name, _), ga, gb in zip(fused.named_parameters(), grads_a, grads_b, strict=True):
+        torch.testing.assert_close(ga, gb, rtol=1e-6, atol=1e-8, msg=name)
+    for a, b in zip(fused.buffers(), plain.buffers(), strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-8, atol=1e-10)
