@@ -115,22 +115,31 @@ def _norm_relu(x, a, b, out):
             out[i, c] = v if v > 0 else 0.0
 
 
+# The two pooling kernels keep each ball's running extremes in local arrays and write
+# them once per ball (a comparison against ``out`` itself would not vectorise).
+
 @numba.njit(**_JIT)
 def _norm_max(x, off, a, b, out, arg):
     """out[g] = max over the rows r of ball g of (a * x[r] + b) per channel, arg[g] = r -
     off[g] (first maximum)."""
     g_total, w = out.shape
+    best = np.empty(w, out.dtype)
+    where = np.zeros(w, np.int32)
     for g in range(g_total):
         start = off[g]
         for c in range(w):
-            out[g, c] = a[c] * x[start, c] + b[c]
-            arg[g, c] = 0
+            best[c] = a[c] * x[start, c] + b[c]
+            where[c] = 0
         for r in range(start + 1, off[g + 1]):
+            j = np.int32(r - start)
             for c in range(w):
                 v = a[c] * x[r, c] + b[c]
-                if v > out[g, c]:
-                    out[g, c] = v
-                    arg[g, c] = r - start
+                if v > best[c]:
+                    best[c] = v
+                    where[c] = j
+        for c in range(w):
+            out[g, c] = best[c]
+            arg[g, c] = where[c]
 
 
 @numba.njit(**_JIT)
@@ -140,20 +149,28 @@ def _stats_select(x, off, m, positive, sums, sel, arg):
     its position in the ball in ``arg`` (first extreme)."""
     g_total, w = sel.shape
     total, squares = np.zeros(w), np.zeros(w)
+    sign = np.where(positive, 1.0, -1.0).astype(x.dtype)  # the min is -max(-x)
+    best = np.empty(w, x.dtype)
+    where = np.zeros(w, np.int32)
     for g in range(g_total):
         start = off[g]
         for c in range(w):
-            sel[g, c] = x[start, c]
-            arg[g, c] = 0
+            best[c] = sign[c] * x[start, c]
+            where[c] = 0
         for r in range(start, off[g + 1]):
             mult = np.float64(m[r])
+            j = np.int32(r - start)
             for c in range(w):
                 v = x[r, c]
                 total[c] += mult * v
                 squares[c] += mult * np.float64(v) * v
-                if (v > sel[g, c]) if positive[c] else (v < sel[g, c]):
-                    sel[g, c] = v
-                    arg[g, c] = r - start
+                t = sign[c] * v
+                if t > best[c]:
+                    best[c] = t
+                    where[c] = j
+        for c in range(w):
+            sel[g, c] = sign[c] * best[c]
+            arg[g, c] = where[c]
     sums[0] += total
     sums[1] += squares
 
