@@ -15,7 +15,9 @@ Modes (all run the same model and weights):
 * ``dual``, ``dual-bf16`` -- the training step of the dual-task model beside that of
   ``pointnet2_seg_msg`` (fast path, float32 / medium precision), both in one process,
   alternating step by step so both see the same load; prints both medians (at least 5
-  steps) and the median of the per-pair ratios dual / seg.
+  steps) and the median of the per-pair ratios dual / seg, in wall time and in process
+  CPU time (all threads: the work done, which moves less than wall time when other
+  processes share the cores).
 
 Inputs (``--data``): ``cube`` (uniform in [-1, 1]^3; most small-radius ball rows are
 padding) or ``room`` (samples of synthetic rooms through the data pipeline's inputs).
@@ -154,19 +156,26 @@ def compare(mode: str, batch: int, n_points: int, repeats: int, warmup: int,
     load; medians over ``repeats`` after ``warmup`` untimed pairs, and the median of the
     per-pair ratios."""
     trainers = {name: _Trainer(name, batch, n_points, seed, data) for name in COMPARED}
-    times: dict[str, list[float]] = {name: [] for name in COMPARED}
+    wall: dict[str, list[float]] = {name: [] for name in COMPARED}
+    cpu: dict[str, list[float]] = {name: [] for name in COMPARED}
     load = os.getloadavg()[0]
     with matmul_precision(COMPARE_MODES[mode]):
         for i in range(warmup + repeats):
             for name, trainer in trainers.items():
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 trainer.run("step")
                 if i >= warmup:
-                    times[name].append(time.perf_counter() - start)
-    dual, seg = (times[name] for name in COMPARED)
+                    wall[name].append(time.perf_counter() - start)
+                    cpu[name].append(time.process_time() - start_cpu)
+
+    def ratio(times: dict[str, list[float]]) -> float:
+        return statistics.median(d / s for d, s in zip(*times.values(), strict=True))
+
+    dual, seg = (wall[name] for name in COMPARED)
     return {"mode": mode, "batch": batch, "n_points": n_points, "data": data,
             "dual_s": statistics.median(dual), "seg_s": statistics.median(seg),
-            "ratio": statistics.median(d / s for d, s in zip(dual, seg, strict=True)),
+            "ratio": ratio(wall), "dual_cpu_s": statistics.median(cpu[COMPARED[0]]),
+            "seg_cpu_s": statistics.median(cpu[COMPARED[1]]), "cpu_ratio": ratio(cpu),
             "dual_times": dual, "seg_times": seg, "peak_rss_mb": _peak_rss_mb(),
             "load_start": load, "load_end": os.getloadavg()[0],
             "threads": torch.get_num_threads()}
@@ -265,8 +274,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{mode:10s} B={batch:<3d} step (alternating, medians of {len(r['dual_times'])}, "
                   f"{r['data']} inputs, load {r['load_start']:.1f} -> {r['load_end']:.1f}): "
                   f"dual_task_pointnet2 {r['dual_s']:.2f} s, pointnet2_seg_msg {r['seg_s']:.2f} s, "
-                  f"ratio {r['ratio']:.2f}x (median of the pairs' ratios), peak RSS of both "
-                  f"{r['peak_rss_mb']:.0f} MB", flush=True)
+                  f"ratio {r['ratio']:.2f}x (median of the pairs' ratios); process CPU time "
+                  f"{r['dual_cpu_s']:.2f} s vs {r['seg_cpu_s']:.2f} s, ratio "
+                  f"{r['cpu_ratio']:.2f}x; peak RSS of both {r['peak_rss_mb']:.0f} MB",
+                  flush=True)
     if args.infer_points:
         for mode in [m for m in ("fast", "fast-bf16") if m in args.modes] or ["fast"]:
             r = _child(["infer_room", args.infer_points, args.votes, args.points, MODES[mode][1]])
