@@ -15,8 +15,9 @@ distinct ball row once:
   the ``m``-weighted ones over the padded row count, and in the backward pass a row's
   gradient is the sum over its copies (the terms BatchNorm's backward adds to every
   row are multiplied by ``m``). Values and gradients are the padded computation's, to
-  float rounding; the work is proportional to the distinct rows (in 4096-point clouds
-  most rows of the small-radius balls are copies);
+  float rounding; the work is proportional to the distinct rows (in 4096-point room
+  samples 35-60 % of the rows of the 0.05 and 0.1 balls are copies, in volume-filling
+  inputs most rows of every small-radius ball);
 * the first layer's rows ``x_0 = P[idx] - Q`` are re-gathered from the small tables P
   (per point) and Q (per centre) whenever needed, never stored;
 * ReLU outputs are recomputed from the pre-normalisation rows they came from;
@@ -32,7 +33,7 @@ PyTorch GEMMs per chunk. Each kernel call is split over ``torch.get_num_threads(
 Python threads (the kernels release the GIL; each thread owns its balls or clouds), so
 ``torch.set_num_threads(1)`` makes everything serial. numba's own ``parallel=True`` is
 avoided on purpose: its OpenMP backend is a second OpenMP runtime beside torch's, after
-which torch's CPU ops ran 20-50x slower on the development machine. torch's OpenMP
+which torch's CPU ops ran 20-50x slower (measured on a 2-core VM). torch's OpenMP
 workers, when they spin after each op (``OMP_WAIT_POLICY`` ACTIVE, or the runtime's
 default spin), take cores from these threads; the ``hybrid`` command runs with PASSIVE
 (:mod:`hybrid.cli`).
