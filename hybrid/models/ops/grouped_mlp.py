@@ -45,6 +45,7 @@ Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torc
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -323,6 +324,25 @@ def _affine(sums: np.ndarray | None, rows: int, norm: torch.nn.BatchNorm1d, trai
     return gamma * invstd, beta - mean * gamma * invstd, mean, invstd
 
 
+_buffers = threading.local()
+
+
+def _scratch(slot: int, shape: tuple[int, int], dtype: type) -> np.ndarray:
+    """An uninitialised array of ``shape`` in this thread's buffer ``slot``, reused from
+    call to call: the backward pass's per-row gradients are 100+ MB for the large balls,
+    and a fresh array of that size is new memory whose first touch (a page fault per
+    4 KB) cost about as much as the pass writing it. A buffer holds the largest size
+    asked of it; a slot's previous contents are invalid after the call."""
+    size = shape[0] * shape[1]
+    store = getattr(_buffers, "arrays", None)
+    if store is None:
+        store = _buffers.arrays = {}
+    buf = store.get((slot, np.dtype(dtype)))
+    if buf is None or buf.size < size:
+        buf = store[slot, np.dtype(dtype)] = np.empty(size, dtype)
+    return buf[:size].reshape(shape)
+
+
 _pool: ThreadPoolExecutor | None = None
 _pool_key = (0, 0)  # (pid, workers): a forked child must not reuse its parent's threads
 
@@ -544,7 +564,8 @@ class _FusedGroupedMLP(torch.autograd.Function):
         gram = torch.zeros(width, width, dtype=torch.float64)
         colsum = torch.zeros(width, dtype=torch.float64)
         sparse = np.zeros(w64.shape)
-        dy = np.empty((distinct, width), dtype)
+        dy_slot = 0
+        dy = _scratch(dy_slot, (distinct, width), dtype)
         sums = np.zeros((2, width))
         for g0, g1 in spans:
             chunk = state.span(g0, g1)
@@ -576,7 +597,8 @@ class _FusedGroupedMLP(torch.autograd.Function):
         for j in range(n_layers - 2, 0, -1):
             cur = tuple(v.astype(dtype) for v in coefs(j, sums))
             weight = weights[j - 1]
-            dy_prev = np.empty((distinct, weight.shape[1]), dtype)
+            dy_slot = 1 - dy_slot  # dy is read while dy_prev is written
+            dy_prev = _scratch(dy_slot, (distinct, weight.shape[1]), dtype)
             sums = np.zeros((2, weight.shape[1]))
             dweight = torch.zeros_like(weight)
             x_j = state.stored[j - 1]

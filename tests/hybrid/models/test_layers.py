@@ -189,6 +189,22 @@ def test_distinct_rows_give_the_padded_values_gradients_and_statistics(training,
     assert float(ours[0].abs().sum()) > 0 and float(ours[1].abs().sum()) > 0
 
 
+def test_gradients_do_not_share_the_reused_backward_buffers():
+    # the backward pass reuses per-thread buffers: a later, smaller call must leave the
+    # gradients an earlier call returned as they were
+    layer, plain, feats, got, expected = fused_and_plain((5, 6, 4, 3), 3, 33, 11, 9, 40,
+                                                         torch.float64)
+    ours = torch.autograd.grad(got.sum(), [feats, *layer.parameters()])
+    kept = [g.clone() for g in ours]
+    small = fused_and_plain((5, 6, 4, 3), 2, 9, 3, 4, 40, torch.float64, seed=1)
+    torch.autograd.grad(small[3].sum(), [small[2], *small[0].parameters()])
+    for a, e in zip(ours, kept, strict=True):
+        assert torch.equal(a, e)
+    theirs = torch.autograd.grad(expected.sum(), [feats, *plain.parameters()])
+    for a, e in zip(ours, theirs, strict=True):
+        torch.testing.assert_close(a, e, rtol=1e-9, atol=1e-9)
+
+
 def test_distinct_rows_in_prediction_mode():
     torch.manual_seed(2)
     layer = GroupedMLP(2, (4, 6, 5)).double().eval()
