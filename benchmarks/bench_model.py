@@ -76,8 +76,9 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def sample_inputs(batch: int, n_points: int, data: str = "cube", seed: int = 0) -> torch.Tensor:
-    """Network inputs (B, N, 9): xyz then 6 feature channels.
+def sample_inputs(batch: int, n_points: int, data: str = "cube", seed: int = 0,
+                  channels: int = 6) -> torch.Tensor:
+    """Network inputs (B, N, 3 + channels): xyz then the feature channels.
 
     ``cube``: xyz uniform in [-1, 1]^3, features uniform in [0, 1) (volume-filling: most
     balls of the small radii hold a few points and are padding). ``room``: N random
@@ -88,10 +89,13 @@ def sample_inputs(batch: int, n_points: int, data: str = "cube", seed: int = 0) 
     g = torch.Generator().manual_seed(seed)
     if data == "cube":
         return torch.cat([torch.rand(batch, n_points, 3, generator=g) * 2 - 1,
-                          torch.rand(batch, n_points, 6, generator=g)], -1)
+                          torch.rand(batch, n_points, channels, generator=g)], -1)
     from hybrid.data.synthetic.benchmark import generate_room
     from hybrid.engine.dataset import InputSpec, room_inputs
 
+    if InputSpec().num_channels != channels:
+        raise SystemExit(f"--data room gives the pipeline's default {InputSpec().num_channels} "
+                         f"feature channels, the model takes {channels}")
     clouds = []
     for i in range(batch):
         room = room_inputs(generate_room(i % 6, seed=seed + i, points=20_000), InputSpec())
@@ -108,7 +112,8 @@ class _Trainer:
         torch.manual_seed(seed)
         self.model = build_model({"type": model_type})
         g = torch.Generator().manual_seed(seed + 1)
-        self.points = sample_inputs(batch, n_points, data, seed)
+        self.points = sample_inputs(batch, n_points, data, seed,
+                                    self.model.config["in_channels"])
         self.seg = torch.randint(0, self.model.num_classes, (batch, n_points), generator=g)
         self.scene = torch.randint(0, self.model.num_scenes, (batch,), generator=g)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=1e-3, weight_decay=1e-4)
