@@ -1,0 +1,27 @@
+"""Calibration of the hybrid pipeline on a validation split.
+
+One inference and one segmentation per validation room are cached; from them
+:class:`Calibrator` fits the temperatures of the class and scene probabilities (NLL),
+the segment MRF's lambda, eta and edge weighting and the voxel MRF's lambda (mIoU), and
+the rules' delta and presence thresholds (scene accuracy with rules). The result is a
+versioned :class:`Calibration` file that :func:`hybrid.pipeline.load_pipeline_config`
+applies as a configuration layer (``hybrid calibrate``; docs/pipeline.md).
+
+Everything loads on first use, so `hybrid --help` (which reads the default grids from
+:mod:`hybrid.calibration.grids`) imports neither scipy nor torch.
+"""
+
+_LAZY = {"BUNDLED_CALIBRATION": "file", "CALIBRATION_FORMAT": "file", "Calibration": "file",
+         "resolve_calibration": "file", "apply_temperature": "temperature",
+         "fit_temperature": "temperature", "temperature_nll": "temperature",
+         "Calibrator": "fit", "calibrate": "fit"}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"hybrid.calibration.{_LAZY[name]}"), name)
+    raise AttributeError(f"module 'hybrid.calibration' has no attribute {name!r}")
