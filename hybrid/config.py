@@ -60,10 +60,11 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
 
 
 def load_config(cls: type[T], path: str | os.PathLike | None = None,
-                overrides: Iterable[str] = ()) -> T:
-    """Defaults of ``cls``, updated by the YAML/JSON file at ``path``, then by
-    ``key=value`` overrides (values parsed as YAML scalars: ``0.5``, ``true``, ``[1,2]``)."""
-    data: dict = config_to_dict(cls())
+                overrides: Iterable[str] = (), *, base: T | None = None) -> T:
+    """Defaults of ``cls`` (or the values of ``base``, e.g. a named preset), updated by
+    the YAML/JSON file at ``path``, then by ``key=value`` overrides (values parsed as
+    YAML scalars: ``0.5``, ``true``, ``[1,2]``)."""
+    data: dict = config_to_dict(cls() if base is None else base)
     if path is not None:
         path = Path(path)
         if not path.is_file():

@@ -24,6 +24,7 @@ COMMANDS: tuple[str, ...] = (
     "demo",
     "label",
     "ablate",
+    "study",
     "synth",
     "segment",
     "mrf",
