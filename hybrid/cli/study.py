@@ -23,7 +23,7 @@ budgets and their cost.
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from hybrid.studies import BUDGETS
+    from hybrid.studies.budget import BUDGETS
 
     parser = subparsers.add_parser(
         "study", help="reproduce the papers' comparisons as cached, restartable studies",
@@ -64,7 +64,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise InputError("--out is required: the folder for the tables and the cell cache")
     budget = get_budget(args.budget, args.overrides)
-    tables = run_studies([s.name for s in studies], args.out, budget=budget, data=args.data)
+    tables = run_studies([s.name for s in studies], args.out, budget=budget, data=args.data,
+                         progress=not args.quiet)
     for name, table in tables.items():
         print(f"{name}: {table['source']} -> {args.out / name}.md")
     return 0

@@ -16,14 +16,26 @@
 >>> run_studies(["scene", "rules"], "studies", budget=get_budget("small"))  # doctest: +SKIP
 
 The command line is ``hybrid study``; docs/studies.md lists the studies, the budgets and
-their cost.
+their cost. Names are imported lazily, so the command's ``--help`` stays cheap.
 """
 
-from hybrid.studies.budget import BUDGETS, Budget, get_budget
-from hybrid.studies.catalog import STUDIES, Cell, Row, Study, get_studies
-from hybrid.studies.runner import StudyRunner, run_studies
-from hybrid.studies.tables import build_table, row_scores, to_markdown, write_table
+from __future__ import annotations
 
-__all__ = ["BUDGETS", "Budget", "get_budget", "STUDIES", "Cell", "Row", "Study", "get_studies",
-           "StudyRunner", "run_studies", "build_table", "row_scores", "to_markdown",
-           "write_table"]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "BUDGETS": "budget", "Budget": "budget", "get_budget": "budget",
+    "STUDIES": "catalog", "Cell": "catalog", "Row": "catalog", "Study": "catalog",
+    "get_studies": "catalog", "StudyRunner": "runner", "run_studies": "runner",
+    "build_table": "tables", "row_scores": "tables", "to_markdown": "tables",
+    "write_table": "tables",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'hybrid.studies' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"hybrid.studies.{_EXPORTS[name]}"), name)

@@ -26,7 +26,7 @@ class Budget:
 
     Parameters
     ----------
-    epochs : int, default=30
+    epochs : int, default=24
         Training epochs of every cell.
     n_points : int, default=2048
         Points per training sample, and per inference chunk on the test rooms.
@@ -49,7 +49,7 @@ class Budget:
         Training and inference device (``"auto"``, ``"cpu"``, ``"cuda"``, ``"cuda:K"``).
     """
 
-    epochs: int = 30
+    epochs: int = 24
     n_points: int = 2048
     batch_size: int = 8
     rooms: int = 6
