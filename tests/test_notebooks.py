@@ -1,25 +1,61 @@
-"""Every research notebook runs top to bottom (they are the toolkit's examples)."""
+"""Every research notebook runs top to bottom (they are the toolkit's examples), and its
+HTML rendering under docs/notebooks/ is that of its current cells."""
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import nbformat
 import pytest
 from nbclient import NotebookClient
 
-NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+ROOT = Path(__file__).parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+
+
+def _render_module():
+    spec = importlib.util.spec_from_file_location("render_notebooks",
+                                                  ROOT / "scripts" / "render_notebooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def test_there_are_notebooks():
-    assert len(NOTEBOOKS) >= 4
+    assert [p.stem[:2] for p in NOTEBOOKS] == ["01", "02", "03", "04", "05"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
-def test_notebook_runs(path, tmp_path):
+def test_notebook_runs_and_draws(path, tmp_path):
     notebook = nbformat.read(path, as_version=4)
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(tmp_path)}}).execute()
-    errors = [o for c in notebook.cells if c.cell_type == "code" for o in c.get("outputs", [])
-              if o.get("output_type") == "error"]
-    assert not errors
+    outputs = [o for c in notebook.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    figures = [o for o in outputs if "image/png" in o.get("data", {})]
+    assert figures, f"{path.name} draws no figure"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_rendered_html_is_up_to_date(path):
+    render = _render_module()
+    html = ROOT / "docs" / "notebooks" / f"{path.stem}.html"
+    assert html.is_file(), f"{html} is missing: run scripts/render_notebooks.sh {path}"
+    first = html.read_text().split("\n", 1)[0]
+    digest = render.source_hash(nbformat.read(path, as_version=4))
+    assert first == render.MARK.format(digest).strip(), (
+        f"{html.name} was rendered from other cells than {path.name}'s: run "
+        f"scripts/render_notebooks.sh {path}")
+    assert 'src="data:image/png;base64,' in html.read_text()
+
+
+def test_source_hash_ignores_outputs_but_not_sources():
+    render = _render_module()
+    book = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("print(1)")])
+    before = render.source_hash(book)
+    book.cells[0].outputs = [nbformat.v4.new_output("stream", text="1\n")]
+    book.cells[0].execution_count = 3
+    assert render.source_hash(book) == before
+    book.cells[0].source = "print(2)"
+    assert render.source_hash(book) != before

@@ -1,0 +1,57 @@
+"""Execute the research notebooks and render them to HTML under docs/notebooks/.
+
+Usage: python scripts/render_notebooks.py [NOTEBOOK ...]   (default: notebooks/*.ipynb)
+
+Each notebook runs in a fresh temporary folder (as the test suite runs it); its HTML starts
+with a comment holding :func:`source_hash` of the notebook's cells, which
+tests/test_notebooks.py compares with the notebook to tell a stale rendering.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HTML_DIR = ROOT / "docs" / "notebooks"
+MARK = "<!-- notebook-source-sha256: {} -->\n"
+
+
+def source_hash(notebook) -> str:
+    """SHA-256 of the notebook's cell types and sources (outputs and metadata ignored)."""
+    cells = [[c["cell_type"], c["source"]] for c in notebook["cells"]]
+    return hashlib.sha256(json.dumps(cells).encode()).hexdigest()
+
+
+def render(path: Path, timeout: int = 600) -> Path:
+    """Execute ``path`` and write ``docs/notebooks/<stem>.html``; returns the HTML path."""
+    import nbformat
+    from nbclient import NotebookClient
+    from nbconvert import HTMLExporter
+
+    from hybrid.fileio import write_atomic
+
+    notebook = nbformat.read(path, as_version=4)
+    with tempfile.TemporaryDirectory() as tmp:
+        NotebookClient(notebook, timeout=timeout, kernel_name="python3",
+                       resources={"metadata": {"path": tmp}}).execute()
+    body, _ = HTMLExporter().from_notebook_node(notebook)
+    text = MARK.format(source_hash(notebook)) + body
+    return write_atomic(HTML_DIR / f"{path.stem}.html", lambda p: p.write_text(text))
+
+
+def main(argv: list[str]) -> int:
+    paths = [Path(a) for a in argv] or sorted((ROOT / "notebooks").glob("*.ipynb"))
+    for path in paths:
+        tic = time.perf_counter()
+        out = render(path)
+        print(f"{path.name}: {time.perf_counter() - tic:.1f} s -> {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
