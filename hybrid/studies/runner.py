@@ -36,6 +36,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -47,6 +48,10 @@ from hybrid.fileio import atomic_path, write_json
 from hybrid.studies.budget import Budget
 from hybrid.studies.catalog import Cell, get_studies
 from hybrid.studies.tables import build_table, write_table
+
+if TYPE_CHECKING:
+    from hybrid.engine.config import TrainConfig
+    from hybrid.pipeline import PipelineConfig
 
 logger = logging.getLogger(__name__)
 
@@ -141,7 +146,7 @@ class StudyRunner:
 
     # -- cells --------------------------------------------------------------------------
 
-    def train_config(self, cell: Cell):
+    def train_config(self, cell: Cell) -> TrainConfig:
         """The :class:`~hybrid.engine.config.TrainConfig` of ``cell`` under this budget."""
         from hybrid.engine.config import TrainConfig
 
@@ -210,7 +215,8 @@ class StudyRunner:
             settings["max_points"] = self._pipeline_config().inference.max_points
         return json.loads(json.dumps(settings))
 
-    def _pipeline_config(self):
+    def _pipeline_config(self) -> PipelineConfig:
+        from hybrid.engine.distributed import resolve_device
         from hybrid.pipeline import PipelineConfig
 
         config = PipelineConfig()
@@ -219,8 +225,7 @@ class StudyRunner:
         config.inference = replace(config.inference, votes=self.budget.votes,
                                    n_points=self.budget.n_points,
                                    batch_size=self.budget.batch_size,
-                                   device=None if self.budget.device == "auto"
-                                   else self.budget.device)
+                                   device=str(resolve_device(self.budget.device)))
         return config
 
     def _evaluate_model(self, checkpoint: Path, rooms: dict, folder: Path) -> dict:
