@@ -172,6 +172,7 @@ def test_unknown_study_lists_the_available_ones():
 def test_data_folder_needs_splits(tmp_path):
     with pytest.raises(InputError, match="has no splits.json"):
         run_studies(["rules"], tmp_path / "out", data=tmp_path, progress=False)
+    assert not (tmp_path / "out").exists()
 
 
 def test_budgets():
