@@ -36,8 +36,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="studies to run (see --list), or all")
     parser.add_argument("--out", type=Path, help="output folder: tables, cells, generated data")
     parser.add_argument("--data", type=Path, metavar="DIR",
-                        help="data set in the S3DIS layout with splits.json (train, val, test); "
-                        "default: a synthetic set generated from the budget into OUT/data")
+                        help="data set with train, val and test splits (S3DIS layout with "
+                        "splits.json, ScanNet, ...); default: a synthetic set generated from "
+                        "the budget into OUT/data")
     parser.add_argument("--budget", default="small", choices=tuple(BUDGETS),
                         help="named budget (default small: every study in under 2 h on 2 CPU "
                         "cores; paper: the paper's training setup, for a GPU)")

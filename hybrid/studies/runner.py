@@ -75,7 +75,9 @@ def run_studies(names: Sequence[str], out_dir: str | os.PathLike, *, budget: Bud
     budget : Budget, optional
         Default: the ``small`` budget.
     data : path-like, optional
-        A data set in the S3DIS layout with ``splits.json`` (train, val, test); default:
+        A data set with train, val and test splits in any layout
+        :func:`hybrid.engine.dataset.load_split` reads (S3DIS with ``splits.json``,
+        ScanNet, ...); default:
         a synthetic set generated with the budget's ``rooms``, ``points`` and
         ``data_seed`` into ``out_dir/data``.
     overwrite : bool, default=False
@@ -290,14 +292,15 @@ class StudyRunner:
         # the data folder and what identifies its content (part of every cell's hash)
         if self.data is not None:
             root = self.data
-            splits = root / "splits.json"
-            if not splits.is_file():
-                raise InputError(f"--data {root} has no splits.json (train, val and test "
-                                 "splits in the S3DIS layout, e.g. from `hybrid synth`)")
-            digest = hashlib.sha1(splits.read_bytes())
-            synth = root / "synth_config.json"
-            if synth.is_file():
-                digest.update(synth.read_bytes())
+            if not root.is_dir():
+                raise InputError(f"--data {root} is not a folder; give a data set with train, "
+                                 "val and test splits (e.g. from `hybrid synth`)")
+            # the split lists and the generator's record identify the content; the rooms
+            # themselves are not hashed (that would read every file)
+            digest = hashlib.sha1()
+            for name in ("splits.json", "synth_config.json"):
+                if (root / name).is_file():
+                    digest.update((root / name).read_bytes())
             return root, {"root": str(root.resolve()), "content": digest.hexdigest()[:12]}
         from hybrid.data.synthetic import write_benchmark
 

@@ -169,9 +169,12 @@ def test_unknown_study_lists_the_available_ones():
     assert len(get_studies(["all"])) == len(STUDIES)
 
 
-def test_data_folder_needs_splits(tmp_path):
-    with pytest.raises(InputError, match="has no splits.json"):
-        run_studies(["rules"], tmp_path / "out", data=tmp_path, progress=False)
+def test_data_folder_must_be_a_data_set(tmp_path):
+    with pytest.raises(InputError, match="is not a folder"):
+        run_studies(["rules"], tmp_path / "out", data=tmp_path / "nope", progress=False)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no rooms under"):
+        run_studies(["rules"], tmp_path / "out", data=tmp_path / "empty", progress=False)
     assert not (tmp_path / "out").exists()
 
 
