@@ -275,3 +275,49 @@ def test_changed_inference_settings_reevaluate_without_training(studied, monkeyp
                          progress=False)
     runner.run(["scene_only"])
     assert runner.trained_ == [] and len(runner.evaluated_) == 2
+
+
+@pytest.mark.slow
+def test_an_interrupted_cell_resumes_from_last_pt(studied, monkeypatch):
+    out, _ = studied
+    import dataclasses
+
+    import hybrid.engine.trainer
+
+    real_train, calls = hybrid.engine.trainer.train, []
+
+    def stops_after_one_epoch(config, folder, **kwargs):
+        calls.append(kwargs["resume"])
+        return real_train(dataclasses.replace(config, epochs=1), folder, **kwargs)
+
+    budget = get_budget("small", [*ONE_STEP, "epochs=2"])
+    monkeypatch.setattr(hybrid.engine.trainer, "train", stops_after_one_epoch)
+    first = StudyRunner(out, budget=budget, progress=False)
+    first.run(["labelings"])
+    (folder,) = first.trained_
+    monkeypatch.setattr(hybrid.engine.trainer, "train", lambda *a, **k: (
+        calls.append(k["resume"]), real_train(*a, **k))[1])
+    second = StudyRunner(out, budget=budget, progress=False)
+    second.run(["labelings"])
+    assert calls == [False, True] and second.trained_ == [folder]
+    history = json.loads((out / "cells" / folder / "metrics.json").read_text())["history"]
+    assert [row["epoch"] for row in history] == [1, 2]
+    assert second.evaluated_ == [f"{folder}/pipeline"]  # new weights, new predictions
+
+
+def test_code_version_falls_back_to_the_package_version(monkeypatch):
+    import subprocess
+
+    from hybrid import __version__
+    from hybrid.studies.runner import code_version
+
+    assert code_version()  # a git checkout here, or the version
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(
+        a, 128, stdout="", stderr="fatal: not a git repository"))
+    assert code_version() == __version__
+
+    def missing(*args, **kwargs):
+        raise FileNotFoundError("git")
+
+    monkeypatch.setattr(subprocess, "run", missing)
+    assert code_version() == __version__
