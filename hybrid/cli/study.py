@@ -55,7 +55,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from hybrid.errors import InputError
-    from hybrid.studies import STUDIES, get_budget, get_studies, run_studies
+    from hybrid.studies import STUDIES, get_budget, get_studies, run_studies, to_markdown
 
     if args.list:
         for study in STUDIES.values():
@@ -69,4 +69,7 @@ def _run(args: argparse.Namespace) -> int:
                          progress=not args.quiet)
     for name, table in tables.items():
         print(f"{name}: {table['source']} -> {args.out / name}.md")
+        # the table itself, measured (paper) in percent
+        print("\n".join(line for line in to_markdown(table).splitlines()
+                        if line.startswith("|")))
     return 0

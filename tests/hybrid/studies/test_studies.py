@@ -132,8 +132,9 @@ def test_the_cli_runs_a_study_and_lists_them(studied, capsys):
     for item in ONE_STEP:
         args += ["--set", item]
     assert main(args) == 0
-    assert f"scene_only: [Dual-task] Tables 11-12 -> {out / 'scene_only'}.md" in (
-        capsys.readouterr().out)
+    printed = capsys.readouterr().out
+    assert f"scene_only: [Dual-task] Tables 11-12 -> {out / 'scene_only'}.md" in printed
+    assert "| Scene recognition only | " in printed and "(70.6) |" in printed
     assert main(["study", "--list"]) == 0
     listing = capsys.readouterr().out
     assert all(name in listing for name in STUDIES)
