@@ -61,11 +61,15 @@ def resolve_device(device: str | torch.device | None = "auto", local_rank: int =
     Raises
     ------
     InputError
-        When CUDA is asked for and not available.
+        When ``device`` names no torch device, or CUDA is asked for and not available.
     """
     if device is None or device == "auto":
         return torch.device(f"cuda:{local_rank}" if torch.cuda.is_available() else "cpu")
-    device = torch.device(device)
+    try:
+        device = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise InputError(f"device {device!r} is not a torch device; use cpu, cuda, cuda:K "
+                         "or auto") from None
     if device.type == "cuda":
         if not torch.cuda.is_available():
             raise InputError(f"device {str(device)!r} requested but CUDA is not available; "
@@ -110,12 +114,18 @@ def cleanup(ctx: DistContext) -> None:
         dist.destroy_process_group()
 
 
-def wrap_model(model: torch.nn.Module, ctx: DistContext) -> torch.nn.Module:
-    """The model wrapped in ``DistributedDataParallel`` when distributed, else itself."""
+def wrap_model(model: torch.nn.Module, ctx: DistContext, *,
+               find_unused_parameters: bool = False) -> torch.nn.Module:
+    """The model wrapped in ``DistributedDataParallel`` when distributed, else itself.
+
+    ``find_unused_parameters``: some steps leave parameters without a gradient (two-scale
+    training: a column batch's loss does not reach the scene head).
+    """
     if not ctx.distributed:
         return model
     ids = [ctx.device.index] if ctx.device.type == "cuda" else None
-    return torch.nn.parallel.DistributedDataParallel(model, device_ids=ids)
+    return torch.nn.parallel.DistributedDataParallel(
+        model, device_ids=ids, find_unused_parameters=find_unused_parameters)
 
 
 def all_reduce_sum(tensor: torch.Tensor, ctx: DistContext) -> torch.Tensor:

@@ -1,4 +1,4 @@
-"""The dual-task PointNet++ of seed 000 (§3.2, Fig. 2): scene type + per-point classes.
+"""The dual-task PointNet++ of [Dual-task] (§3.2, Fig. 2): scene type + per-point classes.
 
 Our reading of Figure 2 (recorded in docs/architecture.md):
 
@@ -93,7 +93,7 @@ def _check_tasks(tasks: Iterable[str]) -> tuple[str, ...]:
 
 @register_model("dual_task_pointnet2")
 class DualTaskPointNet2(PointModel):
-    """Dual-task PointNet++: semantic segmentation and scene recognition (seed 000).
+    """Dual-task PointNet++: semantic segmentation and scene recognition ([Dual-task]).
 
     Parameters
     ----------
@@ -102,7 +102,9 @@ class DualTaskPointNet2(PointModel):
     num_scenes : int, default=6
         Scene types S.
     in_channels : int, default=6
-        Feature channels besides xyz (e.g. rgb + normalised xyz).
+        Feature channels besides xyz: ``InputSpec.num_channels`` of the training inputs
+        (:mod:`hybrid.engine.features`; the default is rgb + room-normalised xyz; with
+        normals and height 10). Stored in the model config, so checkpoints rebuild it.
     tasks : iterable of {"seg", "scene"}, default=("seg", "scene")
         Branches to build (all start active); empty builds the scene task (with a
         :class:`~hybrid.models.base.TaskStateWarning`).
