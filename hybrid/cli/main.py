@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = (
     "label",
     "ablate",
     "study",
+    "calibrate",
     "synth",
     "segment",
     "mrf",

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from hybrid.config import load_config
+from hybrid.config import config_to_dict, load_config
 from hybrid.errors import InputError
 
 
@@ -98,4 +98,4 @@ def get_budget(name: str = "small", overrides: Iterable[str] = ()) -> Budget:
     """
     if name not in BUDGETS:
         raise InputError(f"unknown budget {name!r}; available: {', '.join(BUDGETS)}")
-    return load_config(Budget, None, overrides, base=BUDGETS[name])
+    return load_config(Budget, None, overrides, base=config_to_dict(BUDGETS[name]))
