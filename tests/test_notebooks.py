@@ -23,7 +23,9 @@ def _render_module():
 
 
 def test_there_are_notebooks():
-    assert [p.stem[:2] for p in NOTEBOOKS] == ["01", "02", "03", "04", "05"]
+    assert len(NOTEBOOKS) >= 5
+    assert {"01_segmentation", "02_mrf", "03_rules", "04_pipeline", "06_studies"} <= {
+        p.stem for p in NOTEBOOKS}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
