@@ -19,6 +19,7 @@ from hybrid.data.synthetic import (
     empty_room,
     generate_room,
     placers,
+    rgbd,
     rotate_room,
     sample_layout,
     scanner,
@@ -78,6 +79,90 @@ def test_chairs_stand_in_rows_at_tables_and_desks() -> None:
     things = {i for i, n in enumerate(names) if n in ("desk things", "monitor")}
     z = [p.center[2] - p.size[2] / 2 for p in office.parts if p.instance in things]
     assert z and min(z) > 0.6
+
+
+@pytest.mark.parametrize(("capture", "least"), [("scanner", 0.15), ("rgbd", 0.35)])
+def test_furniture_and_clutter_take_a_large_share_of_the_points(capture: str,
+                                                                least: float) -> None:
+    """Regression guard well below the measured shares (docs/synthetic.md)."""
+    shares = [np.isin(generate_room(scene, 3, points=4000, capture=capture, views=24).labels,
+                      FURNITURE_IDS).mean() for scene in ("office", "bedroom")]
+    assert np.mean(shares) > least, shares
+
+
+def test_cupboards_line_the_walls_and_hang_on_them() -> None:
+    """Tall cupboards stand with their backs near a wall; wall cupboards hang with their
+    backs on it, bottom at 1.45-1.7 m, and stay in the room."""
+    layouts = _layouts("office", 6)
+    hung = 0
+    for layout in layouts:
+        w, d, _ = layout.size
+        for name, low, high in (("cupboard", 0.0, 0.0), ("wall cupboard", 1.45, 1.7)):
+            ids = {i for i, n in enumerate(layout.instance_names) if n == name}
+            hung += name == "wall cupboard" and len(ids)
+            for inst in ids:
+                parts = [p for p in layout.parts if p.instance == inst]
+                bottom = min(p.center[2] - p.size[2] / 2 for p in parts)
+                assert low - 1e-6 <= bottom <= high + 1e-6
+                xy = np.array([p.center[:2] for p in parts])
+                gap = np.min([xy[:, 0], xy[:, 1], w - xy[:, 0], d - xy[:, 1]], axis=0)
+                assert gap.min() < 0.45, (name, gap.min())  # the body's back is at a wall
+    assert hung >= 2
+
+
+def test_scanners_stand_among_the_furniture() -> None:
+    room = empty_room(8.0, 6.0, 2.7)
+    room.add_box((1.0, 3.0, 0.4), (0.8, 2.0, 0.8), "table")
+    origins = scanner.place_scanners(room, 2, np.random.default_rng(0), among=0.5)
+    gap = scanner.rect_distance(origins[:, :2], room.obstacles)
+    assert np.all((gap >= 0.35) & (gap <= 0.85)), gap
+    far = scanner.place_scanners(empty_room(8.0, 6.0, 2.7), 2, np.random.default_rng(0))
+    assert np.linalg.norm(far[0, :2] - far[1, :2]) > 3.0  # no furniture: the whole floor
+
+
+def test_rect_distance_is_the_distance_to_the_nearest_rectangle() -> None:
+    rects = np.array([[0.0, 0.0, 1.0, 1.0], [3.0, 0.0, 4.0, 2.0]])
+    xy = np.array([[0.5, 0.5], [2.0, 0.5], [1.0 + 0.3, 1.0 + 0.4], [5.0, 3.0]])
+    np.testing.assert_allclose(scanner.rect_distance(xy, rects),
+                               [0.0, 1.0, 0.5, np.hypot(1.0, 1.0)])
+    assert np.isinf(scanner.rect_distance(xy, np.empty((0, 4)))).all()
+
+
+def test_camera_looks_down_at_furniture_groups_from_close_by() -> None:
+    layout = sample_layout("office", np.random.default_rng(2))
+    centres, targets = rgbd.camera_path(layout, 200, np.random.default_rng(0))
+    view = targets - centres
+    dist = np.linalg.norm(view, axis=1)
+    pitch = np.degrees(np.arcsin(-view[:, 2] / dist))
+    held = (centres[:, 2] > 0.9 + 1e-9) & (centres[:, 2] < 1.9 - 1e-9)  # height not clipped
+    w, d, _ = layout.size
+    moved = ((centres[:, 0] <= 0.3 + 1e-9) | (centres[:, 0] >= w - 0.3 - 1e-9)
+             | (centres[:, 1] <= 0.3 + 1e-9) | (centres[:, 1] >= d - 0.3 - 1e-9))
+    free = held & ~moved
+    assert free.sum() > 50
+    # unmoved frames: 0.8-2 m along the line of sight (snapped ones may be anywhere)
+    inside = (dist[free] >= 0.8 - 1e-6) & (dist[free] <= 2.0 + 1e-6)
+    looking_down = (pitch[free] >= 20 - 1e-6) & (pitch[free] <= 45 + 1e-6)
+    assert inside.mean() > 0.8 and looking_down.mean() > 0.8
+    objects = layout.objects
+    on_furniture = ((targets[:, None, :2] >= objects[None, :, :2] - 1.0)
+                    & (targets[:, None, :2] <= objects[None, :, 2:4] + 1.0)).all(2).any(1)
+    assert on_furniture.mean() > 0.9
+
+
+def test_fusion_keeps_well_seen_voxels() -> None:
+    """The fused points are drawn by fusion weight: a surface seen by every frame keeps
+    a larger share than its share of the voxels."""
+    rng = np.random.default_rng(0)
+    seen_often = np.repeat(rng.uniform(0, 1, (500, 3)) * [1, 1, 0], 8, axis=0)
+    glimpsed = rng.uniform(0, 1, (500, 3)) * [1, 1, 0] + [2.0, 0.0, 0.0]
+    xyz = np.concatenate([seen_often, glimpsed]).astype(np.float32)
+    instances = np.r_[np.zeros(len(seen_often), np.int64), np.ones(len(glimpsed), np.int64)]
+    normals = np.tile(np.float32([0, 0, 1]), (len(xyz), 1))
+    _, _, _, part = rgbd._fuse(xyz, normals, np.zeros_like(xyz), instances, instances, 400,
+                               np.random.default_rng(1))
+    assert len(part) == 400
+    assert (part == 0).mean() > 0.7  # uniform over the (about equal) voxels would give 0.5
 
 
 def test_placers_and_placements_are_the_same_rules() -> None:

@@ -43,6 +43,14 @@ def cabinet(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
     return Built(prims, Surface(-w / 2 + 0.05, w / 2 - 0.05, -d / 2 + 0.05, d / 2 - 0.05, h))
 
 
+def wall_cabinet(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
+    """Cupboard hung on a wall: a :func:`cabinet` with its back at y = 0 (the wall) and
+    its bottom at the origin, as the wall-mounted fixtures are built."""
+    built = cabinet(rng, size, paint)
+    return Built([p._replace(center=(p.center[0], p.center[1] + size[1] / 2, p.center[2]))
+                  for p in built.prims])
+
+
 def counter(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
     """Bar or service counter facing +y with an overhanging top."""
     w, d, h = size
@@ -181,7 +189,7 @@ def privacy_screen(rng: np.random.Generator, size: Size, paint: Paint) -> Built:
 
 
 BUILDERS: dict[str, Builder] = {
-    "cabinet": cabinet, "counter": counter, "bin": bin_, "plant": plant, "lamp": lamp,
+    "cabinet": cabinet, "wall_cabinet": wall_cabinet, "counter": counter, "bin": bin_, "plant": plant, "lamp": lamp,
     "carton": carton, "cart": cart, "iv_stand": iv_stand, "monitor": monitor, "item": item,
     "printer": printer, "coat_rack": coat_rack, "stool": stool, "monitor_stand": monitor_stand,
     "privacy_screen": privacy_screen,

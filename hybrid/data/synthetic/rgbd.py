@@ -39,24 +39,32 @@ log = logging.getLogger(__name__)
 FOV: tuple[float, float] = (58.5, 45.6)
 DEPTH_RANGE: tuple[float, float] = (0.4, 3.0)
 _OVERSAMPLE = 3.0  # depth samples per fused point: several frames see each voxel
+_SURPLUS = 1.5  # fused voxels per point before the confidence-weighted subsample
+#: Camera distance to its target (metres, along the line of sight) and downward pitch
+#: (degrees) of a hand-held walk; objects within GROUP_REACH metres form a group.
+DISTANCE: tuple[float, float] = (0.8, 2.0)
+PITCH: tuple[float, float] = (20.0, 45.0)
+GROUP_REACH = 1.0
 
 
 def camera_path(layout: RoomLayout, views: int, rng: np.random.Generator) -> tuple[np.ndarray,
                                                                                       np.ndarray]:
-    """Camera centres and look-at targets of a hand-held walk around the room.
+    """Camera centres and look-at targets of a hand-held walk through the furniture.
 
-    Each frame aims at a random floor object (90 %) or low on a wall, from 0.7-1.4 m
-    away on the room's side of it, at 1.2-1.7 m (snapped to free floor); the
-    frames are ordered by their angle about the room's centre, a loop.
+    A person scanning a room walks from one group of furniture to the next and films
+    each from close by, looking down at it. Each frame (95 %) aims at the centre of a
+    furniture group: a random floor object and the objects within :data:`GROUP_REACH`
+    of it (footprint centres weighted by area, at half their mean height); the rest aim
+    low on a wall. The camera stands 0.8-2 m from the target (along the line of sight)
+    on the room's side of it, looking down 20-45 degrees, held at 0.9-1.9 m; a
+    position inside furniture taller than the camera moves to the nearest free floor.
+    The frames are ordered by their angle about the room's centre, a loop.
 
     Returns
     -------
     centres, targets : ndarray of shape (views, 3), float64, metres
     """
     w, d, h = layout.size
-    free = scanner.free_floor(layout, rng, clearance=0.1)
-    if len(free) == 0:  # a crammed room: hold the camera over the furniture in the middle
-        free = np.array([[w / 2, d / 2]])
     targets = np.column_stack([rng.uniform(0.2, w - 0.2, views), rng.uniform(0.2, d - 0.2, views),
                                rng.uniform(0.2, 1.2, views)])
     side = rng.integers(4, size=views)  # wall targets: on one of the four walls
@@ -64,18 +72,33 @@ def camera_path(layout: RoomLayout, views: int, rng: np.random.Generator) -> tup
     targets[side == 2, 1], targets[side == 3, 0] = d, 0.0
     objects = layout.objects
     if len(objects):
+        centre = (objects[:, :2] + objects[:, 2:4]) / 2
+        area = np.prod(objects[:, 2:4] - objects[:, :2], axis=1) + 1e-3
         pick = rng.integers(len(objects), size=views)
-        lo, hi, top = objects[pick, :2], objects[pick, 2:4], objects[pick, 4]
-        on_object = np.column_stack([rng.uniform(lo, hi), top * rng.uniform(0.2, 0.9, views)])
-        use = rng.random(views) < 0.9
-        targets[use] = on_object[use]
-    back = np.array([w / 2, d / 2]) - targets[:, :2]  # step back towards the middle
-    angle = np.arctan2(back[:, 1], back[:, 0]) + rng.uniform(-0.7, 0.7, views)
-    dist = rng.uniform(0.7, 1.4, views)
-    spot = targets[:, :2] + dist[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+        group = (np.linalg.norm(centre[pick][:, None] - centre[None], axis=2)
+                 <= GROUP_REACH) * area  # (views, n_objects) weights of each frame's group
+        group /= group.sum(axis=1, keepdims=True)
+        on_group = np.column_stack([group @ centre, 0.5 * (group @ objects[:, 4])])
+        use = rng.random(views) < 0.95
+        targets[use] = on_group[use]
+    back = np.array([w / 2, d / 2]) - targets[:, :2]  # the camera is on the room's side
+    heading = np.arctan2(back[:, 1], back[:, 0]) + rng.uniform(-0.7, 0.7, views)
+    pitch = np.radians(rng.uniform(*PITCH, views))
+    dist = rng.uniform(*DISTANCE, views)
+    spot = targets[:, :2] + (dist * np.cos(pitch))[:, None] * np.column_stack(
+        [np.cos(heading), np.sin(heading)])
     spot = np.clip(spot, 0.3, [w - 0.3, d - 0.3])
-    nearest = np.argmin(np.linalg.norm(spot[:, None] - free[None], axis=2), axis=1)
-    centres = np.column_stack([free[nearest], rng.uniform(1.2, 1.7, views)])
+    z = np.clip(targets[:, 2] + dist * np.sin(pitch), 0.9, min(1.9, h - 0.3))
+    if len(objects):
+        inside = ((spot[:, None] > objects[None, :, :2]) & (spot[:, None] < objects[None, :, 2:4])
+                  ).all(axis=2) & (objects[None, :, 4] > z[:, None] - 0.3)
+        blocked = inside.any(axis=1)
+        if blocked.any():
+            free = scanner.free_floor(layout, rng, clearance=0.1)
+            if len(free):
+                nearest = np.argmin(np.linalg.norm(spot[blocked, None] - free[None], axis=2), 1)
+                spot[blocked] = free[nearest]
+    centres = np.column_stack([spot, z])
     tour = np.argsort(np.arctan2(centres[:, 1] - d / 2, centres[:, 0] - w / 2))
     return centres[tour], targets[tour]
 
@@ -176,8 +199,9 @@ def _voxel_size(xyz: np.ndarray, target: int) -> float:
 def _fuse(xyz: np.ndarray, normals: np.ndarray, colours: np.ndarray, parts: np.ndarray,
           instances: np.ndarray, points: int, rng: np.random.Generator
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One point per voxel (the majority instance's mean), subsampled to ``points``."""
-    size = _voxel_size(xyz, int(points * 1.15))
+    """One point per voxel (the majority instance's mean), subsampled to ``points`` with
+    probability proportional to each voxel's number of samples (its fusion weight)."""
+    size = _voxel_size(xyz, int(points * _SURPLUS))
     for _ in range(4):  # a few voxels short: shrink them a little
         _, voxel = np.unique(scanner.cell_keys(xyz, size), return_inverse=True)
         # group samples by (voxel, instance); the biggest group of each voxel wins
@@ -194,7 +218,10 @@ def _fuse(xyz: np.ndarray, normals: np.ndarray, colours: np.ndarray, parts: np.n
     if len(winners) < points:
         log.warning("RGB-D frames saw %d voxels, fewer than the %d points asked", len(winners),
                     points)
-    winners = np.sort(rng.choice(winners, min(points, len(winners)), replace=False))
+    # keep voxels by their fusion weight (samples of the winning instance): surfaces seen
+    # often and from close by are kept dense, glimpsed ones (far floor, distant walls) thin
+    winners = winners[scanner.weighted_sample(group_n[winners].astype(np.float64),
+                                              min(points, len(winners)), rng)]
     slot = np.full(len(groups), -1, np.int64)
     slot[winners] = np.arange(len(winners))
     member = slot[group_of]

@@ -64,9 +64,25 @@ def free_floor(layout: RoomLayout, rng: np.random.Generator, clearance: float,
     return cand[~blocked]
 
 
+def rect_distance(xy: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Distance (n,) in metres from each point (n, 2) to the nearest rectangle
+    ``(x0, y0, x1, y1)`` of ``rects`` (m, 4) (0 inside one; inf when there are none)."""
+    dx = np.maximum(np.maximum(rects[None, :, 0] - xy[:, None, 0], xy[:, None, 0]
+                               - rects[None, :, 2]), 0.0)
+    dy = np.maximum(np.maximum(rects[None, :, 1] - xy[:, None, 1], xy[:, None, 1]
+                               - rects[None, :, 3]), 0.0)
+    return np.hypot(dx, dy).min(axis=1, initial=np.inf)
+
+
 def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
-                   height: float = 1.5, clearance: float = 0.35) -> np.ndarray:
-    """Scanner positions on free floor, spread out (farthest-point choice).
+                   height: float = 1.5, clearance: float = 0.35,
+                   among: float = 0.6) -> np.ndarray:
+    """Scanner positions on free floor among the furniture, spread out.
+
+    A surveyor sets the tripod in the gaps between the furniture, not in the empty
+    middle of a room: the positions are drawn from the free floor within ``among``
+    metres beyond the clearance of some obstacle (all the free floor when none is that
+    close), then spread out by farthest-point choice.
 
     Parameters
     ----------
@@ -78,6 +94,9 @@ def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
         Mean scanner height in metres (each position jitters by ±0.1 m).
     clearance : float, default=0.35
         Minimum distance in metres to any obstacle rectangle.
+    among : float, default=0.6
+        Positions are at most ``clearance + among`` metres from an obstacle where the
+        room has such free floor.
 
     Returns
     -------
@@ -89,6 +108,9 @@ def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
         log.warning("no free floor for a scanner in a %.1f x %.1f m room; using the centre",
                     w, d)
         free = np.array([[w / 2, d / 2]])
+    near = rect_distance(free, layout.obstacles) <= clearance + among
+    if near.any():
+        free = free[near]
     chosen = [free[0]]
     for _ in range(count - 1):  # at most a few scanners
         gap = np.min(np.linalg.norm(free[:, None] - np.asarray(chosen)[None], axis=2), axis=1)
@@ -266,8 +288,13 @@ def even_out(xyz: np.ndarray, k: int, strength: float, voxel: float,
     """
     _, inverse, counts = np.unique(cell_keys(xyz, voxel), return_inverse=True,
                                    return_counts=True)
-    weight = counts[inverse].astype(np.float64) ** -strength
-    keys = np.log(rng.random(len(xyz))) / weight
+    return weighted_sample(counts[inverse].astype(np.float64) ** -strength, k, rng)
+
+
+def weighted_sample(weight: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``k`` items drawn without replacement with probability proportional to
+    ``weight`` (n,) > 0 (Efraimidis-Spirakis keys ``log(u) / weight``); (k,) int64, sorted."""
+    keys = np.log(rng.random(len(weight))) / weight
     return np.sort(np.argpartition(-keys, k - 1)[:k]) if k else np.empty(0, np.int64)
 
 

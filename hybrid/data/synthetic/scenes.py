@@ -155,9 +155,23 @@ def _wall_unit(probability: float) -> Element:
 
 def _cupboards() -> Element:
     """Tall cupboards, lockers and shelving units along the walls (``other``): what
-    lines the walls of real rooms and hides much of them."""
-    return Element("cupboard", "cabinet", "other", 0.95, (2, 4),
-                   ((1.2, 2.4), (0.4, 0.6), (1.8, 2.2)), "wall")
+    lines the walls of real rooms and hides much of them; each its own width, so they
+    fill the wall between the rest."""
+    return Element("cupboard", "cabinet", "other", 0.95, (4, 8),
+                   ((0.5, 2.0), (0.4, 0.6), (1.8, 2.2)), "wall", same_model=False)
+
+
+def _wall_cupboards(probability: float, count: tuple[int, int] = (1, 4)) -> Element:
+    """Cupboards hung on the wall above desks, counters and dressers (``other``)."""
+    return Element("wall cupboard", "wall_cabinet", "other", probability, count,
+                   ((0.6, 1.6), (0.3, 0.38), (0.6, 0.9)), "wall_mount", elevation=(1.45, 1.7),
+                   same_model=False)
+
+
+def _floor_clutter(probability: float, count: tuple[int, int]) -> Element:
+    """Boxes, bags and piles standing on the floor anywhere (``other``)."""
+    return Element("floor clutter", "carton", "other", probability, count, _CARTON, "free",
+                   same_model=False)
 
 
 def _free(name: str, kind: str, probability: float, count: tuple[int, int],
@@ -196,8 +210,8 @@ _BOARD_STAND = ((1.0, 1.6), (0.5, 0.6), (1.7, 1.95))
 
 #: The element distribution of each scene type (the table of docs/synthetic.md).
 SCENES: dict[str, SceneSpec] = {
-    "bedroom": SceneSpec((3.0, 4.6), (3.0, 5.0), (2.5, 3.0), (
-        _door(count=(1, 1)), _window(0.9, (1, 2)), _radiator(0.35), _beam(0.6, (1, 2)),
+    "bedroom": SceneSpec((3.0, 4.2), (3.0, 4.4), (2.4, 2.8), (
+        _door(count=(1, 1)), _window(0.9, (1, 2)), _radiator(0.7), _beam(0.6, (1, 2)),
         _lights((1, 2)), _tv(0.3), _pictures(0.9, (1, 3)), _wall_unit(0.15),
         Element("bed", "bed", "bed", 1.0, (1, 1), ((0.9, 2.0), (1.95, 2.15), (0.45, 0.6)), "wall"),
         Element("pillow", "pillow", "pillow", 1.0, (1, 4), _PILLOW, "on", parent="bed"),
@@ -209,7 +223,6 @@ SCENES: dict[str, SceneSpec] = {
         Element("bookshelf", "bookshelf", "bookshelf", 0.65, (1, 1), _BOOKSHELF, "wall"),
         Element("sofa", "sofa", "sofa", 0.6, (1, 1), ((1.0, 1.8), (0.8, 0.95), (0.75, 0.9)), "wall"),
         Element("cushion", "cushion", "cushion", 0.85, (1, 2), _CUSHION, "on", parent="sofa"),
-        _cupboards(),
         Element("wardrobe", "cabinet", "other", 0.85, (1, 2), ((0.8, 1.6), (0.55, 0.65), (1.9, 2.2)),
                 "wall"),
         Element("dresser", "cabinet", "other", 0.5, (1, 1), ((0.8, 1.4), (0.45, 0.55), (0.75, 1.0)),
@@ -222,11 +235,12 @@ SCENES: dict[str, SceneSpec] = {
         _free("chair", "chair", 0.3, (1, 1), _CHAIR, label="chair"),
         _free("pouf", "stool", 0.2, (1, 1), _STOOL), _free("lamp", "lamp", 0.3, (1, 1), _LAMP),
         _free("plant", "plant", 0.4, (1, 2), _PLANT), _free("bin", "bin", 0.4, (1, 1), _BIN),
-        Element("boxes and bags", "carton", "other", 0.7, (1, 4), _CARTON, "wall",
+        Element("boxes and bags", "carton", "other", 0.85, (2, 6), _CARTON, "wall",
                 same_model=False),
+        _cupboards(), _wall_cupboards(0.5), _floor_clutter(0.6, (1, 4)),
     )),
-    "hospital": SceneSpec((5.0, 8.0), (4.5, 6.5), (2.7, 3.2), (
-        _door((0.9, 1.4)), _window(0.95, (1, 3)), _radiator(0.4), _beam(0.6, (1, 3)),
+    "hospital": SceneSpec((4.5, 7.0), (4.2, 5.6), (2.6, 3.0), (
+        _door((0.9, 1.4)), _window(0.95, (1, 3)), _radiator(0.7), _beam(0.6, (1, 3)),
         _lights((2, 4)), _board(0.6), _tv(0.3), _pictures(0.4, (1, 2)), _wall_unit(0.2),
         Element("hospital bed", "hospital_bed", "bed", 1.0, (2, 6),
                 ((0.9, 1.05), (2.0, 2.2), (0.55, 0.7)), "row"),
@@ -240,7 +254,6 @@ SCENES: dict[str, SceneSpec] = {
                 ((0.3, 0.4), (1.6, 2.0), (1.7, 1.9)), "beside", parent="hospital bed"),
         Element("patient monitor", "monitor_stand", "other", 0.4, (1, 1),
                 ((0.5, 0.6), (0.5, 0.6), (1.3, 1.6)), "near", parent="hospital bed"),
-        _cupboards(),
         Element("cabinet", "cabinet", "other", 0.8, (1, 3), _CABINET, "wall"),
         _on("cabinet things", "cabinet", 0.5, (1, 3)),
         Element("locker", "cabinet", "other", 0.5, (1, 3), ((0.5, 0.8), (0.5, 0.6), (1.8, 2.0)),
@@ -250,10 +263,11 @@ SCENES: dict[str, SceneSpec] = {
         _on("cart things", "cart", 0.6, (1, 3)),
         _free("drip stand", "iv_stand", 0.6, (1, 3), ((0.5, 0.6), (0.5, 0.6), (1.7, 1.9))),
         _free("bin", "bin", 0.6, (1, 2), _BIN),
-        Element("boxes", "carton", "other", 0.3, (1, 2), _CARTON, "wall", same_model=False),
+        Element("boxes", "carton", "other", 0.6, (2, 5), _CARTON, "wall", same_model=False),
+        _cupboards(), _wall_cupboards(0.6), _floor_clutter(0.5, (1, 3)),
     )),
-    "conference": SceneSpec((5.0, 8.5), (4.0, 6.5), (2.6, 3.2), (
-        _door((0.8, 1.8)), _window(0.6, (1, 3)), _radiator(0.3), _beam(0.6, (1, 3)),
+    "conference": SceneSpec((4.5, 7.5), (3.8, 5.6), (2.5, 3.0), (
+        _door((0.8, 1.8)), _window(0.6, (1, 3)), _radiator(0.6), _beam(0.6, (1, 3)),
         _lights((2, 6)), _board(0.95, (1, 2)), _tv(0.5), _pictures(0.5, (1, 2)),
         _wall_unit(0.2),
         Element("meeting table", "conference_table", "table", 1.0, (1, 1),
@@ -261,24 +275,24 @@ SCENES: dict[str, SceneSpec] = {
         Element("chair", "chair", "chair", 1.0, None, _CHAIR, "around", parent="meeting table"),
         _on("papers and cups", "meeting table", 0.9, (3, 10)),
         _on("laptops", "meeting table", 0.5, (1, 4), "monitor", _MONITOR),
-        Element("wall chair", "chair", "chair", 0.6, (3, 8), _CHAIR, "wall"),
+        Element("wall chair", "chair", "chair", 0.8, (4, 10), _CHAIR, "wall"),
         Element("flip chart", "board_stand", "board", 0.3, (1, 1), _BOARD_STAND, "wall"),
         Element("credenza", "cabinet", "other", 0.7, (1, 3), _CABINET, "wall"),
         _on("credenza things", "credenza", 0.6, (1, 3)),
-        Element("bookshelf", "bookshelf", "bookshelf", 0.7, (1, 1), _BOOKSHELF, "wall"),
-        _cupboards(),
+        Element("bookshelf", "bookshelf", "bookshelf", 0.7, (1, 3), _BOOKSHELF, "wall"),
         _free("plant", "plant", 0.5, (1, 2), _PLANT), _free("bin", "bin", 0.5, (1, 1), _BIN),
         _free("coat rack", "coat_rack", 0.3, (1, 1), _COAT_RACK),
-        Element("boxes", "carton", "other", 0.2, (1, 2), _CARTON, "wall", same_model=False),
+        Element("boxes", "carton", "other", 0.5, (2, 5), _CARTON, "wall", same_model=False),
+        _cupboards(), _wall_cupboards(0.4), _floor_clutter(0.4, (1, 3)),
     )),
-    "office": SceneSpec((4.0, 7.5), (3.5, 6.0), (2.6, 3.1), (
-        _door(), _window(0.85, (1, 3)), _radiator(0.4), _beam(0.6, (1, 3)), _lights((1, 4)),
+    "office": SceneSpec((3.8, 6.5), (3.4, 5.2), (2.5, 2.9), (
+        _door(), _window(0.85, (1, 3)), _radiator(0.7), _beam(0.6, (1, 3)), _lights((1, 4)),
         _board(0.7), _pictures(0.5, (1, 2)), _wall_unit(0.15),
         Element("desk", "desk", "table", 1.0, (2, 5), _DESK, "wall"),
         Element("desk chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat", parent="desk"),
         _on("monitor", "desk", 0.85, (1, 2), "monitor", _MONITOR),
         _on("desk things", "desk", 0.9, (1, 4)),
-        Element("bookshelf", "bookshelf", "bookshelf", 0.92, (1, 4), _BOOKSHELF, "wall"),
+        Element("bookshelf", "bookshelf", "bookshelf", 0.92, (2, 5), _BOOKSHELF, "wall"),
         _on("shelf-top boxes", "bookshelf", 0.3, (1, 2), "carton", ((0.25, 0.4), (0.2, 0.3),
                                                                     (0.15, 0.3))),
         Element("desk block", "desk", "table", 0.5, (2, 6), _DESK, "cluster"),
@@ -291,7 +305,6 @@ SCENES: dict[str, SceneSpec] = {
         Element("coffee table", "table", "table", 0.7, (1, 1),
                 ((0.8, 1.2), (0.5, 0.7), (0.38, 0.5)), "front", parent="sofa"),
         _on("magazines", "coffee table", 0.5, (1, 2)),
-        _cupboards(),
         _free("visitor chair", "chair", 0.3, (1, 2), _CHAIR, label="chair"),
         Element("cabinet", "cabinet", "other", 0.8, (1, 4), _CABINET, "wall"),
         _on("cabinet things", "cabinet", 0.5, (1, 3)),
@@ -299,12 +312,13 @@ SCENES: dict[str, SceneSpec] = {
                 ((0.4, 0.5), (0.5, 0.6), (0.7, 1.35)), "wall"),
         Element("printer", "printer", "other", 0.3, (1, 1), _PRINTER, "wall"),
         _free("plant", "plant", 0.5, (1, 2), _PLANT), _free("bin", "bin", 0.6, (1, 3), _BIN),
-        Element("boxes and bags", "carton", "other", 0.5, (1, 4), _CARTON, "wall",
+        Element("boxes and bags", "carton", "other", 0.8, (2, 6), _CARTON, "wall",
                 same_model=False),
         _free("coat rack", "coat_rack", 0.2, (1, 1), _COAT_RACK),
+        _cupboards(), _wall_cupboards(0.6), _floor_clutter(0.7, (1, 5)),
     )),
-    "restaurant": SceneSpec((6.0, 10.0), (5.0, 8.5), (2.7, 3.4), (
-        _door((0.8, 1.8)), _window(0.9, (2, 4)), _radiator(0.3), _beam(0.6, (1, 3)),
+    "restaurant": SceneSpec((5.5, 9.0), (4.5, 7.5), (2.6, 3.2), (
+        _door((0.8, 1.8)), _window(0.9, (2, 4)), _radiator(0.6), _beam(0.6, (1, 3)),
         _lights((3, 8)), _board(0.6), _tv(0.25), _pictures(0.7, (1, 4)),
         Element("counter", "counter", "other", 0.8, (1, 1), ((2.0, 4.0), (0.6, 0.8), (1.0, 1.15)),
                 "wall"),
@@ -319,13 +333,13 @@ SCENES: dict[str, SceneSpec] = {
         Element("cushion", "cushion", "cushion", 0.8, (1, 2), _CUSHION, "on", parent="booth sofa"),
         Element("booth table", "table", "table", 0.7, (1, 1),
                 ((0.8, 1.4), (0.6, 0.8), (0.72, 0.76)), "front", parent="booth sofa"),
-        _cupboards(),
         _free("plant", "plant", 0.6, (1, 3), _PLANT), _free("bin", "bin", 0.3, (1, 1), _BIN),
         _free("coat rack", "coat_rack", 0.3, (1, 1), _COAT_RACK),
-        Element("boxes", "carton", "other", 0.2, (1, 2), _CARTON, "wall", same_model=False),
+        Element("boxes", "carton", "other", 0.5, (2, 4), _CARTON, "wall", same_model=False),
+        _cupboards(), _wall_cupboards(0.5), _floor_clutter(0.3, (1, 3)),
     )),
-    "parlor": SceneSpec((4.0, 6.5), (4.0, 6.0), (2.5, 3.0), (
-        _door(), _window(0.9, (1, 3)), _radiator(0.35), _beam(0.6, (1, 2)), _lights((1, 3)),
+    "parlor": SceneSpec((3.6, 5.6), (3.6, 5.2), (2.4, 2.8), (
+        _door(), _window(0.9, (1, 3)), _radiator(0.7), _beam(0.6, (1, 2)), _lights((1, 3)),
         _tv(0.6), _pictures(0.85, (1, 4)), _wall_unit(0.15),
         Element("coffee table", "table", "table", 0.95, (1, 1),
                 ((0.8, 1.3), (0.5, 0.8), (0.38, 0.5)), "center"),
@@ -338,7 +352,6 @@ SCENES: dict[str, SceneSpec] = {
         Element("side table", "nightstand", "table", 0.5, (1, 1), _NIGHTSTAND, "beside",
                 parent="sofa"),
         _on("table lamp", "side table", 0.5, (1, 1), "lamp", _TABLE_LAMP),
-        _cupboards(),
         Element("armchair", "armchair", "chair", 0.7, (1, 2),
                 ((0.7, 0.95), (0.7, 0.9), (0.75, 0.95)), "near", parent="coffee table"),
         Element("tv stand", "cabinet", "other", 0.6, (1, 1), ((1.2, 1.8), (0.4, 0.5), (0.45, 0.6)),
@@ -352,8 +365,9 @@ SCENES: dict[str, SceneSpec] = {
         _free("chair", "chair", 0.35, (1, 2), _CHAIR, label="chair"),
         _free("pouf", "stool", 0.3, (1, 1), _STOOL), _free("lamp", "lamp", 0.5, (1, 2), _LAMP),
         _free("plant", "plant", 0.7, (1, 3), _PLANT),
-        Element("boxes and baskets", "carton", "other", 0.4, (1, 2), _CARTON, "wall",
+        Element("boxes and baskets", "carton", "other", 0.7, (2, 4), _CARTON, "wall",
                 same_model=False),
+        _cupboards(), _wall_cupboards(0.4), _floor_clutter(0.4, (1, 3)),
     )),
 }
 
