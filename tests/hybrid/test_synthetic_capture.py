@@ -26,6 +26,7 @@ from hybrid.data.synthetic import (
     write_benchmark,
 )
 from hybrid.data.synthetic.benchmark import _layout, check_room_params, room_seed
+from hybrid.data.synthetic.room import Room, footprint, structure
 from hybrid.data.synthetic.scenes import PLACEMENTS
 from hybrid.data.synthetic.stats import FURNITURE, room_statistics, statistics_tables
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY
@@ -108,6 +109,25 @@ def test_cupboards_line_the_walls_and_hang_on_them() -> None:
                 gap = np.min([xy[:, 0], xy[:, 1], w - xy[:, 0], d - xy[:, 1]], axis=0)
                 assert gap.min() < 0.45, (name, gap.min())  # the body's back is at a wall
     assert hung >= 2
+
+
+def test_wall_run_lines_the_free_walls_side_by_side() -> None:
+    room = Room(0, (4.0, 3.0, 2.6), np.random.default_rng(0))
+    structure(room)
+    cupboard = next(el for el in SCENES["office"].elements if el.name == "cupboard")
+    assert len(placers.PLACERS["wall_run"](room, cupboard, 3, None)) == 3
+    made = placers.PLACERS["wall_run"](room, cupboard, 100, None)
+    widths = np.array([p.size[0] for p in made])
+    assert np.all((widths >= 0.5 - 1e-9) & (widths <= 2.0 + 1e-9))
+    rects = np.array([footprint((p.x, p.y, 0.0, p.yaw), p.size) for p in made])
+    assert (rects[:, :2] >= 0).all() and (rects[:, 2] <= 4.0).all() and (rects[:, 3] <= 3.0).all()
+    overlap = ((rects[:, None, 0] < rects[None, :, 2] - 1e-6)
+               & (rects[:, None, 2] > rects[None, :, 0] + 1e-6)
+               & (rects[:, None, 1] < rects[None, :, 3] - 1e-6)
+               & (rects[:, None, 3] > rects[None, :, 1] + 1e-6))
+    assert not overlap[~np.eye(len(rects), dtype=bool)].any()
+    # the walls are lined all round but for the corners the first cupboards take
+    assert widths.sum() + 3 * 2.0 > 14.0 - 4 * 0.64
 
 
 def test_scanners_stand_among_the_furniture() -> None:

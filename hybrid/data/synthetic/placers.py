@@ -158,6 +158,40 @@ def _place_wall(room: Room, el: Element, count: int, parent: Placed | None) -> l
     return out
 
 
+def _place_wall_run(room: Room, el: Element, count: int, parent: Placed | None) -> list:
+    """Side by side along the free stretches of the walls (walls in random order), each
+    as wide as its width range and the stretch allow, until ``count`` stand."""
+    out: list[Placed] = []
+    step, (w_min, w_max) = 0.05, el.size[0]
+    deepest, tallest = el.size[1][1], el.size[2][1]
+    for side in room.rng.permutation(4):
+        # which 5 cm slices of the strip along this wall can take the deepest, tallest one
+        u = np.arange(step / 2, room.length[side], step)
+        centre = (room.start[side] + u[:, None] * room.direction[side]
+                  + (deepest / 2 + 0.02) * room.normal[side])
+        half = np.abs(room.direction[side]) * step / 2 + np.abs(room.normal[side]) * deepest / 2
+        lo, hi = centre - half, centre + half
+        rects = np.asarray(room.rects, float).reshape(-1, 6)
+        clash = ((lo[:, None, 0] < rects[None, :, 2]) & (hi[:, None, 0] > rects[None, :, 0])
+                 & (lo[:, None, 1] < rects[None, :, 3]) & (hi[:, None, 1] > rects[None, :, 1])
+                 & (tallest > rects[None, :, 4])).any(axis=1)
+        edges = np.flatnonzero(np.diff(np.r_[1, clash.astype(np.int8), 1]))  # run bounds
+        for a, b in zip(edges[::2], edges[1::2], strict=True):  # free slices a..b-1
+            u0, u1 = a * step + 0.01, b * step - 0.01
+            while len(out) < count and u1 - u0 >= w_min:
+                size, seed = room.model(el)
+                width = min(size[0], u1 - u0)
+                if u1 - u0 - width < w_min:  # close the stretch rather than leave a gap
+                    width = min(u1 - u0, w_max)
+                size = np.array([width, size[1], size[2]])
+                pose = room.wall_pose(int(side), u0 + width / 2, size[1] / 2 + 0.02)
+                out.append(room.build(el, size, seed, pose, floor=True))
+                u0 += width + 0.01
+        if len(out) == count:
+            break
+    return out
+
+
 def _place_row(room: Room, el: Element, count: int, parent: Placed | None) -> list:
     """The arrangement (wall, spacing, offset) that fits the most of ``count`` objects."""
     size, seed = room.model(el)
@@ -398,7 +432,8 @@ def _place_near(room: Room, el: Element, count: int, parent: Placed | None) -> l
 #: The rule of each ``Element.placement`` (see ``PLACEMENTS`` for what each does).
 PLACERS: dict[str, Placer] = {
     "opening": _place_opening, "wall_mount": _place_wall_mount, "below": _place_below,
-    "ceiling": _place_ceiling, "wall": _place_wall, "row": _place_row,
+    "ceiling": _place_ceiling, "wall": _place_wall, "wall_run": _place_wall_run,
+    "row": _place_row,
     "center": _place_center, "grid": _place_grid, "cluster": _place_cluster,
     "free": _place_free, "on": _place_on, "beside": _place_beside, "seat": _place_seat,
     "front": _place_front, "around": _place_around, "near": _place_near,

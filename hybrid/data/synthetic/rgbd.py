@@ -1,26 +1,29 @@
 """Hand-held RGB-D capture of a room layout: a camera walk, depth frames, voxel fusion.
 
-The camera walks a loop around the room at hand height (1.2-1.7 m), each frame aimed
-at a piece of furniture (or low on a wall) from 0.7-1.4 m, so floors and furniture
-fill the frames and the ceiling shows only at the top of shallow ones, as in hand-held
-scans (:func:`camera_path`). Each frame
+The camera walks a loop through the room from one group of furniture to the next,
+each frame looking down 20-45 degrees at a group's centre from 0.8-2 m (or, one frame
+in 20, low on a wall), held at 0.9-1.9 m, so furniture and the floor around it fill the
+frames, the floor behind and distant walls are seen less, and the ceiling hardly at all,
+as in hand-held scans (:func:`camera_path`). Each frame
 casts one ray per pixel of a Kinect-like camera (58.5 x 45.6 degrees, 0.4-3 m
 depth) through the same ``RaycastingScene`` as the scanner. A depth pixel is lost on
 specular surfaces unless seen near normal incidence (``|cos| >= shine``: glass 0.9,
 screens 0.8, metal 0.35), on dark surfaces beyond ``3 m * luminance / 60`` (base
 luminance of 0-255; dark cloth and screens stay holes unless seen up close), at grazing
-incidence (``|cos| < 0.15``) and at random (5 %); the depth gets Gaussian noise ``noise * (0.4 + 0.6 z^2)``
-(z in metres: ``noise`` at 1 m, growing with the square of the depth as a structured-
-light sensor's does). Each frame has its own exposure (auto-exposure, sd 8 %).
+incidence (``|cos| < 0.15``) and at random (5 %); the depth gets Gaussian noise
+``noise * (0.4 + 0.6 z^2)`` (z in metres: ``noise`` at 1 m, growing with the square of
+the depth as a structured-light sensor's does). Each frame has its own exposure
+(auto-exposure, sd 8 %).
 
 Fusion: the points of all frames are binned into cubic voxels whose size is tuned so
-the room gives about the requested number of voxels; in each voxel the instance seen
-most wins, and the voxel's point is the mean position, colour and normal of that
-instance's samples (noise averages out as in TSDF fusion). That gives an even,
-mesh-vertex-like spacing (about 1-2 cm for 200k points in a bedroom); the voxels are
-then subsampled to exactly ``points``.
+the room gives about 1.5 times the requested number of voxels; in each voxel the
+instance seen most wins, and the voxel's point is the mean position, colour and normal
+of that instance's samples (noise averages out as in TSDF fusion). That gives an even,
+mesh-vertex-like spacing (about 1-2 cm for 200k points in a bedroom). The voxels are
+then subsampled to exactly ``points`` with probability proportional to their fusion
+weight (samples of the winning instance): surfaces seen often and from close by stay
+dense, glimpsed ones thin out, as low-weight voxels do in a fused mesh.
 """
-
 from __future__ import annotations
 
 import logging

@@ -52,10 +52,10 @@ def check_scan_args(points: int, noise: float, range_falloff: float) -> tuple[in
 
 def free_floor(layout: RoomLayout, rng: np.random.Generator, clearance: float,
                candidates: int = 512) -> np.ndarray:
-    """Random floor positions (n, 2) in the middle 70 % of the room at least
-    ``clearance`` metres from every obstacle rectangle (maybe none)."""
+    """Random floor positions (n, 2) at least 0.3 m from the walls and ``clearance``
+    metres from every obstacle rectangle (maybe none)."""
     w, d, _ = layout.size
-    cand = rng.uniform([0.15 * w, 0.15 * d], [0.85 * w, 0.85 * d], size=(candidates, 2))
+    cand = rng.uniform(0.3, [max(w - 0.3, 0.3), max(d - 0.3, 0.3)], size=(candidates, 2))
     obs = layout.obstacles
     blocked = ((cand[:, None, 0] > obs[None, :, 0] - clearance)
                & (cand[:, None, 0] < obs[None, :, 2] + clearance)
@@ -93,7 +93,8 @@ def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
     height : float, default=1.5
         Mean scanner height in metres (each position jitters by ±0.1 m).
     clearance : float, default=0.35
-        Minimum distance in metres to any obstacle rectangle.
+        Minimum distance in metres to any obstacle rectangle (0.1 m where the room has
+        no such floor; the room's centre where it has none either).
     among : float, default=0.6
         Positions are at most ``clearance + among`` metres from an obstacle where the
         room has such free floor.
@@ -103,6 +104,8 @@ def place_scanners(layout: RoomLayout, count: int, rng: np.random.Generator,
     ndarray of shape (count, 3), float64, metres
     """
     free = free_floor(layout, rng, clearance)
+    if len(free) == 0:  # a full small room: squeeze the tripod in where it stands
+        free = free_floor(layout, rng, min(clearance, 0.1))
     if len(free) == 0:
         w, d, _ = layout.size
         log.warning("no free floor for a scanner in a %.1f x %.1f m room; using the centre",

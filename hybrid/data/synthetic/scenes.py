@@ -35,6 +35,9 @@ PLACEMENTS: dict[str, str] = {
     "ceiling": "beams span the short side, evenly spaced along the long side; lights "
                "anywhere on the ceiling clear of beams",
     "wall": "back against a random wall, facing the room",
+    "wall_run": "side by side along the free stretches of the walls, each as wide as "
+                "its range and the stretch allow (a stretch is closed rather than left "
+                "with a gap)",
     "row": "in a row along one long wall, headboards to the wall, 0.7-1.3 m apart "
            "(count capped by the wall length)",
     "center": "room centre (±0.3 m), long side along the room's long side; a long table "
@@ -158,7 +161,7 @@ def _cupboards() -> Element:
     lines the walls of real rooms and hides much of them; each its own width, so they
     fill the wall between the rest."""
     return Element("cupboard", "cabinet", "other", 0.95, (4, 8),
-                   ((0.5, 2.0), (0.4, 0.6), (1.8, 2.2)), "wall", same_model=False)
+                   ((0.5, 2.0), (0.4, 0.6), (1.8, 2.2)), "wall_run", same_model=False)
 
 
 def _wall_cupboards(probability: float, count: tuple[int, int] = (1, 4)) -> Element:
@@ -285,26 +288,26 @@ SCENES: dict[str, SceneSpec] = {
         Element("boxes", "carton", "other", 0.5, (2, 5), _CARTON, "wall", same_model=False),
         _cupboards(), _wall_cupboards(0.4), _floor_clutter(0.4, (1, 3)),
     )),
-    "office": SceneSpec((3.8, 6.5), (3.4, 5.2), (2.5, 2.9), (
+    "office": SceneSpec((4.5, 7.5), (3.8, 5.8), (2.5, 2.9), (
         _door(), _window(0.85, (1, 3)), _radiator(0.7), _beam(0.6, (1, 3)), _lights((1, 4)),
         _board(0.7), _pictures(0.5, (1, 2)), _wall_unit(0.15),
-        Element("desk", "desk", "table", 1.0, (2, 5), _DESK, "wall"),
-        Element("desk chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat", parent="desk"),
-        _on("monitor", "desk", 0.85, (1, 2), "monitor", _MONITOR),
-        _on("desk things", "desk", 0.9, (1, 4)),
         Element("bookshelf", "bookshelf", "bookshelf", 0.92, (2, 5), _BOOKSHELF, "wall"),
         _on("shelf-top boxes", "bookshelf", 0.3, (1, 2), "carton", ((0.25, 0.4), (0.2, 0.3),
                                                                     (0.15, 0.3))),
-        Element("desk block", "desk", "table", 0.5, (2, 6), _DESK, "cluster"),
-        Element("block chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat",
-                parent="desk block"),
-        _on("block monitor", "desk block", 0.85, (1, 2), "monitor", _MONITOR),
-        _on("block things", "desk block", 0.9, (1, 4)),
         Element("sofa", "sofa", "sofa", 0.85, (1, 1), _SOFA, "wall"),
         Element("cushion", "cushion", "cushion", 0.9, (1, 3), _CUSHION, "on", parent="sofa"),
         Element("coffee table", "table", "table", 0.7, (1, 1),
                 ((0.8, 1.2), (0.5, 0.7), (0.38, 0.5)), "front", parent="sofa"),
         _on("magazines", "coffee table", 0.5, (1, 2)),
+        Element("desk", "desk", "table", 1.0, (2, 5), _DESK, "wall"),
+        Element("desk chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat", parent="desk"),
+        _on("monitor", "desk", 0.85, (1, 2), "monitor", _MONITOR),
+        _on("desk things", "desk", 0.9, (1, 4)),
+        Element("desk block", "desk", "table", 0.5, (2, 6), _DESK, "cluster"),
+        Element("block chair", "chair", "chair", 0.95, (1, 1), _CHAIR, "seat",
+                parent="desk block"),
+        _on("block monitor", "desk block", 0.85, (1, 2), "monitor", _MONITOR),
+        _on("block things", "desk block", 0.9, (1, 4)),
         _free("visitor chair", "chair", 0.3, (1, 2), _CHAIR, label="chair"),
         Element("cabinet", "cabinet", "other", 0.8, (1, 4), _CABINET, "wall"),
         _on("cabinet things", "cabinet", 0.5, (1, 3)),
