@@ -16,7 +16,7 @@ the depth as a structured-light sensor's does). Each frame has its own exposure
 (auto-exposure, sd 8 %).
 
 Fusion: the points of all frames are binned into cubic voxels whose size is tuned so
-the room gives about 1.5 times the requested number of voxels; in each voxel the
+the room gives about twice the requested number of voxels; in each voxel the
 instance seen most wins, and the voxel's point is the mean position, colour and normal
 of that instance's samples (noise averages out as in TSDF fusion). That gives an even,
 mesh-vertex-like spacing (about 1-2 cm for 200k points in a bedroom). The voxels are
@@ -42,7 +42,7 @@ log = logging.getLogger(__name__)
 FOV: tuple[float, float] = (58.5, 45.6)
 DEPTH_RANGE: tuple[float, float] = (0.4, 3.0)
 _OVERSAMPLE = 3.0  # depth samples per fused point: several frames see each voxel
-_SURPLUS = 1.5  # fused voxels per point before the confidence-weighted subsample
+_SURPLUS = 2.0  # fused voxels per point before the weight-driven subsample
 #: Camera distance to its target (metres, along the line of sight) and downward pitch
 #: (degrees) of a hand-held walk; objects within GROUP_REACH metres form a group.
 DISTANCE: tuple[float, float] = (0.8, 2.0)
