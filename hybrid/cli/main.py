@@ -29,6 +29,8 @@ COMMANDS: tuple[str, ...] = (
     "demo",
     "label",
     "ablate",
+    "study",
+    "calibrate",
     "synth",
     "segment",
     "mrf",
