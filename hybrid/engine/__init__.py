@@ -9,7 +9,9 @@
 ``outputs``            reading model outputs (scene probabilities)
 ``losses``             ``k1·CE(scene) + k2·CE(seg)`` (:class:`DualTaskLoss`), class weights
 ``checkpoint``         save/load (``weights_only=True``), :func:`load_model`
-``trainer``            :class:`Trainer` / :func:`train`: storage strategies, resume, metrics
+``trainer``            :class:`Trainer` / :func:`train`: the epoch loop, resume, metrics
+``schedule``           sample kinds, batch order and learning rate of a run
+``validation``         validation scores during training, the storage strategies
 ``distributed``        DDP under ``torchrun`` (gloo on CPU, nccl on CUDA)
 ``evaluate``           whole-room scores of a model or checkpoint
 ``precision``          float32 matrix-product precision (bfloat16 GEMMs on AMX CPUs)

@@ -60,15 +60,20 @@ from hybrid.engine.checkpoint import (
 )
 from hybrid.engine.config import TrainConfig
 from hybrid.engine.dataset import RoomSamples, load_split
-from hybrid.engine.evaluate import ConfusionAccumulator
 from hybrid.engine.features import check_input_spec, room_features
 from hybrid.engine.losses import DualTaskLoss, class_weights
-from hybrid.engine.outputs import scene_probabilities
 from hybrid.engine.precision import matmul_precision
+from hybrid.engine.schedule import batch_kinds, interleave, lr_factor
+from hybrid.engine.validation import storage_decision, validate
 from hybrid.errors import InputError
 from hybrid.fileio import write_atomic, write_json
 
 logger = logging.getLogger(__name__)
+
+# the schedules and the validation live in their own modules; their names stay
+# importable from here, where a run is assembled
+__all__ = ["METRIC_COLUMNS", "TASKS", "Trainer", "batch_kinds", "interleave", "lr_factor",
+           "model_config_for", "storage_decision", "train", "validate"]
 
 TASKS: tuple[str, ...] = ("scene", "seg")
 #: Columns of metrics.csv, in order.
@@ -115,41 +120,6 @@ def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> 
                              f"which give {value!r}; remove it from the model config")
         out[key] = value
     return out
-
-
-def storage_decision(mious: dict[str, float], best: dict[str, float],
-                     strategy: str) -> tuple[bool, dict[str, float]]:
-    """Whether to save ``best.pt`` after an epoch, and the updated per-task bests.
-
-    Parameters
-    ----------
-    mious : dict
-        Validation mIoU of each active task this epoch, e.g. ``{"scene": .6, "seg": .7}``.
-    best : dict
-        Best mIoU of each task so far (0 before the first epoch).
-    strategy : {"single_task", "full_task"}
-        ``single_task``: save when any task beats its own best; ``full_task``: only when
-        every active task does. Either way each best is the running maximum.
-
-    Returns
-    -------
-    save : bool
-    best : dict
-        A new dict.
-
-    Examples
-    --------
-    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "single_task")
-    (True, {'scene': 0.6, 'seg': 0.4})
-    >>> storage_decision({"scene": 0.5, "seg": 0.4}, {"scene": 0.6, "seg": 0.3}, "full_task")
-    (False, {'scene': 0.6, 'seg': 0.4})
-    """
-    improved = [value > best[task] for task, value in mious.items()]
-    save = bool(improved) and (any(improved) if strategy == "single_task" else all(improved))
-    new = dict(best)
-    for task, value in mious.items():
-        new[task] = max(best[task], value) if not math.isnan(value) else best[task]
-    return save, new
 
 
 class Trainer:
@@ -451,92 +421,6 @@ class Trainer:
             if sums[3 + i] > 0:
                 row[f"train_loss_{task}"] = float(sums[i]) / float(sums[3 + i])
         return row
-
-
-def batch_kinds(sampling: str, tasks: Sequence[str]) -> tuple[str, ...]:
-    """Which sample kinds a run trains on: ``("room",)`` for whole-room sampling;
-    for two-scale sampling ``"column"`` when the model segments and ``"room"`` when it
-    recognises scenes.
-
-    >>> batch_kinds("two_scale", ("seg", "scene")), batch_kinds("two_scale", ("seg",))
-    (('room', 'column'), ('column',))
-    """
-    if sampling == "room":
-        return ("room",)
-    return tuple(k for k, t in (("room", "scene"), ("column", "seg")) if t in tasks)
-
-
-def interleave(counts: dict[str, int]) -> list[str]:
-    """An even interleaving of ``counts[k]`` batches of each kind ``k``: batch ``j`` of
-    kind ``k`` sits at ``(j + 0.5) / counts[k]`` of the epoch (ties in ``counts``' order).
-
-    >>> interleave({"room": 2, "column": 4})
-    ['column', 'room', 'column', 'column', 'room', 'column']
-    """
-    slots = [((j + 0.5) / n, i, kind) for i, (kind, n) in enumerate(counts.items())
-             for j in range(n)]
-    return [kind for _, _, kind in sorted(slots)]
-
-
-def lr_factor(config: TrainConfig, step: int, steps_per_epoch: int) -> float:
-    """The learning rate of optimiser step ``step`` (0-based) as a fraction of
-    ``config.lr``: linear warm-up over ``warmup_epochs``, then the ``step`` decay
-    (``lr_gamma ** (epoch // lr_step)``, the epoch being ``step // steps_per_epoch``) or
-    the cosine from 1 down to ``lr_min / lr`` at the last step.
-
-    >>> from hybrid.engine.config import TrainConfig
-    >>> cfg = TrainConfig(epochs=6, lr_step=2, lr_gamma=0.5)
-    >>> [lr_factor(cfg, s, 10) for s in (0, 19, 20, 39, 40)]  # epochs 0, 1, 2, 3, 4
-    [1.0, 1.0, 0.5, 0.5, 0.25]
-    """
-    steps_per_epoch = max(int(steps_per_epoch), 1)
-    warm = config.warmup_epochs * steps_per_epoch
-    if step < warm:
-        return (step + 1) / warm
-    if config.lr_schedule == "step":
-        epoch = step // steps_per_epoch
-        return config.lr_gamma ** (epoch // config.lr_step) if config.lr_step else 1.0
-    total = config.epochs * steps_per_epoch - 1
-    progress = min((step - warm) / max(total - warm, 1.0), 1.0)
-    floor = config.lr_min / config.lr
-    return floor + (1.0 - floor) * 0.5 * (1.0 + math.cos(math.pi * progress))
-
-
-@torch.no_grad()
-def validate(model: torch.nn.Module, loader: DataLoader | None, num_classes: int,
-             num_scenes: int, ctx: D.DistContext | None = None, *,
-             seg_loader: DataLoader | None = None) -> dict:
-    """Scores of ``model`` on the samples of ``loader`` (summed over DDP ranks).
-
-    Parameters
-    ----------
-    loader : DataLoader or None
-        Samples scored for both tasks, or only for the scene when ``seg_loader`` is given.
-    seg_loader : DataLoader, optional
-        Samples scored for segmentation only (two-scale training: columns).
-
-    Returns
-    -------
-    dict
-        ``val_seg_oacc``, ``val_seg_miou`` (over the sampled points) when the model
-        outputs ``seg_logits``; ``val_scene_oacc``, ``val_scene_miou`` (over samples)
-        when it outputs scene logits (per-point ones averaged over the sample's points).
-    """
-    ctx = ctx or D.DistContext()
-    model.eval()
-    acc = ConfusionAccumulator(num_classes, num_scenes)
-    for source, seg_on, scene_on in ((loader, seg_loader is None, True),
-                                     (seg_loader, True, False)):
-        for batch in source or ():
-            out = model(batch["points"].to(ctx.device))
-            seg_probs = out["seg_logits"].softmax(-1) if seg_on and "seg_logits" in out else None
-            scene_probs = scene_probabilities(out) if scene_on else None
-            scene = batch["scene"]
-            acc.add(seg_true=batch["seg"], seg_probs=seg_probs,
-                    scene_true=scene[:, 0] if scene.dim() == 2 else scene,
-                    scene_probs=scene_probs)
-    acc.reduce(ctx)
-    return {f"val_{k}": v for k, v in acc.summary().items()}
 
 
 def train(config: TrainConfig, out_dir: str | os.PathLike, *, resume: bool = False,
