@@ -41,6 +41,7 @@ The result is deterministic for a given ``seed`` and runs on CPU or CUDA.
 from __future__ import annotations
 
 import logging
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +49,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from hybrid.config import check_number
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.engine import precision
@@ -144,17 +146,23 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     Raises
     ------
     InputError
-        A non-cloud input, a non-positive parameter, missing colours the model needs, or
-        input channels that do not match the model.
+        A non-cloud input, missing colours the model needs, or input channels that do
+        not match the model.
+    ValueError
+        A count (``votes``, ``n_points``, ``batch_size``, ``max_points``,
+        ``scene_samples``) below 1.
+    TypeError
+        A count that is not an integer.
     """
     if not isinstance(cloud, LabeledCloud):
         raise InputError(f"predict needs a LabeledCloud, got {type(cloud).__name__}; wrap "
                          "arrays as LabeledCloud(xyz, rgb)")
-    for name, value in (("votes", votes), ("n_points", n_points), ("batch_size", batch_size),
-                        ("max_points", 1 if max_points is None else max_points),
-                        ("scene_samples", scene_samples)):
-        if int(value) < 1:
-            raise InputError(f"{name} must be >= 1, got {value}")
+    counts = {"votes": votes, "n_points": n_points, "batch_size": batch_size,
+              "scene_samples": scene_samples}
+    if max_points is not None:
+        counts["max_points"] = max_points
+    for name, value in counts.items():
+        check_number(value, name, numbers.Integral, min_val=1)
     precision.check_matmul_precision(matmul_precision)
     spec = input_spec or getattr(model, "input_spec", None) or InputSpec()
     if stride is None:

@@ -27,6 +27,7 @@ processes, the order of access or on resuming.
 from __future__ import annotations
 
 import logging
+import numbers
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch.utils.data
 
+from hybrid.config import check_number
 from hybrid.data.cloud import LabeledCloud
 from hybrid.engine.columns import center_weights, column_indices, partition, sample_indices
 from hybrid.engine.features import (
@@ -228,6 +230,10 @@ class RoomSamples(torch.utils.data.Dataset):
     InputError
         No rooms, a room without labels, a room whose taxonomy differs from the first
         one's, or an unknown option.
+    ValueError
+        ``n_points`` or ``samples_per_room`` below 1.
+    TypeError
+        ``n_points`` or ``samples_per_room`` not an integer.
     """
 
     def __init__(self, rooms: Sequence[LabeledCloud], *, spec: InputSpec | None = None,
@@ -254,14 +260,14 @@ class RoomSamples(torch.utils.data.Dataset):
         if center_balance not in WEIGHT_MODES:
             raise InputError(f"center_balance must be one of {', '.join(WEIGHT_MODES)}, got "
                              f"{center_balance!r}")
-        if n_points < 1 or samples_per_room < 1:
-            raise InputError(f"n_points and samples_per_room must be >= 1, got {n_points}, "
-                             f"{samples_per_room}")
+        n_points = check_number(n_points, "n_points", numbers.Integral, min_val=1)
+        samples_per_room = check_number(samples_per_room, "samples_per_room", numbers.Integral,
+                                        min_val=1)
         self.rooms = rooms
         self.taxonomy = taxonomy
         self.spec = spec or InputSpec()
-        self.n_points = int(n_points)
-        self.samples_per_room = int(samples_per_room)
+        self.n_points = n_points
+        self.samples_per_room = samples_per_room
         self.loading = loading
         self.augment = augment
         self.seed = int(seed)

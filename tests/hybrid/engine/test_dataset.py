@@ -257,8 +257,12 @@ def test_samples_errors(rooms):
         RoomSamples([LabeledCloud(xyz=BOX, name="x")])
     with pytest.raises(InputError, match="loading must be 'scene' or 'point', got 'room'"):
         RoomSamples(rooms, loading="room")
-    with pytest.raises(InputError, match="n_points and samples_per_room must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="n_points == 0, must be >= 1"):
         RoomSamples(rooms, n_points=0)
+    with pytest.raises(ValueError, match="samples_per_room == -1, must be >= 1"):
+        RoomSamples(rooms, samples_per_room=-1)
+    with pytest.raises(TypeError, match="n_points must be an instance of"):
+        RoomSamples(rooms, n_points=True)
     with pytest.raises(IndexError, match="sample 99 out of range"):
         RoomSamples(rooms)[99]
     from hybrid.data.taxonomy import Taxonomy

@@ -148,14 +148,18 @@ def test_predict_errors():
         predict(model, _cloud(4), matmul_precision="fp16")
     with pytest.raises(InputError, match="predict needs a LabeledCloud, got ndarray"):
         predict(model, np.zeros((4, 3)))
-    with pytest.raises(InputError, match="votes must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="votes == 0, must be >= 1"):
         predict(model, _cloud(4), votes=0)
-    with pytest.raises(InputError, match="max_points must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="max_points == 0, must be >= 1"):
         predict(model, _cloud(4), max_points=0)
+    with pytest.raises(ValueError, match="batch_size == -2, must be >= 1"):
+        predict(model, _cloud(4), batch_size=-2)
+    with pytest.raises(TypeError, match="n_points must be an instance of"):
+        predict(model, _cloud(4), n_points=2.5)
     with pytest.raises(InputError, match=r"the model takes 6 feature channels but input spec "
                                          r"\('rgb',\) gives 3"):
         predict(model, _cloud(4), input_spec=InputSpec(features=("rgb",)))
-    with pytest.raises(InputError, match="scene_samples must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="scene_samples == 0, must be >= 1"):
         predict(model, _cloud(4), scene_samples=0)
     with pytest.raises(InputError, match=r"stride must lie in \(0, column_size=2.0\] metres"):
         predict(model, _cloud(4), stride=2.5)
