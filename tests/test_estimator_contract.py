@@ -1,8 +1,11 @@
-"""One contract for the four estimators of the classical packages: scikit-learn's
-parameter machinery, keyword-only construction, ``fit`` returning ``self``, fitted
-attributes ending in ``_`` and a ``_validate_params`` that checks before any work."""
+"""One contract for the four estimators of the classical packages and the pipeline's
+Calibrator: scikit-learn's parameter machinery, keyword-only construction, ``fit``
+returning ``self``, fitted attributes ending in ``_`` and a ``_validate_params`` that
+checks before any work."""
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ from sklearn.utils.validation import check_is_fitted
 import mrf
 import rules
 import segmentation
+from hybrid.calibration import Calibrator
 
 
 def _planes() -> np.ndarray:
@@ -23,7 +27,28 @@ def _planes() -> np.ndarray:
 _PROBS = np.array([[0.9, 0.1], [0.8, 0.2], [0.4, 0.6], [0.45, 0.55]])
 _XYZ = np.array([[0.0, 0, 0], [0.01, 0, 0], [0.12, 0, 0], [0.13, 0, 0]])
 
-#: estimator, fit arguments, a parameter to change and its new value, a bad value of a
+@functools.cache
+def _calibration_data() -> tuple:
+    # an untrained small dual-task model and one small room: fit's contract, not its values
+    import torch
+
+    from hybrid.data.synthetic import generate_room
+    from hybrid.data.taxonomy import DEFAULT_TAXONOMY
+    from hybrid.engine.features import InputSpec
+    from hybrid.models.registry import build_model
+    from hybrid.pipeline import HybridLabeler, PipelineConfig
+
+    torch.manual_seed(0)
+    spec = InputSpec()
+    model = build_model({"type": "dual_task_pointnet2", "num_classes": 15, "num_scenes": 6,
+                         "in_channels": spec.num_channels})
+    model.input_spec, model.taxonomy = spec, DEFAULT_TAXONOMY
+    config = PipelineConfig()
+    config.inference.votes, config.inference.n_points = 1, 256
+    return HybridLabeler(model, None, config=config), [generate_room("office", 1, points=1500)]
+
+
+#: estimator, fit arguments (or a function giving them), a parameter to change and its new value, a bad value of a
 #: parameter with the message it gives, and a fitted attribute.
 CASES = {
     "RegionGrowing": (segmentation.RegionGrowing(use_color=False), (_planes(),),
@@ -38,13 +63,18 @@ CASES = {
                    ["bedroom", "office"]),
                   ("max_len", 2), ("min_confidence", 2.0, "min_confidence == 2.0, must be <= 1"),
                   "rules_"),
+    "Calibrator": (Calibrator(lams=(0.0, 1.0), etas=(0.0,), edge_weights=("uniform",),
+                              unary_scales=("mean",), voxel_lams=(), deltas=()),
+                   _calibration_data, ("deltas", (0.1,)),
+                   ("etas", (1.5,), r"etas must hold numbers in \[0.0, 1.0\], got \[1.5\]"),
+                   "mrf_"),
 }
 
 
 @pytest.fixture(params=list(CASES))
 def case(request):
     estimator, args, change, bad, attribute = CASES[request.param]
-    return clone(estimator), args, change, bad, attribute
+    return clone(estimator), args() if callable(args) else args, change, bad, attribute
 
 
 def test_clone_copies_the_parameters_not_the_object(case):
@@ -66,7 +96,7 @@ def test_get_set_round_trip(case):
 def test_unknown_parameter_lists_the_valid_ones(case):
     estimator = case[0]
     valid = sorted(estimator.get_params())
-    with pytest.raises(ValueError, match=rf"Invalid parameter 'colour'.*{valid[0]}.*{valid[-1]}"):
+    with pytest.raises(ValueError, match=rf"(?s)Invalid parameter 'colour'.*{valid[0]}.*{valid[-1]}"):
         estimator.set_params(colour=1)
 
 
@@ -106,9 +136,12 @@ def test_validate_params_returns_normalised_values(case):
     params = estimator._validate_params()
     given = estimator.get_params()
     assert set(given) <= set(params) | {"preset", "use_color"}
+    scalars = (int, float, str, bool)
     for name, value in given.items():
-        if name in params and value is not None:
-            assert params[name] == value and type(params[name]) in (int, float, str, bool)
+        if name in params and isinstance(value, tuple):  # a grid: a tuple of scalars
+            assert params[name] == value and all(type(v) in scalars for v in params[name])
+        elif name in params and value is not None:
+            assert params[name] == value and type(params[name]) in scalars
 
 
 def test_pickle_round_trip_keeps_parameters_and_fitted_attributes(case):

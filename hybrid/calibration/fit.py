@@ -23,13 +23,16 @@ the fitted one (:func:`hybrid.pipeline.ablation.evaluate_modes`): the ``before``
 from __future__ import annotations
 
 import logging
+import numbers
 import time
 from collections.abc import Sequence
 from dataclasses import replace
 from datetime import datetime, timezone
+from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
 from tqdm import tqdm
 
 import mrf
@@ -44,6 +47,7 @@ from hybrid.calibration.grids import (
     DEFAULT_VOXEL_LAMS,
 )
 from hybrid.calibration.temperature import apply_temperature, fit_temperature, temperature_nll
+from hybrid.config import check_number
 from hybrid.data.cloud import LabeledCloud
 from hybrid.errors import InputError
 from hybrid.metrics import confusion_matrix, segmentation_scores
@@ -131,35 +135,68 @@ class Calibrator(BaseEstimator):
         self.nll_points = nll_points
         self.seed = seed
 
-    def check_params(self) -> None:
-        """Validate the grids (``fit`` does it too); raises :class:`InputError`."""
+    def _validate_params(self) -> dict[str, Any]:
+        """The parameters, checked and normalised (``fit`` does it first).
+
+        Returns
+        -------
+        dict
+            :func:`~sklearn.base.BaseEstimator.get_params`'s keys; grids as tuples of
+            Python float/int/str, ``nll_points`` and ``seed`` as int.
+
+        Raises
+        ------
+        InputError
+            An empty grid that needs a value, a grid value out of range, or an unknown
+            edge weighting or unary scale.
+        ValueError
+            ``nll_points`` below 1 or a negative ``seed``.
+        TypeError
+            ``nll_points`` or ``seed`` not an integer.
+        """
+        params = self.get_params()
+
         def floats(name: str, low: float, high: float, allow_empty: bool) -> None:
-            values = list(getattr(self, name))
+            values = tuple(params[name])
             if not values and not allow_empty:
                 raise InputError(f"{name} needs at least one value")
-            bad = [v for v in values if isinstance(v, bool) or not isinstance(v, int | float)
+            bad = [v for v in values if isinstance(v, bool) or not isinstance(v, numbers.Real)
                    or not low <= v <= high]
             if bad:
                 raise InputError(f"{name} must hold numbers in [{low}, {high}], got {bad}")
+            params[name] = tuple(float(v) for v in values)
+
+        def choices(name: str, known: Sequence[str]) -> None:
+            values = tuple(params[name])
+            if not values or any(v not in known for v in values):
+                raise InputError(f"{name} must be a non-empty subset of {', '.join(known)}, "
+                                 f"got {list(values)}")
+            params[name] = tuple(str(v) for v in values)
 
         floats("lams", 0.0, float("inf"), False)
         floats("etas", 0.0, 1.0, False)
         floats("voxel_lams", 0.0, float("inf"), True)
         floats("deltas", 0.0, 1.0, True)
         floats("presence_min_fractions", 0.0, 1.0, True)
-        unknown = [w for w in self.edge_weights if w not in EDGE_WEIGHTS]
-        if unknown or not list(self.edge_weights):
-            raise InputError(f"edge_weights must be a non-empty subset of "
-                             f"{', '.join(EDGE_WEIGHTS)}, got {list(self.edge_weights)}")
-        unknown = [u for u in self.unary_scales if u not in UNARY_SCALES]
-        if unknown or not list(self.unary_scales):
-            raise InputError(f"unary_scales must be a non-empty subset of "
-                             f"{', '.join(UNARY_SCALES)}, got {list(self.unary_scales)}")
-        points = list(self.presence_min_points)
-        if any(isinstance(p, bool) or not isinstance(p, int) or p < 1 for p in points):
-            raise InputError(f"presence_min_points must hold integers >= 1, got {points}")
-        if int(self.nll_points) != self.nll_points or self.nll_points < 1:
-            raise InputError(f"nll_points must be a positive integer, got {self.nll_points!r}")
+        choices("edge_weights", EDGE_WEIGHTS)
+        choices("unary_scales", UNARY_SCALES)
+        points = tuple(params["presence_min_points"])
+        if any(isinstance(p, bool) or not isinstance(p, numbers.Integral) or p < 1
+               for p in points):
+            raise InputError(f"presence_min_points must hold integers >= 1, got {list(points)}")
+        params["presence_min_points"] = tuple(int(p) for p in points)
+        params["nll_points"] = check_number(params["nll_points"], "nll_points",
+                                            numbers.Integral, min_val=1)
+        params["seed"] = check_number(params["seed"], "seed", numbers.Integral, min_val=0)
+        return params
+
+    def __getattr__(self, name: str) -> Any:
+        # reached only when normal lookup fails: a fitted attribute read before fit, as
+        # the estimators of segmentation, mrf and rules report it
+        if name.endswith("_") and not name.startswith("_"):
+            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
+                                 f"no {name}; call fit first")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit(self, labeler: HybridLabeler, rooms: Sequence[LabeledCloud], *,
             progress: bool = True, fitted_on: dict | None = None,
@@ -182,7 +219,7 @@ class Calibrator(BaseEstimator):
         -------
         self
         """
-        self.check_params()
+        self._validate_params()
         started = time.perf_counter()
         rooms = list(rooms)
         if not rooms:

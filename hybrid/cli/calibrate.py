@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
         presence_min_fractions=args.presence_fractions, nll_points=args.nll_points)
-    calibrator.check_params()  # before the model and the rooms load
+    calibrator._validate_params()  # before the model and the rooms load
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
     rooms = load_split(args.data, args.split, args.cache_dir)[: args.limit]
     model = Path(args.model) if args.model else demo_model_path()

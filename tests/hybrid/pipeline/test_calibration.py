@@ -183,11 +183,20 @@ def test_presence_overrides_apply_to_a_copy(labeler):
     ({"edge_weights": ("bogus",)}, "edge_weights must be a non-empty subset of uniform"),
     ({"presence_min_points": (0,)}, "presence_min_points must hold integers >= 1"),
     ({"unary_scales": ("sum",)}, "unary_scales must be a non-empty subset of mean, size"),
-    ({"nll_points": 0}, "nll_points must be a positive integer"),
 ])
 def test_bad_grids_are_refused(params, match):
     with pytest.raises(InputError, match=match):
-        Calibrator(**params).check_params()
+        Calibrator(**params)._validate_params()
+
+
+@pytest.mark.parametrize(("params", "error", "match"), [
+    ({"nll_points": 0}, ValueError, "nll_points == 0, must be >= 1"),
+    ({"nll_points": 2.5}, TypeError, "nll_points must be an instance of int, not float"),
+    ({"seed": -1}, ValueError, "seed == -1, must be >= 0"),
+])
+def test_bad_counts_are_refused(params, error, match):
+    with pytest.raises(error, match=match):
+        Calibrator(**params)._validate_params()
 
 
 def test_unlabeled_or_no_rooms_are_refused(labeler, rooms):
