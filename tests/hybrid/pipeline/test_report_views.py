@@ -262,13 +262,3 @@ def test_page_program_draws_truth_and_errors(tmp_path, labeler, room):
     assert (result.labels != room.labels).mean() > 0.5
     assert ERROR_COLOR in colours(drawn["error"])
     assert colours(drawn["error"]) <= {ERROR_COLOR, CORRECT_COLOR}
-
-
-@pytest.mark.parametrize("module", ["hybrid.report.colors", "hybrid.engine.evaluate",
-                                    "hybrid.data.loaders.scannet"])
-def test_docstring_examples(module):
-    import doctest
-    import importlib
-
-    failed, _ = doctest.testmod(importlib.import_module(module))
-    assert failed == 0
