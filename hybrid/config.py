@@ -48,6 +48,27 @@ def check_number(value: object, name: str, target_type: type, *, min_val: float 
                        include_boundaries=include_boundaries)
 
 
+def check_choice(value: object, name: str, options: Iterable[str]) -> str:
+    """``value`` if it is one of ``options``, else an :class:`InputError` listing them.
+
+    The one check of every string option of :mod:`hybrid` (config fields, function
+    arguments), so that all of them say the same thing.
+
+    Examples
+    --------
+    >>> check_choice("step", "lr_schedule", ("step", "cosine"))
+    'step'
+    >>> check_choice("linear", "lr_schedule", ("step", "cosine"))
+    Traceback (most recent call last):
+    ...
+    hybrid.errors.InputError: lr_schedule must be one of step, cosine, got 'linear'
+    """
+    options = tuple(options)
+    if value not in options:
+        raise InputError(f"{name} must be one of {', '.join(map(str, options))}, got {value!r}")
+    return str(value)
+
+
 def config_to_dict(config: Any) -> dict:
     """A plain (JSON/YAML-ready) dict of a dataclass config, nested ones included."""
     return json.loads(json.dumps(dataclasses.asdict(config), default=str))

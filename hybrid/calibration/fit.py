@@ -191,8 +191,9 @@ class Calibrator(BaseEstimator):
         return params
 
     def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit, as
-        # the estimators of segmentation, mrf and rules report it
+        # reached only when normal lookup fails: a fitted attribute read before fit (a
+        # deliberate twin of the estimators' of segmentation, mrf and rules, whose base
+        # classes are private to their packages)
         if name.endswith("_") and not name.startswith("_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
                                  f"no {name}; call fit first")

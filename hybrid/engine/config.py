@@ -24,7 +24,7 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-from hybrid.config import check_number
+from hybrid.config import check_choice, check_number
 from hybrid.engine.dataset import AugmentConfig, InputSpec
 from hybrid.engine.losses import LOSS_VARIANTS, WEIGHT_MODES
 from hybrid.engine.precision import MATMUL_PRECISIONS
@@ -206,12 +206,11 @@ default="none"
     def __post_init__(self) -> None:
         self.model_spec()  # validates the model entry
         self.features = list(self.features)
-        _choice("loading", self.loading, LOADING_MODES)
-        _choice("loss", self.loss, LOSS_VARIANTS)
-        _choice("storage", self.storage, STORAGE_STRATEGIES)
-        _choice("matmul_precision", self.matmul_precision, MATMUL_PRECISIONS)
-        _choice("lr_schedule", self.lr_schedule, LR_SCHEDULES)
-        _choice("column_balance", self.column_balance, WEIGHT_MODES)
+        for name, options in (("loading", LOADING_MODES), ("loss", LOSS_VARIANTS),
+                              ("storage", STORAGE_STRATEGIES),
+                              ("matmul_precision", MATMUL_PRECISIONS),
+                              ("lr_schedule", LR_SCHEDULES), ("column_balance", WEIGHT_MODES)):
+            check_choice(getattr(self, name), name, options)
         for name, (kind, low, high, bounds) in _RANGES.items():
             setattr(self, name, check_number(getattr(self, name), name, kind, min_val=low,
                                              max_val=high, include_boundaries=bounds))
@@ -220,7 +219,7 @@ default="none"
         for name in ("seg_weights", "scene_weights"):
             value = getattr(self, name)
             if isinstance(value, str):
-                _choice(name, value, WEIGHT_MODES)
+                check_choice(value, name, WEIGHT_MODES)
             elif not isinstance(value, list | tuple):
                 raise ValueError(f"{name} must be one of {', '.join(WEIGHT_MODES)} or a list of "
                                  f"floats, got {value!r}")
@@ -255,11 +254,6 @@ _RANGES: dict[str, tuple[type, float, float | None, str]] = {
        for name in ("weight_decay", "lr_min", "warmup_epochs", "time_limit_s")},
     "k1": (numbers.Real, 0.0, 1.0, "both"), "k2": (numbers.Real, 0.0, 1.0, "both"),
 }
-
-
-def _choice(name: str, value: str, options: tuple[str, ...]) -> None:
-    if value not in options:
-        raise ValueError(f"{name} must be one of {', '.join(options)}; got {value!r}")
 
 
 __all__ = ["AugmentConfig", "TrainConfig", "STORAGE_STRATEGIES", "LOADING_MODES",

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch.utils.data
 
-from hybrid.config import check_number
+from hybrid.config import check_choice, check_number
 from hybrid.data.cloud import LabeledCloud
 from hybrid.engine.columns import center_weights, column_indices, partition, sample_indices
 from hybrid.engine.features import (
@@ -255,11 +255,8 @@ class RoomSamples(torch.utils.data.Dataset):
                                  f"{rooms[0].name!r}; load all rooms with one taxonomy")
         if loading not in ("scene", "point"):
             raise InputError(f"loading must be 'scene' or 'point', got {loading!r}")
-        if kind not in SAMPLE_KINDS:
-            raise InputError(f"kind must be one of {', '.join(SAMPLE_KINDS)}, got {kind!r}")
-        if center_balance not in WEIGHT_MODES:
-            raise InputError(f"center_balance must be one of {', '.join(WEIGHT_MODES)}, got "
-                             f"{center_balance!r}")
+        check_choice(kind, "kind", SAMPLE_KINDS)
+        check_choice(center_balance, "center_balance", WEIGHT_MODES)
         n_points = check_number(n_points, "n_points", numbers.Integral, min_val=1)
         samples_per_room = check_number(samples_per_room, "samples_per_room", numbers.Integral,
                                         min_val=1)

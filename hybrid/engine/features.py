@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hybrid.config import check_choice
 from hybrid.data.cloud import LabeledCloud
 from hybrid.errors import CheckpointError, InputError
 
@@ -113,9 +114,7 @@ class InputSpec:
                              f"got {list(self.features)}")
         for name, options in (("normalize", NORMALIZE_MODES), ("scale", SCALE_MODES),
                               ("frame", FRAMES), ("sampling", SAMPLING_MODES)):
-            if getattr(self, name) not in options:
-                raise ValueError(f"{name} must be one of {', '.join(options)}; "
-                                 f"got {getattr(self, name)!r}")
+            check_choice(getattr(self, name), name, options)
         if not self.column_size > 0:
             raise ValueError(f"column_size must be > 0 metres, got {self.column_size}")
 

@@ -34,6 +34,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from hybrid.config import check_choice
 from hybrid.errors import InputError
 
 LOSS_VARIANTS: tuple[str, ...] = ("ce", "nll", "ce+nll")
@@ -123,9 +124,7 @@ class DualTaskLoss(torch.nn.Module):
                  seg_weight: np.ndarray | None = None, scene_weight: np.ndarray | None = None,
                  ignore_index: int = -1) -> None:
         super().__init__()
-        if variant not in _TERMS:
-            raise InputError(f"loss variant must be one of {', '.join(LOSS_VARIANTS)}; "
-                             f"got {variant!r}")
+        check_choice(variant, "loss variant", LOSS_VARIANTS)
         if not (0 <= k1 <= 1 and 0 <= k2 <= 1):
             raise InputError(f"k1 and k2 must lie in [0, 1], got k1={k1}, k2={k2}")
         self.k1, self.k2, self.variant, self.ignore_index = float(k1), float(k2), variant, ignore_index

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from hybrid.errors import InputError
+from hybrid.config import check_choice
 
 __all__ = ["MATMUL_PRECISIONS", "check_matmul_precision", "matmul_precision"]
 
@@ -33,10 +33,7 @@ MATMUL_PRECISIONS: tuple[str, ...] = ("highest", "high", "medium")
 def check_matmul_precision(value: object, name: str = "matmul_precision") -> str:
     """``value`` if it is one of :data:`MATMUL_PRECISIONS`, else an ``InputError`` that
     calls the option ``name``."""
-    if value not in MATMUL_PRECISIONS:
-        raise InputError(f"{name} must be one of {', '.join(MATMUL_PRECISIONS)}, "
-                         f"got {value!r}")
-    return str(value)
+    return check_choice(value, name, MATMUL_PRECISIONS)
 
 
 @contextmanager

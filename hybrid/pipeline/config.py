@@ -16,7 +16,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 
-from hybrid.config import check_number
+from hybrid.config import check_choice, check_number
 from hybrid.engine.precision import check_matmul_precision
 
 #: Labelings of [DetSMRF] Table 2, by the names the CLI and reports use.
@@ -148,12 +148,8 @@ class PipelineConfig:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; choose one of {', '.join(MODES)}")
-        if self.mrf.edge_weights not in EDGE_WEIGHTS:
-            raise ValueError(f"mrf.edge_weights must be one of {', '.join(EDGE_WEIGHTS)}, "
-                             f"got {self.mrf.edge_weights!r}")
-        if self.mrf.unary_scale not in UNARY_SCALES:
-            raise ValueError(f"mrf.unary_scale must be one of {', '.join(UNARY_SCALES)}, "
-                             f"got {self.mrf.unary_scale!r}")
+        check_choice(self.mrf.edge_weights, "mrf.edge_weights", EDGE_WEIGHTS)
+        check_choice(self.mrf.unary_scale, "mrf.unary_scale", UNARY_SCALES)
         _check_calibrated_values(self)
         check_matmul_precision(self.inference.matmul_precision, "inference.matmul_precision")
         self._validate_stages()

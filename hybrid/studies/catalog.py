@@ -21,6 +21,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from hybrid.config import check_choice
 from hybrid.errors import InputError
 
 #: Element subsets a cell's rooms keep: every class, or only the classes that occur in
@@ -50,9 +51,7 @@ class Cell:
     elements: str = "all"
 
     def __post_init__(self) -> None:
-        if self.elements not in ELEMENT_SUBSETS:
-            raise ValueError(f"elements must be one of {', '.join(ELEMENT_SUBSETS)}, "
-                             f"got {self.elements!r}")
+        check_choice(self.elements, "elements", ELEMENT_SUBSETS)
 
 
 @dataclass(frozen=True)
@@ -80,9 +79,7 @@ class Row:
     paper: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
-        if self.evaluation not in EVALUATIONS:
-            raise ValueError(f"evaluation must be one of {', '.join(EVALUATIONS)}, "
-                             f"got {self.evaluation!r}")
+        check_choice(self.evaluation, "evaluation", EVALUATIONS)
 
 
 @dataclass(frozen=True)

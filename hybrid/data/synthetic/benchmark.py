@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from hybrid.config import check_choice
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.loaders.s3dis import write_s3dis_room
 from hybrid.data.synthetic.layouts import (
@@ -93,9 +94,7 @@ def check_room_params(**kwargs: object) -> RoomParams:
     merged = {**asdict(RoomParams()), **kwargs}
     points, noise, falloff = check_scan_args(merged["points"], merged["noise"],
                                              merged["range_falloff"])
-    if merged["capture"] not in CAPTURES:
-        raise InputError(f"capture must be one of {', '.join(CAPTURES)}, "
-                         f"got {merged['capture']!r}")
+    check_choice(merged["capture"], "capture", CAPTURES)
     return RoomParams(points=points, scanners=_check_scanners(merged["scanners"]), noise=noise,
                       room_size=check_room_size(merged["room_size"]), range_falloff=falloff,
                       capture=merged["capture"], yaw=check_yaw(merged["yaw"]),

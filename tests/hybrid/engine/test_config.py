@@ -48,7 +48,7 @@ def test_exponent_without_dot_is_a_float(tmp_path):
 
 
 @pytest.mark.parametrize(("override", "match"), [
-    ("loading=voxel", "loading must be one of scene, point; got 'voxel'"),
+    ("loading=voxel", "loading must be one of scene, point, got 'voxel'"),
     ("loss=mse", "loss must be one of ce, nll, ce\\+nll"),
     ("n_points=0", "n_points == 0, must be >= 1"),
     ("epochs=2.5", "epochs must be an instance of int, not float"),
@@ -56,17 +56,17 @@ def test_exponent_without_dot_is_a_float(tmp_path):
     ("lr=0", "lr == 0.0, must be > 0.0"),
     ("lr=.nan", "lr == nan, must be a finite number"),
     ("k2=-0.5", "k2 == -0.5, must be >= 0.0"),
-    ("seg_weights=inverse", "seg_weights must be one of none, balanced, balanced_cbrt; got "
+    ("seg_weights=inverse", "seg_weights must be one of none, balanced, balanced_cbrt, got "
                             "'inverse'"),
     ("scene_weights=3", "scene_weights must be one of none, balanced, balanced_cbrt or a list"),
     ("lr=fast", "lr must be a number, got 'fast'"),
     ("features=[xyz]", "features must be distinct names from rgb, room_xyz, normals, height"),
-    ("sampling=blocks", "sampling must be one of room, two_scale; got 'blocks'"),
-    ("frame=pca", "frame must be one of box, oriented; got 'pca'"),
+    ("sampling=blocks", "sampling must be one of room, two_scale, got 'blocks'"),
+    ("frame=pca", "frame must be one of box, oriented, got 'pca'"),
     ("column_size=-1", "column_size must be > 0 metres, got -1.0"),
     ("columns_per_room=0", "columns_per_room == 0, must be >= 1"),
     ("column_balance=rare", "column_balance must be one of none, balanced, balanced_cbrt"),
-    ("lr_schedule=linear", "lr_schedule must be one of step, cosine; got 'linear'"),
+    ("lr_schedule=linear", "lr_schedule must be one of step, cosine, got 'linear'"),
     ("lr_min=1", "lr_min must be <= lr, got lr_min=1.0, lr=0.001"),
     ("warmup_epochs=-1", "warmup_epochs == -1.0, must be >= 0.0"),
     ("augment.color_dropout=1.5", r"augment.color_dropout must lie in \[0, 1\], got 1.5"),

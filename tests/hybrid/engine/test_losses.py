@@ -107,7 +107,7 @@ def test_absent_output_means_absent_term():
 
 def test_loss_errors():
     seg, scene = _targets()
-    with pytest.raises(InputError, match="loss variant must be one of ce, nll, ce\\+nll; got 'mse'"):
+    with pytest.raises(InputError, match="loss variant must be one of ce, nll, ce\\+nll, got 'mse'"):
         DualTaskLoss(variant="mse")
     with pytest.raises(InputError, match=r"k1 and k2 must lie in \[0, 1\], got k1=1.5"):
         DualTaskLoss(k1=1.5)
