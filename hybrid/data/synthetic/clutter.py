@@ -12,6 +12,7 @@ from hybrid.data.synthetic.shapes import (
     Builder,
     Built,
     Paint,
+    Size,
     Surface,
     box,
     cyl,
@@ -19,8 +20,6 @@ from hybrid.data.synthetic.shapes import (
     stand,
     star_base,
 )
-
-Size = tuple[float, float, float]
 
 
 def cabinet(rng: np.random.Generator, size: Size, paint: Paint) -> Built:

@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid.data.synthetic.shapes import SHINE, Builder, Built, Paint, Prim, box, stand
-
-Size = tuple[float, float, float]
+from hybrid.data.synthetic.shapes import SHINE, Builder, Built, Paint, Prim, Size, box, stand
 
 #: Door openings wider than this (metres) get two leaves.
 DOUBLE_DOOR = 1.25

@@ -20,6 +20,7 @@ from hybrid.data.synthetic.shapes import (
     Built,
     Paint,
     Prim,
+    Size,
     Surface,
     cyl,
     legs,
@@ -27,8 +28,6 @@ from hybrid.data.synthetic.shapes import (
     stand,
     star_base,
 )
-
-Size = tuple[float, float, float]
 
 
 def bed(rng: np.random.Generator, size: Size, paint: Paint) -> Built:

@@ -17,6 +17,8 @@ from typing import NamedTuple
 import numpy as np
 
 Paint = Callable[[str], np.ndarray]
+#: Width, depth and height of a piece, metres.
+Size = tuple[float, float, float]
 
 
 class Prim(NamedTuple):
@@ -56,7 +58,7 @@ class Built(NamedTuple):
     outline: str = "rect"
 
 
-Builder = Callable[[np.random.Generator, tuple[float, float, float], Paint], Built]
+Builder = Callable[[np.random.Generator, Size, Paint], Built]
 
 #: How specular a material is (``Prim.shine``); the others are matte.
 SHINE: dict[str, float] = {"glass": 0.9, "screen": 0.8, "metal": 0.35}
