@@ -121,7 +121,7 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
     from hybrid.fileio import write_json
     from hybrid.report.colors import class_colors, error_colors, segment_colors
     from hybrid.report.html import write_html
-    from hybrid.report.views import VIEWS, render, render_panels, structure_mask, write_png
+    from hybrid.report.views import VIEWS, paint, project, render_panels, structure_mask, write_png
 
     if cloud_format not in CLOUD_FORMATS:
         raise ValueError(f"unknown output format {cloud_format!r}; choose one of "
@@ -164,13 +164,16 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
         save_config(result.config, stage("config", f"{stem}.config.yaml"))
         if png:
             for view in VIEWS:
+                # one projection per camera serves every colouring of it
+                winner = project(cloud.xyz, view, structure=structure)
                 write_png(stage(f"png_{view}_class", f"{stem}.{view}.class.png"),
-                          render(cloud.xyz, class_rgb, view, structure=structure))
+                          paint(winner, class_rgb))
                 write_png(stage(f"png_{view}_segment", f"{stem}.{view}.segment.png"),
-                          render(cloud.xyz, seg_rgb, view, structure=structure))
+                          paint(winner, seg_rgb))
                 if truth is not None:
                     write_png(stage(f"png_{view}_compare", f"{stem}.{view}.compare.png"),
-                              render_panels(cloud.xyz, panels, view, structure=structure))
+                              render_panels(cloud.xyz, panels, view, structure=structure,
+                                            winner=winner))
         if html:
             stage("html", f"{stem}.html")
         stage("report", f"{stem}.report.json")

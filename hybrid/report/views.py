@@ -101,40 +101,38 @@ def _cut(xyz: np.ndarray, view: str, structure: np.ndarray | None,
     return keep
 
 
-def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
-           size: tuple[int, int] = (800, 600), background: int = 255,
-           structure: np.ndarray | None = None) -> np.ndarray:
-    """Render points to an RGB image.
+def project(xyz: np.ndarray, view: str = "perspective", size: tuple[int, int] = (800, 600),
+            structure: np.ndarray | None = None) -> np.ndarray:
+    """Which point each pixel of a view shows: the camera work of :func:`render`, done
+    once for any number of colourings (:func:`paint`).
 
     Parameters
     ----------
-    xyz : ndarray of shape (n_points, 3), float32, metres
-    colors : ndarray of shape (n_points, 3), uint8
+    xyz : ndarray of shape (n_points, 3), metres
     view : {"top", "perspective"}
         ``top`` is an orthographic view from above; ``perspective`` looks from above one
         corner towards the room centre.
     size : (width, height) in pixels
-    background : int, default=255
-        Grey level of empty pixels.
     structure : ndarray of shape (n_points,), bool, optional
         Points cut away when they stand between the perspective camera and the room
         centre (:func:`cutaway_mask`); the camera does not move with the cut.
 
     Returns
     -------
-    image : ndarray of shape (height, width, 3), uint8, RGB
+    ndarray of shape (height, width), int64
+        Index into ``xyz`` of the nearest point splatted on each pixel, -1 where none.
     """
     width, height = size
-    image = np.full((height, width, 3), background, dtype=np.uint8)
+    winner = np.full((height, width), -1, dtype=np.int64)
     if len(xyz) == 0:
-        return image
+        return winner
     xyz = np.asarray(xyz, dtype=np.float64)
     frame = _frame(xyz)
-    keep = _cut(xyz, view, structure, frame)
+    index = np.flatnonzero(_cut(xyz, view, structure, frame))
     _, centre, extent = frame
-    xyz, colors = xyz[keep], np.asarray(colors)[keep]
+    xyz = xyz[index]
     if len(xyz) == 0:
-        return image
+        return winner
     if view == "top":
         u, v, depth = xyz[:, 0] - centre[0], -(xyz[:, 1] - centre[1]), -xyz[:, 2]
         scale = 0.92 * min(width, height) / extent
@@ -148,7 +146,7 @@ def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
         rel = xyz - eye
         depth = rel @ forward
         front = depth > 1e-6
-        xyz, colors, rel, depth = xyz[front], colors[front], rel[front], depth[front]
+        index, rel, depth = index[front], rel[front], depth[front]
         u, v = (rel @ right) / depth, -(rel @ up) / depth
         u, v = u - (u.min() + u.max()) / 2, v - (v.min() + v.max()) / 2
         spread = max(np.ptp(u), np.ptp(v)) or 1.0
@@ -158,17 +156,60 @@ def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
     # nearest point wins each pixel: sort far-to-near, later writes overwrite earlier ones;
     # a 2x2 splat closes the gaps between sparse points
     order = np.argsort(-depth, kind="stable")
-    px, py, colors = px[order], py[order], colors[order]
+    px, py, index = px[order], py[order], index[order]
     for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
         x, y = px + dx, py + dy
         inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-        image[y[inside], x[inside]] = colors[inside]
+        winner[y[inside], x[inside]] = index[inside]
+    return winner
+
+
+def paint(winner: np.ndarray, colors: np.ndarray, background: int = 255) -> np.ndarray:
+    """Colour a view :func:`project` computed.
+
+    Parameters
+    ----------
+    winner : ndarray of shape (height, width), int64
+        Point index per pixel, -1 where none.
+    colors : ndarray of shape (n_points, 3), uint8
+    background : int, default=255
+        Grey level of empty pixels.
+
+    Returns
+    -------
+    image : ndarray of shape (height, width, 3), uint8, RGB
+    """
+    image = np.full((*winner.shape, 3), background, dtype=np.uint8)
+    shown = winner >= 0
+    image[shown] = np.asarray(colors)[winner[shown]]
     return image
+
+
+def render(xyz: np.ndarray, colors: np.ndarray, view: str = "perspective",
+           size: tuple[int, int] = (800, 600), background: int = 255,
+           structure: np.ndarray | None = None) -> np.ndarray:
+    """Render points to an RGB image (:func:`project` then :func:`paint`).
+
+    Parameters
+    ----------
+    xyz : ndarray of shape (n_points, 3), float32, metres
+    colors : ndarray of shape (n_points, 3), uint8
+    view, size, structure
+        As for :func:`project`.
+    background : int, default=255
+        Grey level of empty pixels.
+
+    Returns
+    -------
+    image : ndarray of shape (height, width, 3), uint8, RGB
+    """
+    return paint(project(xyz, view, size, structure), colors, background)
 
 
 def render_panels(xyz: np.ndarray, panels: list[tuple[str, np.ndarray]],
                   view: str = "perspective", size: tuple[int, int] = (800, 600),
-                  structure: np.ndarray | None = None) -> np.ndarray:
+                  structure: np.ndarray | None = None,
+                  winner: np.ndarray | None = None) -> np.ndarray:
     """Several colourings of one cloud side by side, from the same camera, each titled.
 
     Parameters
@@ -178,14 +219,18 @@ def render_panels(xyz: np.ndarray, panels: list[tuple[str, np.ndarray]],
         ``colors`` of shape (n_points, 3), uint8, one panel each, left to right.
     view, size, structure
         As for :func:`render` (``size`` is one panel's).
+    winner : ndarray of shape (height, width), int64, optional
+        :func:`project` of these arguments, when the caller has it already.
 
     Returns
     -------
     image : ndarray of shape (height, width * len(panels), 3), uint8, RGB
     """
+    if winner is None:
+        winner = project(xyz, view, size, structure)
     images = []
     for title, colors in panels:
-        image = render(xyz, colors, view, size, structure=structure)
+        image = paint(winner, colors)
         cv2.putText(image, title, (12, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (30, 30, 30), 2,
                     cv2.LINE_AA)
         images.append(image)
