@@ -44,6 +44,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 import torch
 from scipy.spatial import cKDTree
@@ -258,15 +259,36 @@ def _spread(anchor_probs: np.ndarray, anchors: np.ndarray, xyz: np.ndarray) -> n
     # anchors keep their own probabilities; other points: 3-NN inverse-distance weights
     out = np.empty((len(xyz), anchor_probs.shape[1]), dtype=np.float32)
     out[anchors] = anchor_probs
-    rest = np.setdiff1d(np.arange(len(xyz)), anchors, assume_unique=True)
+    rest = np.ones(len(xyz), bool)
+    rest[anchors] = False
+    rest = np.flatnonzero(rest)
     k = min(3, len(anchors))
     tree = cKDTree(xyz[anchors], balanced_tree=False, compact_nodes=False)  # faster build
     dist, nn = tree.query(xyz[rest], k=k, workers=-1)
-    dist, nn = dist.reshape(len(rest), k), nn.reshape(len(rest), k)
-    weights = 1.0 / np.maximum(dist, 1e-8)
-    weights /= weights.sum(axis=1, keepdims=True)
-    out[rest] = np.einsum("rk,rkc->rc", weights, anchor_probs[nn])
+    _interpolate(anchor_probs, dist.reshape(len(rest), k), nn.reshape(len(rest), k), rest, out)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _interpolate(probs, dist, nn, rest, out):  # pragma: no cover (compiled)
+    # out[rest[r]] = sum_k w_k probs[nn[r, k]], w = 1 / max(d, 1e-8) normalised, in
+    # float64 and in k order (what the (R, k, C) einsum computed, without its
+    # temporaries: 100 MB and more for a million points)
+    n_rest, k = nn.shape
+    weights = np.empty(k)
+    acc = np.empty(probs.shape[1])
+    for r in range(n_rest):
+        total = 0.0
+        for j in range(k):
+            weights[j] = 1.0 / max(dist[r, j], 1e-8)
+            total += weights[j]
+        acc[:] = 0.0
+        for j in range(k):
+            w = weights[j] / total
+            row = probs[nn[r, j]]
+            for c in range(acc.size):
+                acc[c] += w * row[c]
+        out[rest[r]] = acc
 
 
 def demo_model_path() -> Path:

@@ -7,6 +7,7 @@ import glob
 import logging
 import os
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -79,16 +80,20 @@ def expand_inputs(patterns: list[str]) -> list[Path]:
 
 def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
                png: bool, html: bool, stem: str | None = None) -> dict:
-    """Read, label and write one input (outputs named ``stem.*``); returns its report."""
+    """Read, label and write one input (outputs named ``stem.*``); returns its report,
+    whose timings add ``read`` and ``write`` seconds to the pipeline's stages."""
     from hybrid.data.io import read_cloud
     from hybrid.report.outputs import write_outputs
 
+    clock = time.perf_counter()
     cloud = read_cloud(path)
+    read_seconds = time.perf_counter() - clock
     reason = cloud.degeneracy()
     if reason:
         logger.warning("%s: %s; the labels will be meaningless", path, reason)
     result = labeler.label(cloud)
     report = result.to_report(cloud, os.fspath(path))
+    report["timings"]["read"] = read_seconds
     write_outputs(out_dir, cloud, result, source=path, cloud_format=cloud_format, png=png,
                   html=html, report=report, stem=stem)
     return report

@@ -12,6 +12,7 @@ import os
 import re
 import shutil
 import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -110,6 +111,9 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
         cloud's name). Batches pass :func:`unique_stems` so inputs of one name do not
         overwrite each other.
 
+    The report's ``timings`` gain ``write``: seconds spent writing the other outputs
+    (the report itself is written last).
+
     Returns
     -------
     dict of str to Path
@@ -123,6 +127,7 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
     from hybrid.report.html import write_html
     from hybrid.report.views import VIEWS, paint, project, render_panels, structure_mask, write_png
 
+    clock = time.perf_counter()
     if cloud_format not in CLOUD_FORMATS:
         raise ValueError(f"unknown output format {cloud_format!r}; choose one of "
                          f"{', '.join(CLOUD_FORMATS)}")
@@ -181,6 +186,7 @@ def write_outputs(out_dir: str | os.PathLike, cloud: LabeledCloud, result: Label
         if html:
             write_html(staged["html"], report, cloud.xyz, class_rgb, seg_rgb, cloud.rgb,
                        truth_rgb=truth_rgb, error_rgb=error_rgb, structure=structure)
+        report.setdefault("timings", {})["write"] = time.perf_counter() - clock
         write_json(staged["report"], report)
         final = {}
         for kind, path in staged.items():
