@@ -27,9 +27,11 @@ import logging
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
+from mlxtend.frequent_patterns import apriori, association_rules, fpgrowth
+from mlxtend.preprocessing import TransactionEncoder
 
 from rules._validation import (
     SCENE_ITEM_PREFIX,
@@ -42,14 +44,10 @@ from rules._validation import (
 )
 from rules.relationship import RelationshipSample
 
-if TYPE_CHECKING:  # pandas and mlxtend (which loads scikit-learn) are imported when mining:
-    # applying mined rules, as labeling does, needs neither
-    import pandas as pd
-
 log = logging.getLogger(__name__)
 
-#: Frequent-itemset algorithms of mlxtend (functions of ``mlxtend.frequent_patterns``).
-ALGORITHMS: tuple[str, ...] = ("fpgrowth", "apriori")
+#: Frequent-itemset algorithms of mlxtend, by name.
+ALGORITHMS: dict[str, Callable[..., pd.DataFrame]] = {"fpgrowth": fpgrowth, "apriori": apriori}
 DEFAULT_MIN_SUPPORT = 0.05
 DEFAULT_MIN_CONFIDENCE = 0.5
 #: Rules need lift > 1: an antecedent independent of the scene carries no evidence.
@@ -191,9 +189,6 @@ def mine_rules(transactions: Iterable[Iterable[str]], *,
     transactions = [_check_transaction(t, i) for i, t in enumerate(transactions)]
     if not transactions:
         raise ValueError("transactions is empty; pass at least one labeled scene")
-    import pandas as pd
-    from mlxtend.preprocessing import TransactionEncoder
-
     encoder = TransactionEncoder().fit(transactions)
     onehot = pd.DataFrame(encoder.transform(transactions), columns=encoder.columns_)
     params = _check_mining_params(min_support, min_confidence, min_lift, max_len, algorithm,
@@ -227,7 +222,7 @@ def _check_mining_params(min_support: float, min_confidence: float, min_lift: fl
             check_fraction(min_confidence, "min_confidence"),
             check_nonnegative(min_lift, "min_lift"),
             check_int(max_len, "max_len", 1),
-            check_choice(algorithm, "algorithm", ALGORITHMS),
+            check_choice(algorithm, "algorithm", tuple(ALGORITHMS)),
             check_bool(prune_redundant, "prune_redundant"))
 
 
@@ -235,8 +230,6 @@ def _onehot_frame(present: np.ndarray, labels: np.ndarray, element_names: Sequen
                   scene_names: Sequence[str]) -> pd.DataFrame:
     # present: bool (n, E); labels: int64 (n,) in [0, S); names validated.
     # Same columns as TransactionEncoder on the transactions these rows describe.
-    import pandas as pd
-
     scenes = np.zeros((len(labels), len(scene_names)), dtype=bool)
     scenes[np.arange(len(labels)), labels] = True
     frame = pd.DataFrame(np.hstack([present, scenes]),
@@ -248,10 +241,7 @@ def _mine_onehot(onehot: pd.DataFrame, min_support: float, min_confidence: float
                  min_lift: float, max_len: int, algorithm: str, prune_redundant: bool,
                  relationship: RelationshipSample | None) -> list[Rule]:
     # onehot: bool DataFrame (n_transactions, n_items), one scene item set per row.
-    from mlxtend import frequent_patterns
-    from mlxtend.frequent_patterns import association_rules
-
-    itemsets = getattr(frequent_patterns, algorithm)(onehot, min_support=min_support, use_colnames=True,
+    itemsets = ALGORITHMS[algorithm](onehot, min_support=min_support, use_colnames=True,
                                      max_len=max_len + 1)
     if itemsets.empty:
         log.warning("no itemset reaches min_support=%g in %d transactions: no rule mined",
