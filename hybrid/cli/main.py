@@ -29,6 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "demo",
     "label",
     "ablate",
+    "calibrate",
     "synth",
     "segment",
     "mrf",
