@@ -40,6 +40,8 @@ def test_label_writes_every_output(capsys, tmp_path, room, room_file, checkpoint
     np.testing.assert_array_equal(np.bincount(fields["labels"], minlength=15),
                                   [c["points"] for c in report["classes"]])
     assert fields["segment"].max() + 1 == report["segments"]["count"]
+    # the stages around the pipeline's: reading the input and writing the outputs
+    assert report["timings"]["read"] > 0 and report["timings"]["write"] > 0
     # class colours follow the taxonomy
     from hybrid.data.taxonomy import DEFAULT_TAXONOMY
     np.testing.assert_array_equal(fields["rgb"], DEFAULT_TAXONOMY.color_table()[fields["labels"]])

@@ -29,7 +29,14 @@ from hybrid.report.colors import (
 )
 from hybrid.report.html import render_html
 from hybrid.report.outputs import write_outputs
-from hybrid.report.views import cutaway_mask, render, render_panels, structure_mask
+from hybrid.report.views import (
+    cutaway_mask,
+    paint,
+    project,
+    render,
+    render_panels,
+    structure_mask,
+)
 
 NODE = shutil.which("node")
 WALL, CEILING, FLOOR, CHAIR, WINDOW = (T.class_index(c) for c in
@@ -141,6 +148,34 @@ def test_panels_share_one_camera():
     assert (painted_a[60:] == painted_b[60:]).all()
 
 
+def test_projection_hides_points_behind_others_and_serves_every_colouring():
+    rng = np.random.default_rng(5)
+    xyz = rng.uniform([0, 0, 0], [4, 3, 2.5], (300, 3))
+    xyz[:50, 2] = rng.uniform(0.5, 1.5, 50)  # below the ceiling cut-away
+    # a twin 10 cm under each of the first 50 points: same pixels, farther from the top
+    # camera, so always overwritten by its twin (other points may cover both)
+    xyz = np.vstack([xyz, xyz[:50] - [0, 0, 0.1]])
+    winner = project(xyz, "top", (64, 48))
+    assert winner.shape == (48, 64) and winner.min() == -1 and winner.max() < len(xyz)
+    shown = set(np.unique(winner[winner >= 0]).tolist())
+    assert shown and not shown & set(range(300, 350))
+    structure = rng.random(len(xyz)) < 0.5
+    for view in ("top", "perspective"):
+        winner = project(xyz, view, (64, 48), structure=structure)
+        for colours in (rng.integers(0, 256, (len(xyz), 3), dtype=np.uint8),
+                        np.zeros((len(xyz), 3), np.uint8)):
+            image = paint(winner, colours, background=7)
+            np.testing.assert_array_equal(image[winner >= 0], colours[winner[winner >= 0]])
+            assert (image[winner < 0] == 7).all()
+            np.testing.assert_array_equal(
+                image, render(xyz, colours, view, (64, 48), background=7, structure=structure))
+        panels = [("a", colours), ("b", 255 - colours)]
+        np.testing.assert_array_equal(
+            render_panels(xyz, panels, view, (64, 48), structure=structure, winner=winner),
+            render_panels(xyz, panels, view, (64, 48), structure=structure))
+    assert (project(xyz[:0], "top", (8, 6)) == -1).all()
+
+
 def _cloud_data(page: str) -> dict:
     block = re.search(r'<script id="cloud-data" type="application/json">(.*?)</script>',
                       page, re.S)
@@ -173,7 +208,11 @@ def test_html_has_truth_and_errors_only_with_labels(labeler, room):
 
 def test_outputs_with_and_without_labels(tmp_path, labeler, room):
     result = labeler.label(room)
-    paths = write_outputs(tmp_path / "labelled", room, result, source="office_3.ply", html=True)
+    report = result.to_report(room)
+    paths = write_outputs(tmp_path / "labelled", room, result, source="office_3.ply", html=True,
+                          report=report)
+    written = json.loads(paths["report"].read_text())
+    assert written["timings"]["write"] == report["timings"]["write"] > 0
     for view in ("top", "perspective"):
         compare = cv2.imread(str(paths[f"png_{view}_compare"]))
         assert compare.shape == (600, 2400, 3)
