@@ -3,7 +3,8 @@
 1. Timing: for each size a synthetic office is generated (not timed) and labeled in a
    fresh subprocess with the bundled model and rules and the default configuration, so
    the peak RSS is the pipeline's own. Prints per-stage seconds, total, points/s and
-   peak RSS. Targets (issue 7): 1M points in <= 30 s, peak RSS <= 4 GB.
+   peak RSS. The whole `hybrid label` command (start-up, reading, writing included)
+   is timed by benchmarks/bench_label_cli.py.
 2. Accuracy: the four labelings (point argmax, segment argmax, segment MRF, voxel MRF)
    and scene oAcc with and without rules on the test split of the synthetic benchmark
    the demo model was trained on (regenerated deterministically from the command in
