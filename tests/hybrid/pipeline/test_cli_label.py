@@ -147,3 +147,18 @@ def test_label_help_runs_as_a_program():
     done = subprocess.run([sys.executable, "-m", "hybrid.cli.main", "label", "--help"],
                           capture_output=True, text=True, check=True)
     assert "--jobs" in done.stdout and "--html" in done.stdout and "segment_mrf" in done.stdout
+
+
+def test_label_help_and_the_pipeline_package_load_no_heavy_library():
+    # `hybrid label --help` answers at once, and `import hybrid.pipeline` (whose labeler
+    # loads torch on first use) loads none of the numerical or plotting stacks
+    code = ("import sys\nfrom hybrid.cli.main import main\nimport hybrid.pipeline\n"
+            "import hybrid.report.outputs\ntry:\n    main(['label', '--help'])\n"
+            "except SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('torch', 'numba', 'scipy', 'sklearn', 'pandas', 'mlxtend',"
+            " 'cv2', 'open3d', 'matplotlib', 'laspy') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "--jobs" in done.stdout
+    assert done.stdout.strip().splitlines()[-1] == "[]"
