@@ -29,6 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "demo",
     "label",
     "ablate",
+    "study",
     "calibrate",
     "synth",
     "segment",
