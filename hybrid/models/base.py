@@ -29,7 +29,7 @@ TASKS: tuple[str, ...] = ("seg", "scene")
 
 
 class TaskStateWarning(UserWarning):
-    """Both tasks were switched off, so the scene task was switched on (seed 000 §3.2)."""
+    """Both tasks were switched off, so the scene task was switched on ([Dual-task] §3.2)."""
 
 
 def _positive(name: str, value: Any) -> int:
@@ -72,7 +72,7 @@ class PointModel(nn.Module):
         """Switch tasks on or off (``None`` leaves one as it is); returns the active tasks.
 
         A disabled branch is not computed and its output key is absent. Switching both
-        off switches the scene task on (with a :class:`TaskStateWarning`), as seed 000
+        off switches the scene task on (with a :class:`TaskStateWarning`), as [Dual-task]
         specifies. Only branches the model was built with can be switched on.
         """
         wanted = {"seg": seg, "scene": scene}

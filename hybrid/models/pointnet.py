@@ -84,7 +84,7 @@ class PointNetCls(PointModel):
     __doc__ = ("PointNet scene classifier: encoder -> FC 512-256 -> scene logits.\n"
                + _ARGS_DOC.format(cls_note=" (unused: accepted for a uniform config)",
                                   seg_note="", dropout=0.5,
-                                  dropout_note="After each FC layer (the port: 0.4 after the "
+                                  dropout_note="After each FC layer (the public port: 0.4 after the "
                                                "second only).")
                + "\n    ``forward(points)`` -> ``{\"scene_logits\": (B, num_scenes)}``.\n")
 
@@ -105,7 +105,7 @@ class PointNetSeg(PointModel):
                "128 -> class logits.\n"
                + _ARGS_DOC.format(cls_note="", seg_note=" (unused: accepted for a uniform "
                                   "config)", dropout=0.0,
-                                  dropout_note="After each hidden layer (the port has none).")
+                                  dropout_note="After each hidden layer (the public port has none).")
                + "\n    ``forward(points)`` -> ``{\"seg_logits\": (B, N, num_classes)}``.\n")
 
     def __init__(self, *, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,

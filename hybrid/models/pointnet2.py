@@ -74,7 +74,7 @@ class PointNet2ClsMSG(PointModel):
     in_channels : int, default=6
         Feature channels besides xyz.
     dropout : float, default=0.5
-        After each FC layer (the port uses 0.4 then 0.5).
+        After each FC layer (the public port uses 0.4 then 0.5).
 
     ``forward(points (B, N, 3 + in_channels))`` -> ``{"scene_logits": (B, num_scenes)}``.
     """
@@ -119,7 +119,7 @@ class PointNet2Seg(PointModel):
         return {"seg_logits": self.head(self.decoder(levels))}
 
 
-_SEG_DOC = """PointNet++ segmentation baseline, {kind} (``pointnet2_sem_seg{suffix}`` of the port).
+_SEG_DOC = """PointNet++ segmentation baseline, {kind} (``pointnet2_sem_seg{suffix}`` of the public port).
 
     Parameters
     ----------

@@ -9,7 +9,7 @@ Contract (every backend; shapes are batch-first, coordinates in the model's unit
     the samples so far (ties: lowest index).
 ``ball_query(xyz (B, N, 3), centers (B, S, 3), radius, nsample)`` -> (B, S, nsample) int64.
     Up to ``nsample`` points with distance <= ``radius``: **the nearest ones, in order of
-    distance** (``cpu`` and ``torch``; the ``dense`` reference keeps the port's "first by
+    distance** (``cpu`` and ``torch``; the ``dense`` reference keeps the public port's "first by
     index"), padded with the first (nearest) hit. An empty ball -- impossible when the
     centres are points of ``xyz``, as in PointNet++ -- yields the nearest point.
     ``ball_query_multiscale`` answers several (radius, nsample) pairs with one search.

@@ -1,18 +1,18 @@
 """Reference backend reproducing the common public pure-PyTorch PointNet++ port.
 
 For benchmarking only (``hybrid.models.ops.use_backend("dense")``): the same algorithms
-as the port, so the speed of our backends can be compared against it in one run.
+as the public port, so the speed of our backends can be compared against it in one run.
 
-* FPS: a Python loop of masked updates (the port's ``farthest_point_sample``).
+* FPS: a Python loop of masked updates (the public port's ``farthest_point_sample``).
 * Ball query: a dense (B, S, N) matrix of squared distances per radius
   (``-2 a.b + |a|^2 + |b|^2``), a full sort of N indices per centre, the first
-  ``nsample`` **by index order** (the port's convention; our ``cpu``/``torch`` backends
+  ``nsample`` **by index order** (the public port's convention; our ``cpu``/``torch`` backends
   take the nearest ones), padded with the first hit.
 * k-NN for interpolation: the same dense distances and a full sort.
 * Grouping: advanced indexing with a repeated batch-index tensor.
 
-Two repairs keep it inside the contract's shapes: ``nsample > N`` is padded (the port
-returns only N columns) and an empty ball yields the nearest point (the port returns
+Two repairs keep it inside the contract's shapes: ``nsample > N`` is padded (the public port
+returns only N columns) and an empty ball yields the nearest point (the public port returns
 the out-of-range index N).
 """
 
@@ -36,7 +36,7 @@ def square_distance(src: torch.Tensor, dst: torch.Tensor) -> torch.Tensor:
 
 
 def farthest_point_sample(xyz: torch.Tensor, npoint: int, start: torch.Tensor) -> torch.Tensor:
-    """The port's FPS loop (with a given start instead of its ``torch.randint``)."""
+    """The public port's FPS loop (with a given start instead of its ``torch.randint``)."""
     device = xyz.device
     b, n, _ = xyz.shape
     centroids = torch.zeros(b, npoint, dtype=torch.long, device=device)
@@ -73,17 +73,17 @@ def _query_ball_point(radius: float, nsample: int, xyz: torch.Tensor,
 
 def ball_query(xyz: torch.Tensor, centers: torch.Tensor, radii: Sequence[float],
                nsamples: Sequence[int]) -> list[torch.Tensor]:
-    """The port's ``query_ball_point`` once per scale (distances recomputed each time)."""
+    """The public port's ``query_ball_point`` once per scale (distances recomputed each time)."""
     return [_query_ball_point(r, k, xyz, centers) for r, k in zip(radii, nsamples, strict=True)]
 
 
 def knn(xyz: torch.Tensor, centers: torch.Tensor, k: int) -> torch.Tensor:
-    """The port's 3-NN step: dense distances, full sort, first ``k``."""
+    """The public port's 3-NN step: dense distances, full sort, first ``k``."""
     return square_distance(centers, xyz).sort(dim=-1)[1][:, :, :k]
 
 
 def group(features: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-    """The port's ``index_points``: ``features[batch_indices, idx, :]``."""
+    """The public port's ``index_points``: ``features[batch_indices, idx, :]``."""
     b = features.shape[0]
     view_shape = [b] + [1] * (idx.dim() - 1)
     repeat_shape = [1] + list(idx.shape[1:])
@@ -93,5 +93,5 @@ def group(features: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
 
 def weighted_gather_sum(features: torch.Tensor, idx: torch.Tensor,
                         weight: torch.Tensor) -> torch.Tensor:
-    """The port's interpolation sum: gather (B, N, k, C), multiply by the weights, sum."""
+    """The public port's interpolation sum: gather (B, N, k, C), multiply by the weights, sum."""
     return torch.sum(group(features, idx) * weight.unsqueeze(-1), dim=2)
