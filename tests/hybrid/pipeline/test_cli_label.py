@@ -41,6 +41,8 @@ def test_label_writes_every_output(capsys, tmp_path, room, room_file, checkpoint
     np.testing.assert_array_equal(np.bincount(fields["labels"], minlength=15),
                                   [c["points"] for c in report["classes"]])
     assert fields["segment"].max() + 1 == report["segments"]["count"]
+    # the stages around the pipeline's: reading the input and writing the outputs
+    assert report["timings"]["read"] > 0 and report["timings"]["write"] > 0
     # class colours follow the taxonomy
     from hybrid.data.taxonomy import DEFAULT_TAXONOMY
     np.testing.assert_array_equal(fields["rgb"], DEFAULT_TAXONOMY.color_table()[fields["labels"]])
@@ -147,3 +149,18 @@ def test_label_help_runs_as_a_program():
     done = subprocess.run([sys.executable, "-m", "hybrid.cli.main", "label", "--help"],
                           capture_output=True, text=True, check=True)
     assert "--jobs" in done.stdout and "--html" in done.stdout and "segment_mrf" in done.stdout
+
+
+def test_label_help_and_the_pipeline_package_load_no_heavy_library():
+    # `hybrid label --help` answers at once, and `import hybrid.pipeline` (whose labeler
+    # loads torch on first use) loads none of the numerical or plotting stacks
+    code = ("import sys\nfrom hybrid.cli.main import main\nimport hybrid.pipeline\n"
+            "import hybrid.report.outputs\ntry:\n    main(['label', '--help'])\n"
+            "except SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('torch', 'numba', 'scipy', 'sklearn', 'pandas', 'mlxtend',"
+            " 'cv2', 'open3d', 'matplotlib', 'laspy') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "--jobs" in done.stdout
+    assert done.stdout.strip().splitlines()[-1] == "[]"
