@@ -4,13 +4,16 @@ Usage: python scripts/render_notebooks.py [NOTEBOOK ...]   (default: notebooks/*
 
 Each notebook runs in a fresh temporary folder (as the test suite runs it); its HTML starts
 with a comment holding :func:`source_hash` of the notebook's cells, which
-tests/test_notebooks.py compares with the notebook to tell a stale rendering.
+tests/test_notebooks.py compares with the notebook to tell a stale rendering. The exporter's
+stylesheet (the same 260 kB in every page) is written once, to docs/notebooks/notebook.css,
+and each page links it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import re
 import sys
 import tempfile
 import time
@@ -19,12 +22,26 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 HTML_DIR = ROOT / "docs" / "notebooks"
 MARK = "<!-- notebook-source-sha256: {} -->\n"
+CSS_NAME = "notebook.css"
+STYLE_BLOCK = re.compile(r"<style[^>]*>(.*?)</style>\s*", flags=re.S)
 
 
 def source_hash(notebook) -> str:
     """SHA-256 of the notebook's cell types and sources (outputs and metadata ignored)."""
     cells = [[c["cell_type"], c["source"]] for c in notebook["cells"]]
     return hashlib.sha256(json.dumps(cells).encode()).hexdigest()
+
+
+def share_styles(page: str) -> tuple[str, str]:
+    """The page with its ``<style>`` blocks replaced by one link to :data:`CSS_NAME`, and
+    the stylesheet those blocks held."""
+    css = "\n".join(block.strip() for block in STYLE_BLOCK.findall(page))
+    first = STYLE_BLOCK.search(page)
+    if first is None:
+        return page, css
+    link = f'<link rel="stylesheet" href="{CSS_NAME}">\n'
+    head, tail = page[: first.start()], STYLE_BLOCK.sub("", page[first.start():])
+    return head + link + tail, css
 
 
 def render(path: Path, timeout: int = 600) -> Path:
@@ -39,8 +56,12 @@ def render(path: Path, timeout: int = 600) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         NotebookClient(notebook, timeout=timeout, kernel_name="python3",
                        resources={"metadata": {"path": tmp}}).execute()
-    body, _ = HTMLExporter().from_notebook_node(notebook)
-    text = MARK.format(source_hash(notebook)) + body
+    page, _ = HTMLExporter().from_notebook_node(notebook)
+    page, css = share_styles(page)
+    css_path = HTML_DIR / CSS_NAME
+    if not css_path.is_file() or css_path.read_text() != css:
+        write_atomic(css_path, lambda p: p.write_text(css))
+    text = MARK.format(source_hash(notebook)) + page
     return write_atomic(HTML_DIR / f"{path.stem}.html", lambda p: p.write_text(text))
 
 

@@ -50,6 +50,20 @@ def test_rendered_html_is_up_to_date(path):
         f"{html.name} was rendered from other cells than {path.name}'s: run "
         f"scripts/render_notebooks.sh {path}")
     assert 'src="data:image/png;base64,' in html.read_text()
+    assert f'<link rel="stylesheet" href="{render.CSS_NAME}">' in html.read_text()
+    assert "<style" not in html.read_text()
+    assert (html.parent / render.CSS_NAME).stat().st_size > 0
+
+
+def test_share_styles_moves_every_style_block_into_one_link():
+    render = _render_module()
+    page = ("<html><head><title>t</title><style>a { x: 1 }</style>\n"
+            "<style type='text/css'>b { y: 2 }</style>\n</head><body>hi</body></html>")
+    linked, css = render.share_styles(page)
+    assert css == "a { x: 1 }\nb { y: 2 }"
+    assert linked == ('<html><head><title>t</title><link rel="stylesheet" href="notebook.css">\n'
+                      "</head><body>hi</body></html>")
+    assert render.share_styles("<p>no style</p>") == ("<p>no style</p>", "")
 
 
 def test_source_hash_ignores_outputs_but_not_sources():
