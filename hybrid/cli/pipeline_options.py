@@ -7,18 +7,21 @@ import argparse
 from hybrid.fileio import check_input_file
 from hybrid.pipeline import MODES, PipelineConfig, load_pipeline_config
 
-#: (flag, config key, type, help) for the parameters users change most.
+#: (flag, config keys, type, help) for the parameters users change most. ``--lam`` sets the
+#: lambda of both MRFs: a calibration fits the voxel MRF's own, which would otherwise
+#: silently outrank the flag in ``--mode voxel_mrf``.
 _SHORTCUTS = (
-    ("--lam", "mrf.lam", float, "MRF smoothing weight lambda (default 0.5)"),
-    ("--eta", "mrf.eta", float, "normal gate |<n_i,n_j>| > eta (default 0.8)"),
-    ("--votes", "inference.votes", int, "model votes per point (default 3)"),
-    ("--delta", "rules.delta", float, "rules decide when the top-2 scenes differ by < delta "
-                                      "(default 0.1)"),
-    ("--preset", "segmentation.preset", str, "region-growing preset: auto or paper"),
-    ("--device", "inference.device", str, "torch device for the model (default: cpu)"),
-    ("--calibration", "calibration.file", str, "calibration file from `hybrid calibrate`, "
-                                               "'auto' (default: the bundled one with the "
-                                               "bundled model) or 'none'"),
+    ("--lam", ("mrf.lam", "voxel.lam"), float,
+     "smoothing weight lambda of the segment and the voxel MRF (default 0.5)"),
+    ("--eta", ("mrf.eta",), float, "normal gate |<n_i,n_j>| > eta (default 0.8)"),
+    ("--votes", ("inference.votes",), int, "model votes per point (default 3)"),
+    ("--delta", ("rules.delta",), float, "rules decide when the top-2 scenes differ by < "
+                                         "delta (default 0.1)"),
+    ("--preset", ("segmentation.preset",), str, "region-growing preset: auto or paper"),
+    ("--device", ("inference.device",), str, "torch device for the model (default: cpu)"),
+    ("--calibration", ("calibration.file",), str, "calibration file from `hybrid "
+                                                  "calibrate`, 'auto' (default: the bundled "
+                                                  "one with the bundled model) or 'none'"),
 )
 
 
@@ -33,8 +36,9 @@ def add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                        help="override any config value, e.g. --set mrf.edge_weights=contact "
                             "(repeatable)")
-    for flag, key, kind, text in _SHORTCUTS:
-        group.add_argument(flag, type=kind, default=None, help=f"{text} [= --set {key}=...]")
+    for flag, keys, kind, text in _SHORTCUTS:
+        sets = " ".join(f"--set {key}=..." for key in keys)
+        group.add_argument(flag, type=kind, default=None, help=f"{text} [= {sets}]")
 
 
 def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
@@ -44,10 +48,10 @@ def pipeline_config(args: argparse.Namespace) -> PipelineConfig:
         overrides.append(f"mode={args.mode}")
     if args.no_rules:
         overrides.append("rules.enabled=false")
-    for flag, key, _, _ in _SHORTCUTS:
+    for flag, keys, _, _ in _SHORTCUTS:
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
-            overrides.append(f"{key}={value}")
+            overrides.extend(f"{key}={value}" for key in keys)
     return load_pipeline_config(args.config, overrides, model=args.model)
 
 

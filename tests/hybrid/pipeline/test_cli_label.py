@@ -63,6 +63,25 @@ def test_parameters_reach_the_config(capsys, tmp_path, room_file, checkpoint, ru
     assert not list(out.glob("*.png"))
 
 
+def test_lam_flag_outranks_a_calibrated_voxel_lambda():
+    """The shipped calibration fits voxel.lam = 1.0; --lam must still set the lambda the
+    voxel MRF uses, not only the segment MRF's."""
+    import argparse
+
+    from hybrid.calibration.file import BUNDLED_CALIBRATION as CALIBRATION_PATH
+    from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+
+    calibrated = json.loads(CALIBRATION_PATH.read_text())["values"]["voxel"]["lam"]
+    parser = argparse.ArgumentParser()
+    add_pipeline_options(parser)
+    plain = pipeline_config(parser.parse_args(["--calibration", str(CALIBRATION_PATH)]))
+    assert plain.voxel.lam == calibrated != 0.7
+    flagged = pipeline_config(parser.parse_args(["--calibration", str(CALIBRATION_PATH),
+                                                 "--mode", "voxel_mrf", "--lam", "0.7"]))
+    assert flagged.voxel.lam == 0.7 and flagged.mrf.lam == 0.7
+    assert "--set mrf.lam=... --set voxel.lam=..." in " ".join(parser.format_help().split())
+
+
 @pytest.mark.parametrize("content, expected", [
     (None, "does not exist|no input matches"),
     (b"ply\nformat ascii 1.0\nelement vertex 10\nproperty float x\nend_header\n1\n", "office_3"),
