@@ -6,7 +6,9 @@ Each notebook runs in a fresh temporary folder (as the test suite runs it); its 
 with a comment holding :func:`source_hash` of the notebook's cells, which
 tests/test_notebooks.py compares with the notebook to tell a stale rendering. The exporter's
 stylesheet (the same 260 kB in every page) is written once, to docs/notebooks/notebook.css,
-and each page links it.
+and each page links it. The exporter's head scripts (require.js, MathJax, a mermaid loader, all
+fetched from a CDN) are dropped: the notebooks use no widgets, formulas or diagrams, and the
+pages then read offline with nothing left to fetch.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ HTML_DIR = ROOT / "docs" / "notebooks"
 MARK = "<!-- notebook-source-sha256: {} -->\n"
 CSS_NAME = "notebook.css"
 STYLE_BLOCK = re.compile(r"<style[^>]*>(.*?)</style>\s*", flags=re.S)
+SCRIPT_BLOCK = re.compile(r"<script[^>]*>.*?</script>\s*", flags=re.S)
 
 
 def source_hash(notebook) -> str:
@@ -44,6 +47,14 @@ def share_styles(page: str) -> tuple[str, str]:
     return head + link + tail, css
 
 
+def drop_head_scripts(page: str) -> str:
+    """The page without the ``<script>`` blocks of its ``<head>`` (body scripts stay)."""
+    end = page.find("</head>")
+    if end < 0:
+        return page
+    return SCRIPT_BLOCK.sub("", page[:end]) + page[end:]
+
+
 def render(path: Path, timeout: int = 600) -> Path:
     """Execute ``path`` and write ``docs/notebooks/<stem>.html``; returns the HTML path."""
     import nbformat
@@ -57,7 +68,7 @@ def render(path: Path, timeout: int = 600) -> Path:
         NotebookClient(notebook, timeout=timeout, kernel_name="python3",
                        resources={"metadata": {"path": tmp}}).execute()
     page, _ = HTMLExporter().from_notebook_node(notebook)
-    page, css = share_styles(page)
+    page, css = share_styles(drop_head_scripts(page))
     css_path = HTML_DIR / CSS_NAME
     if not css_path.is_file() or css_path.read_text() != css:
         write_atomic(css_path, lambda p: p.write_text(css))

@@ -52,7 +52,18 @@ def test_rendered_html_is_up_to_date(path):
     assert 'src="data:image/png;base64,' in html.read_text()
     assert f'<link rel="stylesheet" href="{render.CSS_NAME}">' in html.read_text()
     assert "<style" not in html.read_text()
+    assert "cdnjs" not in html.read_text().split("</head>")[0]
     assert (html.parent / render.CSS_NAME).stat().st_size > 0
+
+
+def test_drop_head_scripts_keeps_the_body_scripts():
+    render = _render_module()
+    page = ('<html><head><script src="https://cdn/x.js"></script>\n<meta/>'
+            '<script type="text/x-mathjax-config">\nMathJax.Hub.Config({});\n</script>\n'
+            "</head><body><script>draw()</script></body></html>")
+    assert render.drop_head_scripts(page) == (
+        "<html><head><meta/></head><body><script>draw()</script></body></html>")
+    assert render.drop_head_scripts("<p>no head</p>") == "<p>no head</p>"
 
 
 def test_share_styles_moves_every_style_block_into_one_link():
