@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
         if args.device.startswith("cuda"):
             torch.cuda.synchronize()
         dt = time.perf_counter() - tic
-        print(f"{n:>10} {pred.num_samples:>8} {dt:>9.2f} {n / dt:>11,.0f} {peak_rss_mb():>12.0f}",
+        print(f"{n:>10} {pred.n_samples:>8} {dt:>9.2f} {n / dt:>11,.0f} {peak_rss_mb():>12.0f}",
               flush=True)
 
 

@@ -91,8 +91,8 @@ def sample_inputs(batch: int, n_points: int, data: str = "cube", seed: int = 0,
     from hybrid.data.synthetic.benchmark import generate_room
     from hybrid.engine.dataset import InputSpec, room_inputs
 
-    if InputSpec().num_channels != channels:
-        raise SystemExit(f"--data room gives the pipeline's default {InputSpec().num_channels} "
+    if InputSpec().n_channels != channels:
+        raise SystemExit(f"--data room gives the pipeline's default {InputSpec().n_channels} "
                          f"feature channels, the model takes {channels}")
     clouds = []
     for i in range(batch):
@@ -112,8 +112,8 @@ class _Trainer:
         g = torch.Generator().manual_seed(seed + 1)
         self.points = sample_inputs(batch, n_points, data, seed,
                                     self.model.config["in_channels"])
-        self.seg = torch.randint(0, self.model.num_classes, (batch, n_points), generator=g)
-        self.scene = torch.randint(0, self.model.num_scenes, (batch,), generator=g)
+        self.seg = torch.randint(0, self.model.n_classes, (batch, n_points), generator=g)
+        self.scene = torch.randint(0, self.model.n_scenes, (batch,), generator=g)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=1e-3, weight_decay=1e-4)
 
     def run(self, pass_: str) -> None:
@@ -203,7 +203,7 @@ def infer_room(n_points: int = 1_000_000, votes: int = 1, sample_points: int = 4
     return {"n_points": len(cloud.xyz), "votes": votes, "batch_size": batch_size,
             "precision": precision,
             "seconds": seconds, "points_per_s": len(cloud.xyz) / seconds,
-            "samples": pred.num_samples, "peak_rss_mb": peak_rss_mb(),
+            "samples": pred.n_samples, "peak_rss_mb": peak_rss_mb(),
             "threads": torch.get_num_threads()}
 
 

@@ -72,7 +72,7 @@ SMALL = ("door", "board", "window", "chair", "bookshelf", "pillow", "cushion", "
 def make_rooms(per_scene: int, first: int, points: int, seed: int) -> list:
     """``per_scene`` rooms of every scene, room indices ``first..``, ``points`` each."""
     return [generate_room(s, room_seed(seed, s, k), index=k, points=points)
-            for s in range(DEFAULT_TAXONOMY.num_scenes) for k in range(first, first + per_scene)]
+            for s in range(DEFAULT_TAXONOMY.n_scenes) for k in range(first, first + per_scene)]
 
 
 def run_variant(name: str, train_rooms: list, test_rooms: list, args: argparse.Namespace) -> dict:

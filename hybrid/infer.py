@@ -71,21 +71,21 @@ class Prediction:
 
     Attributes
     ----------
-    point_probs : ndarray of shape (n_points, num_classes), float32, or None
+    point_probs : ndarray of shape (n_points, n_classes), float32, or None
         Class probabilities of every point (rows sum to 1); None when the model's
         segmentation task is off.
-    scene_probs : ndarray of shape (num_scenes,), float32, or None
+    scene_probs : ndarray of shape (n_scenes,), float32, or None
         Scene probabilities (sum to 1); None when the scene task is off.
     taxonomy : Taxonomy
         Label space of the indices.
-    num_samples : int
+    n_samples : int
         Forward samples run (chunks over all votes, and scene samples).
     """
 
     point_probs: np.ndarray | None
     scene_probs: np.ndarray | None
     taxonomy: Taxonomy
-    num_samples: int
+    n_samples: int
 
     @property
     def labels(self) -> np.ndarray | None:
@@ -172,9 +172,9 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
         raise InputError(f"stride must lie in (0, column_size={spec.column_size}] metres so "
                          f"the columns cover the room, got {stride}")
     expected = getattr(model, "config", {}).get("in_channels")
-    if expected is not None and expected != spec.num_channels:
+    if expected is not None and expected != spec.n_channels:
         raise InputError(f"the model takes {expected} feature channels but input spec "
-                         f"{spec.features} gives {spec.num_channels}; pass the input_spec the "
+                         f"{spec.features} gives {spec.n_channels}; pass the input_spec the "
                          "model was trained with (load_model sets it)")
     if device is None:
         device = next(model.parameters()).device
@@ -231,7 +231,7 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     taxonomy = getattr(model, "taxonomy", None) or cloud.taxonomy
     logger.debug("predicted %d points with %d samples", n_total, n_samples)
     return Prediction(point_probs=point_probs, scene_probs=scene_probs, taxonomy=taxonomy,
-                      num_samples=n_samples)
+                      n_samples=n_samples)
 
 
 @torch.inference_mode()

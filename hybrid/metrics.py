@@ -87,15 +87,15 @@ class SegmentationScores:
 
 
 def confusion_matrix(
-    y_true: np.ndarray, y_pred: np.ndarray, num_classes: int, ignore_index: int = -1
+    y_true: np.ndarray, y_pred: np.ndarray, n_classes: int, ignore_index: int = -1
 ) -> np.ndarray:
     """Count (truth, prediction) pairs.
 
     Parameters
     ----------
     y_true, y_pred : array-like of shape (n_points,), int
-        Class indices in ``[0, num_classes)``.
-    num_classes : int
+        Class indices in ``[0, n_classes)``.
+    n_classes : int
         Number of classes C.
     ignore_index : int, default=-1
         Points whose *truth* equals this are left out (unlabeled points).
@@ -108,12 +108,12 @@ def confusion_matrix(
     Raises
     ------
     ValueError
-        On different lengths, non-integer labels, ``num_classes < 1`` or labels outside
-        ``[0, num_classes)`` (after removing ``ignore_index`` from the truth).
+        On different lengths, non-integer labels, ``n_classes < 1`` or labels outside
+        ``[0, n_classes)`` (after removing ``ignore_index`` from the truth).
 
     Examples
     --------
-    >>> confusion_matrix([0, 0, 1, -1], [0, 1, 1, 0], num_classes=2)
+    >>> confusion_matrix([0, 0, 1, -1], [0, 1, 1, 0], n_classes=2)
     array([[1, 1],
            [0, 1]])
     """
@@ -122,17 +122,17 @@ def confusion_matrix(
     if y_true.shape != y_pred.shape:
         raise ValueError(f"y_true and y_pred must have the same length, got {len(y_true)} "
                          f"and {len(y_pred)}")
-    num_classes = check_number(num_classes, "num_classes", numbers.Integral, min_val=1)
+    n_classes = check_number(n_classes, "n_classes", numbers.Integral, min_val=1)
     keep = y_true != ignore_index
     y_true, y_pred = y_true[keep], y_pred[keep]
     for what, labels in (("y_true", y_true), ("y_pred", y_pred)):
-        if labels.size and (labels.min() < 0 or labels.max() >= num_classes):
+        if labels.size and (labels.min() < 0 or labels.max() >= n_classes):
             raise ValueError(
-                f"{what} holds labels in [{labels.min()}, {labels.max()}] but num_classes="
-                f"{num_classes} allows [0, {num_classes - 1}]; map them or set ignore_index"
+                f"{what} holds labels in [{labels.min()}, {labels.max()}] but n_classes="
+                f"{n_classes} allows [0, {n_classes - 1}]; map them or set ignore_index"
             )
-    counts = np.bincount(y_true * num_classes + y_pred, minlength=num_classes * num_classes)
-    return counts.reshape(num_classes, num_classes).astype(np.int64)
+    counts = np.bincount(y_true * n_classes + y_pred, minlength=n_classes * n_classes)
+    return counts.reshape(n_classes, n_classes).astype(np.int64)
 
 
 def segmentation_scores(

@@ -40,8 +40,8 @@ def _calibration_data() -> tuple:
 
     torch.manual_seed(0)
     spec = InputSpec()
-    model = build_model({"type": "dual_task_pointnet2", "num_classes": 15, "num_scenes": 6,
-                         "in_channels": spec.num_channels})
+    model = build_model({"type": "dual_task_pointnet2", "n_classes": 15, "n_scenes": 6,
+                         "in_channels": spec.n_channels})
     model.input_spec, model.taxonomy = spec, DEFAULT_TAXONOMY
     config = PipelineConfig()
     config.inference.votes, config.inference.n_points = 1, 256

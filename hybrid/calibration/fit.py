@@ -241,7 +241,7 @@ class Calibrator(BaseEstimator):
         self._fit_temperatures(rooms, base, has_scene)
         probs = [apply_temperature(p.point_probs, self.class_temperature_)
                  for p in self.prepared_]
-        truth = [_RoomTruth(room, p, labeler.taxonomy.num_classes) for room, p
+        truth = [_RoomTruth(room, p, labeler.taxonomy.n_classes) for room, p
                  in zip(rooms, self.prepared_, strict=True)]
         self.search_ = {"temperature": {
             "class_nll_before": self._class_nll(rooms, 1.0),

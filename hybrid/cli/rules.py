@@ -159,7 +159,7 @@ def _count_elements(dataset: Sequence[LabeledCloud]) -> tuple[np.ndarray, np.nda
             skipped.append(cloud.name)
             continue
         labels = cloud.labels[cloud.labels >= 0]
-        counts.append(np.bincount(labels, minlength=taxonomy.num_classes))
+        counts.append(np.bincount(labels, minlength=taxonomy.n_classes))
         scenes.append(cloud.scene)
     if skipped:
         log.info("skipped %d rooms of unknown scene type or without labels: %s%s",

@@ -112,18 +112,18 @@ class LabeledCloud:
         if self.labels is not None:
             self.labels = _as_ids(self.labels, "labels", n)
             if self.labels.size and (self.labels.min() < -1
-                                     or self.labels.max() >= self.taxonomy.num_classes):
+                                     or self.labels.max() >= self.taxonomy.n_classes):
                 raise InputError(
                     f"cloud {self.name!r}: labels must lie in [-1, "
-                    f"{self.taxonomy.num_classes - 1}], got [{self.labels.min()}, "
+                    f"{self.taxonomy.n_classes - 1}], got [{self.labels.min()}, "
                     f"{self.labels.max()}]"
                 )
         if self.instances is not None:
             self.instances = _as_ids(self.instances, "instances", n)
         self.scene = int(self.scene)
-        if not -1 <= self.scene < self.taxonomy.num_scenes:
+        if not -1 <= self.scene < self.taxonomy.n_scenes:
             raise InputError(
-                f"cloud {self.name!r}: scene must lie in [-1, {self.taxonomy.num_scenes - 1}],"
+                f"cloud {self.name!r}: scene must lie in [-1, {self.taxonomy.n_scenes - 1}],"
                 f" got {self.scene}"
             )
 

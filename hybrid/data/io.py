@@ -254,11 +254,11 @@ def _taxonomy_labels(labels: np.ndarray | None, taxonomy: Taxonomy, path: Path
     if labels is None or labels.dtype.kind not in "iu" or not labels.size:
         return labels
     low, high = labels.min(), labels.max()
-    if low >= -1 and high < taxonomy.num_classes:
+    if low >= -1 and high < taxonomy.n_classes:
         return labels
     log.warning("%s: the label field holds [%d, %d], outside the taxonomy's classes "
                 "[-1, %d]; read without labels (read_fields gives the field)", path, low,
-                high, taxonomy.num_classes - 1)
+                high, taxonomy.n_classes - 1)
     return None
 
 

@@ -70,11 +70,11 @@ class Taxonomy:
             )
 
     @property
-    def num_classes(self) -> int:
+    def n_classes(self) -> int:
         return len(self.classes)
 
     @property
-    def num_scenes(self) -> int:
+    def n_scenes(self) -> int:
         return len(self.scenes)
 
     def class_index(self, name: str) -> int:
@@ -96,7 +96,7 @@ class Taxonomy:
             ) from None
 
     def color_table(self) -> np.ndarray:
-        """Class colours as an array of shape (num_classes, 3), uint8."""
+        """Class colours as an array of shape (n_classes, 3), uint8."""
         return np.asarray(self.colors, dtype=np.uint8)
 
     def to_dict(self) -> dict:

@@ -47,6 +47,9 @@ logger = logging.getLogger(__name__)
 FORMAT = "hybrid-checkpoint"
 FORMAT_VERSION = 1
 _REQUIRED = ("model_state", "model_config", "taxonomy", "input_spec", "epoch")
+#: Model-config keys renamed since checkpoints were first written (old -> new): older
+#: files load with the new names.
+RENAMED_MODEL_KEYS = {"num_classes": "n_classes", "num_scenes": "n_scenes"}
 
 
 @dataclass
@@ -177,6 +180,10 @@ def load_checkpoint(path: str | os.PathLike, *, map_location: Any = "cpu",
     except (KeyError, TypeError, ValueError) as exc:
         raise CheckpointError(f"checkpoint {path} has a malformed taxonomy or input spec: "
                               f"{exc}") from None
+    if not isinstance(data["model_config"], dict):
+        raise CheckpointError(f"checkpoint {path} has a malformed model config")
+    data["model_config"] = {RENAMED_MODEL_KEYS.get(k, k): v
+                            for k, v in data["model_config"].items()}
     if model_config is not None:
         check_model_config(data["model_config"], model_config, path)
     if taxonomy is not None and not taxonomy.same_labels(stored_taxonomy):

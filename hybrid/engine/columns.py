@@ -61,7 +61,7 @@ def center_weights(labels: np.ndarray, counts: np.ndarray, mode: str) -> np.ndar
     ----------
     labels : ndarray of shape (n,), int64
         Classes of the room's points (-1: unlabelled).
-    counts : ndarray of shape (num_classes,)
+    counts : ndarray of shape (n_classes,)
         Labelled points per class over the training rooms.
     mode : {"none", "balanced", "balanced_cbrt"}
         Class weights of :func:`hybrid.engine.losses.class_weights`; a point is drawn

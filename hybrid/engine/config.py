@@ -14,7 +14,7 @@ and saved beside the checkpoints as ``config.yaml``.
 
 >>> from hybrid.engine.config import TrainConfig
 >>> cfg = TrainConfig(epochs=2, n_points=1024)
->>> cfg.input_spec().num_channels
+>>> cfg.input_spec().n_channels
 6
 """
 
@@ -47,7 +47,7 @@ class TrainConfig:
         A registry model type, or a full model config ``{"type": name, **kwargs}`` for
         :func:`hybrid.models.registry.build_model` (on the command line:
         ``'model={type: pointnet2_seg_ssg}'``; a whole value, not a section, because each
-        type has its own options). ``num_classes``, ``num_scenes`` and ``in_channels``
+        type has its own options). ``n_classes``, ``n_scenes`` and ``in_channels``
         are filled in from the taxonomy and the input features (giving them with other
         values is an error); point-based loading adds ``point_scene: true``.
     data_root : str, default=""

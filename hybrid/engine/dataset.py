@@ -315,14 +315,14 @@ class RoomSamples(torch.utils.data.Dataset):
         }
 
     def class_counts(self) -> np.ndarray:
-        """Labelled points per element class over all rooms, shape (num_classes,), int64."""
+        """Labelled points per element class over all rooms, shape (n_classes,), int64."""
         labels = np.concatenate([room.labels for room in self.rooms])
-        return np.bincount(labels[labels >= 0], minlength=self.taxonomy.num_classes)
+        return np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
 
     def scene_counts(self) -> np.ndarray:
-        """Rooms per scene type, shape (num_scenes,), int64 (unknown scenes not counted)."""
+        """Rooms per scene type, shape (n_scenes,), int64 (unknown scenes not counted)."""
         scenes = np.array([room.scene for room in self.rooms])
-        return np.bincount(scenes[scenes >= 0], minlength=self.taxonomy.num_scenes)
+        return np.bincount(scenes[scenes >= 0], minlength=self.taxonomy.n_scenes)
 
 
 def load_split(root: str | os.PathLike, split: str,

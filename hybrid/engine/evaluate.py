@@ -39,19 +39,19 @@ class ConfusionAccumulator:
 
     Parameters
     ----------
-    num_classes, num_scenes : int
+    n_classes, n_scenes : int
 
     Attributes
     ----------
-    seg : ndarray of shape (num_classes, num_classes), int64
-    scene : ndarray of shape (num_scenes, num_scenes), int64
+    seg : ndarray of shape (n_classes, n_classes), int64
+    scene : ndarray of shape (n_scenes, n_scenes), int64
         Rows are the truth, columns the prediction.
     """
 
-    def __init__(self, num_classes: int, num_scenes: int) -> None:
-        self.num_classes, self.num_scenes = num_classes, num_scenes
-        self.seg = np.zeros((num_classes, num_classes), dtype=np.int64)
-        self.scene = np.zeros((num_scenes, num_scenes), dtype=np.int64)
+    def __init__(self, n_classes: int, n_scenes: int) -> None:
+        self.n_classes, self.n_scenes = n_classes, n_scenes
+        self.seg = np.zeros((n_classes, n_classes), dtype=np.int64)
+        self.scene = np.zeros((n_scenes, n_scenes), dtype=np.int64)
         self.has_seg = self.has_scene = False
 
     def add(self, *, seg_true=None, seg_probs=None, scene_true=None, scene_probs=None) -> None:
@@ -59,12 +59,12 @@ class ConfusionAccumulator:
         (...) with -1 for unlabelled; a pair left as None is skipped."""
         if seg_probs is not None:
             pred = _numpy(seg_probs.argmax(-1)).ravel()
-            self.seg += confusion_matrix(_numpy(seg_true).ravel(), pred, self.num_classes,
+            self.seg += confusion_matrix(_numpy(seg_true).ravel(), pred, self.n_classes,
                                          ignore_index=-1)
             self.has_seg = True
         if scene_probs is not None:
             pred = _numpy(scene_probs.argmax(-1)).ravel()
-            self.scene += confusion_matrix(_numpy(scene_true).ravel(), pred, self.num_scenes,
+            self.scene += confusion_matrix(_numpy(scene_true).ravel(), pred, self.n_scenes,
                                            ignore_index=-1)
             self.has_scene = True
 
@@ -162,7 +162,7 @@ def evaluate(model: torch.nn.Module, rooms: Sequence[LabeledCloud], *, votes: in
     if unlabelled:
         raise InputError(f"rooms without point labels cannot be scored: {unlabelled[:5]}")
     taxonomy = getattr(model, "taxonomy", None) or rooms[0].taxonomy
-    acc = ConfusionAccumulator(taxonomy.num_classes, taxonomy.num_scenes)
+    acc = ConfusionAccumulator(taxonomy.n_classes, taxonomy.n_scenes)
     per_room = []
     tic = time.perf_counter()
     for room in tqdm(rooms, desc="evaluate", unit="room", leave=False):

@@ -119,7 +119,7 @@ class InputSpec:
             raise ValueError(f"column_size must be > 0 metres, got {self.column_size}")
 
     @property
-    def num_channels(self) -> int:
+    def n_channels(self) -> int:
         """F, the model's ``in_channels`` (feature channels after xyz)."""
         return sum(FEATURE_CHANNELS[f] for f in self.features)
 
@@ -144,7 +144,14 @@ class InputSpec:
                    column_size=data.get("column_size", defaults.column_size))
 
 
-def check_input_spec(stored: InputSpec, expected: InputSpec, source: str | os.PathLike) -> None:
+#: Input-spec fields that only say how samples are drawn, not what an input channel
+#: means: fine-tuning (``init_weights``) may change them, e.g. whole-room weights
+#: fine-tuned on columns.
+SAMPLING_FIELDS = ("sampling", "column_size")
+
+
+def check_input_spec(stored: InputSpec, expected: InputSpec, source: str | os.PathLike,
+                     ignore: tuple[str, ...] = ()) -> None:
     """Raise :class:`CheckpointError` naming the fields where two input specs differ.
 
     Parameters
@@ -155,9 +162,12 @@ def check_input_spec(stored: InputSpec, expected: InputSpec, source: str | os.Pa
         The spec of the data it is about to see.
     source : str or path-like
         The checkpoint, for the message.
+    ignore : tuple of str, default=()
+        Fields allowed to differ (fine-tuning passes :data:`SAMPLING_FIELDS`).
     """
     a, b = stored.to_dict(), expected.to_dict()
-    diffs = [f"{k}: checkpoint {a[k]!r} vs data {b[k]!r}" for k in a if a[k] != b[k]]
+    diffs = [f"{k}: checkpoint {a[k]!r} vs data {b[k]!r}" for k in a
+             if a[k] != b[k] and k not in ignore]
     if diffs:
         raise CheckpointError(f"checkpoint {source} was trained on other inputs "
                               f"({'; '.join(diffs)}); set the same options or retrain")
@@ -359,7 +369,7 @@ def room_features(cloud: LabeledCloud, spec: InputSpec,
 
 
 def room_inputs(cloud: LabeledCloud, spec: InputSpec) -> np.ndarray:
-    """``room_features(cloud, spec).inputs``: shape (n_points, 3 + spec.num_channels),
+    """``room_features(cloud, spec).inputs``: shape (n_points, 3 + spec.n_channels),
     float32."""
     return room_features(cloud, spec).inputs
 

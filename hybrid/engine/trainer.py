@@ -60,7 +60,7 @@ from hybrid.engine.checkpoint import (
 )
 from hybrid.engine.config import TrainConfig
 from hybrid.engine.dataset import RoomSamples, load_split
-from hybrid.engine.features import check_input_spec, room_features
+from hybrid.engine.features import SAMPLING_FIELDS, check_input_spec, room_features
 from hybrid.engine.losses import DualTaskLoss, class_weights
 from hybrid.engine.precision import matmul_precision
 from hybrid.engine.schedule import batch_kinds, interleave, lr_factor
@@ -83,10 +83,10 @@ METRIC_COLUMNS: tuple[str, ...] = (
 )
 
 
-def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> dict:
+def model_config_for(config: TrainConfig, n_classes: int, n_scenes: int) -> dict:
     """The full model config of a run: ``config.model`` plus the sizes it implies.
 
-    ``num_classes``, ``num_scenes`` and ``in_channels`` (and ``point_scene=True`` for
+    ``n_classes``, ``n_scenes`` and ``in_channels`` (and ``point_scene=True`` for
     point-based loading) are added to ``config.model_spec()`` where the model's
     constructor takes them.
 
@@ -105,8 +105,8 @@ def model_config_for(config: TrainConfig, num_classes: int, num_scenes: int) -> 
         raise InputError(f"unknown model type {name!r}; known types: {', '.join(sorted(MODELS))}")
     params = inspect.signature(MODELS[name]).parameters
     takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
-    derived = {"num_classes": num_classes, "num_scenes": num_scenes,
-               "in_channels": config.input_spec().num_channels}
+    derived = {"n_classes": n_classes, "n_scenes": n_scenes,
+               "in_channels": config.input_spec().n_channels}
     if config.loading == "point":
         if "point_scene" not in params and not takes_any:
             raise InputError(f"point-based loading needs per-point scene logits, which model "
@@ -216,7 +216,7 @@ class Trainer:
             torch.backends.cudnn.benchmark = False
         data = self._datasets()
         taxonomy, spec = data["train_room"].taxonomy, data["train_room"].spec
-        model_config = model_config_for(cfg, taxonomy.num_classes, taxonomy.num_scenes)
+        model_config = model_config_for(cfg, taxonomy.n_classes, taxonomy.n_scenes)
 
         from hybrid.models.registry import build_model
 
@@ -256,7 +256,7 @@ class Trainer:
         if cfg.init_weights and not resume:  # on resume, last.pt already holds them
             ckpt = load_checkpoint(cfg.init_weights, map_location=ctx.device,
                                    model_config=model.config, taxonomy=taxonomy)
-            check_input_spec(ckpt.input_spec, spec, cfg.init_weights)
+            check_input_spec(ckpt.input_spec, spec, cfg.init_weights, ignore=SAMPLING_FIELDS)
             model.load_state_dict(ckpt.model_state)
             logger.info("initialised from %s", cfg.init_weights)
         if resume:
@@ -284,8 +284,8 @@ class Trainer:
             losses = self._train_epoch(ddp_model, loaders, optimizer, scheduler, loss_fn, ctx,
                                        epoch)
             D.sync_buffers(model, ctx)
-            scores = validate(model, val_loaders.get("room"), taxonomy.num_classes,
-                              taxonomy.num_scenes, ctx, seg_loader=val_loaders.get("column"))
+            scores = validate(model, val_loaders.get("room"), taxonomy.n_classes,
+                              taxonomy.n_scenes, ctx, seg_loader=val_loaders.get("column"))
             mious = {t: scores[f"val_{t}_miou"] for t in TASKS if f"val_{t}_miou" in scores}
             save_best, best = storage_decision(mious, best, cfg.storage)
             row = {"epoch": epoch + 1, "lr": lr, **losses, **scores, "saved_best": save_best,

@@ -50,8 +50,8 @@ def storage_decision(mious: dict[str, float], best: dict[str, float],
 
 
 @torch.no_grad()
-def validate(model: torch.nn.Module, loader: DataLoader | None, num_classes: int,
-             num_scenes: int, ctx: D.DistContext | None = None, *,
+def validate(model: torch.nn.Module, loader: DataLoader | None, n_classes: int,
+             n_scenes: int, ctx: D.DistContext | None = None, *,
              seg_loader: DataLoader | None = None) -> dict:
     """Scores of ``model`` on the samples of ``loader`` (summed over DDP ranks).
 
@@ -71,7 +71,7 @@ def validate(model: torch.nn.Module, loader: DataLoader | None, num_classes: int
     """
     ctx = ctx or D.DistContext()
     model.eval()
-    acc = ConfusionAccumulator(num_classes, num_scenes)
+    acc = ConfusionAccumulator(n_classes, n_scenes)
     for source, seg_on, scene_on in ((loader, seg_loader is None, True),
                                      (seg_loader, True, False)):
         for batch in source or ():

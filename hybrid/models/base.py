@@ -2,8 +2,8 @@
 
 Every model takes ``points`` of shape (B, N, 3 + in_channels) -- xyz first (normalised
 by the data pipeline), then ``in_channels`` features -- and returns a dict of named
-outputs: ``"seg_logits"`` (B, N, num_classes) and/or ``"scene_logits"`` (B, num_scenes),
-plus ``"point_scene_logits"`` (B, N, num_scenes) for the dual-task model's point-based
+outputs: ``"seg_logits"`` (B, N, n_classes) and/or ``"scene_logits"`` (B, n_scenes),
+plus ``"point_scene_logits"`` (B, N, n_scenes) for the dual-task model's point-based
 mode. ``model.config`` is the dict :func:`hybrid.models.build_model` rebuilds it from.
 """
 
@@ -53,8 +53,8 @@ class PointModel(nn.Module):
         super().__init__()
         name = next((k for k, v in MODELS.items() if v is type(self)), type(self).__name__)
         self.config = {"type": name, **config}
-        self.num_classes = _positive("num_classes", config["num_classes"])
-        self.num_scenes = _positive("num_scenes", config["num_scenes"])
+        self.n_classes = _positive("n_classes", config["n_classes"])
+        self.n_scenes = _positive("n_scenes", config["n_scenes"])
         in_channels = config["in_channels"]
         if isinstance(in_channels, bool) or not isinstance(in_channels, int) or in_channels < 0:
             raise InputError(f"in_channels must be an int >= 0 (features besides xyz), "

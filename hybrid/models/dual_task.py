@@ -97,12 +97,12 @@ class DualTaskPointNet2(PointModel):
 
     Parameters
     ----------
-    num_classes : int, default=15
+    n_classes : int, default=15
         Element classes C (per-point logits).
-    num_scenes : int, default=6
+    n_scenes : int, default=6
         Scene types S.
     in_channels : int, default=6
-        Feature channels besides xyz: ``InputSpec.num_channels`` of the training inputs
+        Feature channels besides xyz: ``InputSpec.n_channels`` of the training inputs
         (:mod:`hybrid.engine.features`; the default is rgb + room-normalised xyz; with
         normals and height 10). Stored in the model config, so checkpoints rebuild it.
     tasks : iterable of {"seg", "scene"}, default=("seg", "scene")
@@ -118,14 +118,14 @@ class DualTaskPointNet2(PointModel):
     ``"point_scene_logits"`` (B, N, S) when ``point_scene`` and scene is active.
     """
 
-    def __init__(self, *, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
+    def __init__(self, *, n_classes: int = 15, n_scenes: int = 6, in_channels: int = 6,
                  tasks: Iterable[str] = TASKS, point_scene: bool = False,
                  dropout: float = 0.5) -> None:
         tasks = _check_tasks(tasks)
         if point_scene and tasks != TASKS:
             raise InputError(f"point_scene=True needs both branches (per-point features from "
                              f"'seg', the scene head from 'scene'); got tasks={tasks}")
-        super().__init__(dict(num_classes=num_classes, num_scenes=num_scenes,
+        super().__init__(dict(n_classes=n_classes, n_scenes=n_scenes,
                               in_channels=in_channels, tasks=list(tasks),
                               point_scene=bool(point_scene), dropout=dropout), tasks)
         self.point_scene = bool(point_scene)
@@ -139,16 +139,16 @@ class DualTaskPointNet2(PointModel):
             self.seg_decoder = SegmentationDecoder(channels, SEG_FP_WIDTHS,
                                                    global_channels=scene_width)
             self.seg_head = ClassifierHead(self.seg_decoder.out_channels, (HEAD_WIDTH,),
-                                           num_classes, dropout)
+                                           n_classes, dropout)
         if has_scene:
             self.scene_sa = GlobalSetAbstraction(trunk_out, SCENE_SA)
             fc_in = scene_width + (2 * HEAD_WIDTH if has_seg else 0)
             if self.point_scene:
                 self.scene_fc = SharedMLP(fc_in, SCENE_FC, dropout=dropout)
-                self.point_scene_head = ClassifierHead(HEAD_WIDTH, (HEAD_WIDTH,), num_scenes,
+                self.point_scene_head = ClassifierHead(HEAD_WIDTH, (HEAD_WIDTH,), n_scenes,
                                                        dropout, global_channels=SCENE_FC[-1])
             else:
-                self.scene_head = ClassifierHead(fc_in, SCENE_FC, num_scenes, dropout)
+                self.scene_head = ClassifierHead(fc_in, SCENE_FC, n_scenes, dropout)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         xyz, feats = self.split_points(points)

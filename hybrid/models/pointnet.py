@@ -6,7 +6,7 @@ regulariser would need an output besides the task's logits.
 
 >>> import torch
 >>> from hybrid.models import build_model
->>> model = build_model({"type": "pointnet_cls", "num_scenes": 6}).eval()
+>>> model = build_model({"type": "pointnet_cls", "n_scenes": 6}).eval()
 >>> model(torch.rand(2, 100, 9))["scene_logits"].shape
 torch.Size([2, 6])
 """
@@ -68,9 +68,9 @@ class PointNetEncoder(nn.Module):
 _ARGS_DOC = """
     Parameters
     ----------
-    num_classes : int, default=15
+    n_classes : int, default=15
         Per-point class logits{cls_note}.
-    num_scenes : int, default=6
+    n_scenes : int, default=6
         Scene logits{seg_note}.
     in_channels : int, default=6
         Feature channels besides xyz.
@@ -86,14 +86,14 @@ class PointNetCls(PointModel):
                                   seg_note="", dropout=0.5,
                                   dropout_note="After each FC layer (the public port: 0.4 after the "
                                                "second only).")
-               + "\n    ``forward(points)`` -> ``{\"scene_logits\": (B, num_scenes)}``.\n")
+               + "\n    ``forward(points)`` -> ``{\"scene_logits\": (B, n_scenes)}``.\n")
 
-    def __init__(self, *, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
+    def __init__(self, *, n_classes: int = 15, n_scenes: int = 6, in_channels: int = 6,
                  dropout: float = 0.5) -> None:
-        super().__init__(dict(num_classes=num_classes, num_scenes=num_scenes,
+        super().__init__(dict(n_classes=n_classes, n_scenes=n_scenes,
                               in_channels=in_channels, dropout=dropout), ("scene",))
         self.encoder = PointNetEncoder(in_channels)
-        self.head = ClassifierHead(1024, (512, 256), num_scenes, dropout)
+        self.head = ClassifierHead(1024, (512, 256), n_scenes, dropout)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"scene_logits": self.head(self.encoder(*self.split_points(points))[1])}
@@ -106,14 +106,14 @@ class PointNetSeg(PointModel):
                + _ARGS_DOC.format(cls_note="", seg_note=" (unused: accepted for a uniform "
                                   "config)", dropout=0.0,
                                   dropout_note="After each hidden layer (the public port has none).")
-               + "\n    ``forward(points)`` -> ``{\"seg_logits\": (B, N, num_classes)}``.\n")
+               + "\n    ``forward(points)`` -> ``{\"seg_logits\": (B, N, n_classes)}``.\n")
 
-    def __init__(self, *, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
+    def __init__(self, *, n_classes: int = 15, n_scenes: int = 6, in_channels: int = 6,
                  dropout: float = 0.0) -> None:
-        super().__init__(dict(num_classes=num_classes, num_scenes=num_scenes,
+        super().__init__(dict(n_classes=n_classes, n_scenes=n_scenes,
                               in_channels=in_channels, dropout=dropout), ("seg",))
         self.encoder = PointNetEncoder(in_channels)
-        self.head = ClassifierHead(64, (512, 256, 128), num_classes, dropout,
+        self.head = ClassifierHead(64, (512, 256, 128), n_classes, dropout,
                                    global_channels=1024)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:

@@ -4,7 +4,7 @@
 
 >>> import torch
 >>> from hybrid.models import build_model
->>> model = build_model({"type": "pointnet2_seg_ssg", "num_classes": 15}).eval()
+>>> model = build_model({"type": "pointnet2_seg_ssg", "n_classes": 15}).eval()
 >>> model(torch.rand(2, 200, 9))["seg_logits"].shape
 torch.Size([2, 200, 15])
 """
@@ -67,25 +67,25 @@ class PointNet2ClsMSG(PointModel):
 
     Parameters
     ----------
-    num_classes : int, default=15
+    n_classes : int, default=15
         Accepted for a uniform config; unused (no segmentation output).
-    num_scenes : int, default=6
+    n_scenes : int, default=6
         Scene logits.
     in_channels : int, default=6
         Feature channels besides xyz.
     dropout : float, default=0.5
         After each FC layer (the public port uses 0.4 then 0.5).
 
-    ``forward(points (B, N, 3 + in_channels))`` -> ``{"scene_logits": (B, num_scenes)}``.
+    ``forward(points (B, N, 3 + in_channels))`` -> ``{"scene_logits": (B, n_scenes)}``.
     """
 
-    def __init__(self, *, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
+    def __init__(self, *, n_classes: int = 15, n_scenes: int = 6, in_channels: int = 6,
                  dropout: float = 0.5) -> None:
-        super().__init__(dict(num_classes=num_classes, num_scenes=num_scenes,
+        super().__init__(dict(n_classes=n_classes, n_scenes=n_scenes,
                               in_channels=in_channels, dropout=dropout), ("scene",))
         self.levels = build_levels(CLS_MSG_LEVELS, in_channels)
         self.group_all = GlobalSetAbstraction(self.levels[-1].out_channels, (256, 512, 1024))
-        self.head = ClassifierHead(self.group_all.out_channels, (512, 256), num_scenes, dropout)
+        self.head = ClassifierHead(self.group_all.out_channels, (512, 256), n_scenes, dropout)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         level = self.split_points(points)
@@ -98,19 +98,19 @@ class PointNet2Seg(PointModel):
     """PointNet++ segmentation: SA levels, FP back to every point, per-point head.
 
     Subclasses fix ``LEVELS``; ``forward(points (B, N, 3 + in_channels))`` ->
-    ``{"seg_logits": (B, N, num_classes)}``.
+    ``{"seg_logits": (B, N, n_classes)}``.
     """
 
     LEVELS: tuple[SALevel, ...] = ()
 
-    def __init__(self, *, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
+    def __init__(self, *, n_classes: int = 15, n_scenes: int = 6, in_channels: int = 6,
                  dropout: float = 0.5) -> None:
-        super().__init__(dict(num_classes=num_classes, num_scenes=num_scenes,
+        super().__init__(dict(n_classes=n_classes, n_scenes=n_scenes,
                               in_channels=in_channels, dropout=dropout), ("seg",))
         self.levels = build_levels(self.LEVELS, in_channels)
         self.decoder = SegmentationDecoder(
             [in_channels] + [sa.out_channels for sa in self.levels], SEG_FP_WIDTHS)
-        self.head = ClassifierHead(self.decoder.out_channels, (128,), num_classes, dropout)
+        self.head = ClassifierHead(self.decoder.out_channels, (128,), n_classes, dropout)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         levels = [self.split_points(points)]
@@ -123,9 +123,9 @@ _SEG_DOC = """PointNet++ segmentation baseline, {kind} (``pointnet2_sem_seg{suff
 
     Parameters
     ----------
-    num_classes : int, default=15
+    n_classes : int, default=15
         Per-point class logits.
-    num_scenes : int, default=6
+    n_scenes : int, default=6
         Accepted for a uniform config; unused (no scene output).
     in_channels : int, default=6
         Feature channels besides xyz.

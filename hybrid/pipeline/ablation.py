@@ -50,7 +50,7 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
     """
     rooms = list(rooms)
     taxonomy = labeler.taxonomy
-    c = taxonomy.num_classes
+    c = taxonomy.n_classes
     confusion = {m: np.zeros((c, c), dtype=np.int64) for m in modes}
     scene_right_rules = dict.fromkeys(modes, 0)
     model_right = changed = fixed = broken = 0

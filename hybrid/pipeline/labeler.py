@@ -282,7 +282,7 @@ class HybridLabeler:
                        labels: np.ndarray) -> rules.Correction | None:
         if scene_probs is None or self.rules is None or not self.config.rules.enabled:
             return None
-        counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.num_classes)
+        counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
         present = presence_rules(self.rules, self.config).present_elements(counts)
         return self.rules.correct(scene_probs, present, delta=self.config.rules.delta)
 

@@ -97,12 +97,12 @@ class LabelingResult:
 
     def confusion(self, truth: np.ndarray) -> np.ndarray:
         """Confusion matrix (rows = ``truth``, -1 ignored) of ``labels``, (C, C) int64."""
-        return confusion_matrix(truth, self.labels, self.taxonomy.num_classes)
+        return confusion_matrix(truth, self.labels, self.taxonomy.n_classes)
 
     def to_report(self, cloud: LabeledCloud, source: str | None = None) -> dict:
         """The JSON report (layout :data:`REPORT_SCHEMA`)."""
         n = len(self.labels)
-        counts = np.bincount(self.labels, minlength=self.taxonomy.num_classes)
+        counts = np.bincount(self.labels, minlength=self.taxonomy.n_classes)
         classes = [{"name": name, "index": i, "points": int(counts[i]),
                     "fraction": float(counts[i] / n), "color": list(self.taxonomy.colors[i])}
                    for i, name in enumerate(self.taxonomy.classes)]

@@ -347,7 +347,7 @@ def common_classes(rooms: Sequence[LabeledCloud],
 
     taxonomy = rooms[0].taxonomy
     table = rules.occurrence_table(_element_counts(rooms), [r.scene for r in rooms],
-                                   n_scenes=taxonomy.num_scenes)
+                                   n_scenes=taxonomy.n_scenes)
     seen = ~np.isnan(table).all(axis=1)  # scene types without training rooms do not vote
     keep = np.flatnonzero((table[seen] >= threshold).all(axis=0))
     if keep.size == 0:
@@ -400,7 +400,7 @@ def _truth(rooms: Sequence[LabeledCloud]) -> dict:
 
 def _element_counts(rooms: Sequence[LabeledCloud]) -> np.ndarray:
     # points per class per room (a loop over rooms, vectorised within each)
-    c = rooms[0].taxonomy.num_classes
+    c = rooms[0].taxonomy.n_classes
     return np.stack([np.bincount(r.labels[r.labels >= 0], minlength=c) for r in rooms])
 
 

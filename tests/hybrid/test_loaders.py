@@ -348,10 +348,10 @@ def matterport_house(root, name="house1"):
     return house
 
 
-def brute_force_vote(n, faces, face_labels, face_segments, num_classes):
+def brute_force_vote(n, faces, face_labels, face_segments, n_classes):
     labels, instances = np.full(n, -1), np.full(n, -1)
     for v in range(n):
-        votes = np.zeros(num_classes, int)
+        votes = np.zeros(n_classes, int)
         segs = {}
         for f, tri in enumerate(faces):
             if v in tri and face_labels[f] >= 0:
@@ -402,7 +402,7 @@ def test_face_vote_matches_brute_force(tmp_path):
     ply = region_ply(house / "region_segmentations" / "region0.ply", n, faces, category, segment)
     c = read_matterport_region(ply)
     face_labels = np.select([category == 1, category == 3], [0, 14], -1)
-    labels, instances = brute_force_vote(n, faces, face_labels, segment, T.num_classes)
+    labels, instances = brute_force_vote(n, faces, face_labels, segment, T.n_classes)
     np.testing.assert_array_equal(c.labels, labels)
     np.testing.assert_array_equal(c.instances, instances)
 

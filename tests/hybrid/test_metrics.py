@@ -32,7 +32,7 @@ def labels_for(matrix: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarra
 
 def test_confusion_matrix_of_hand_labels():
     y_true, y_pred = labels_for(HAND)
-    m = confusion_matrix(y_true, y_pred, num_classes=3)
+    m = confusion_matrix(y_true, y_pred, n_classes=3)
     assert m.dtype == np.int64
     np.testing.assert_array_equal(m, HAND)
 
@@ -164,8 +164,8 @@ def test_score_invariants(pairs):
     ("args", "match"),
     [
         (([0, 1], [0], 2), "same length"),
-        (([0, 1], [0, 1], 0), "num_classes == 0, must be >= 1"),
-        (([0, 3], [0, 1], 3), r"y_true holds labels in \[0, 3\].*num_classes=3"),
+        (([0, 1], [0, 1], 0), "n_classes == 0, must be >= 1"),
+        (([0, 3], [0, 1], 3), r"y_true holds labels in \[0, 3\].*n_classes=3"),
         (([0, 1], [0, -1], 3), r"y_pred holds labels in \[-1, 0\]"),
         (([0.5, 1], [0, 1], 2), "y_true must hold integer"),
         (([0, 1], ["a", "b"], 2), "y_pred must hold integer class indices, got dtype"),
@@ -178,7 +178,7 @@ def test_confusion_matrix_rejects_bad_input(args, match):
 
 
 def test_confusion_matrix_needs_an_integer_class_count():
-    with pytest.raises(TypeError, match="num_classes must be an instance of int, not float"):
+    with pytest.raises(TypeError, match="n_classes must be an instance of int, not float"):
         confusion_matrix([0, 1], [0, 1], 1.5)
 
 

@@ -188,7 +188,7 @@ def test_the_scene_loss_skips_scenes_without_label(tmp_path):
              for i, kind in enumerate(("Kitchen", "Bedroom / Hotel"))]
     samples = RoomSamples(rooms, n_points=64)
     assert [int(samples[i]["scene"]) for i in range(2)] == [-1, T.scene_index("bedroom")]
-    logits = torch.randn(2, T.num_scenes)
+    logits = torch.randn(2, T.n_scenes)
     got = dual_task_loss({"scene_logits": logits},
                          scene=torch.tensor([int(samples[i]["scene"]) for i in range(2)]))
     want = torch.nn.functional.cross_entropy(logits[1:], torch.tensor([T.scene_index("bedroom")]))

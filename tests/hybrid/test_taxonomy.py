@@ -55,8 +55,8 @@ SCANNET_RAW = ("wall", "chair", "floor", "table", "door", "couch", "cabinet", "s
 
 def test_default_taxonomy_is_the_papers():
     t = DEFAULT_TAXONOMY
-    assert t.classes == PAPER_CLASSES and t.num_classes == 15
-    assert t.scenes == PAPER_SCENES and t.num_scenes == 6
+    assert t.classes == PAPER_CLASSES and t.n_classes == 15
+    assert t.scenes == PAPER_SCENES and t.n_scenes == 6
     table = t.color_table()
     assert table.shape == (15, 3) and table.dtype == np.uint8
     assert len({tuple(c) for c in table.tolist()}) == 15  # distinguishable

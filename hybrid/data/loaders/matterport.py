@@ -156,7 +156,7 @@ def read_matterport_region(
     hit = (where < len(known)) & (known[np.minimum(where, len(known) - 1)] == category)
     face_labels[hit] = mapped[where[hit]]
     labels, instances = _vote(faces, face_labels, segment, len(fields["xyz"]),
-                              taxonomy.num_classes)
+                              taxonomy.n_classes)
 
     region = int(match.group(1))
     code = house.regions.get(region)
@@ -289,14 +289,14 @@ def _read_region_mesh(path: Path) -> tuple[dict, np.ndarray, np.ndarray, np.ndar
 
 
 def _vote(faces: np.ndarray, face_labels: np.ndarray, face_segments: np.ndarray,
-          n: int, num_classes: int) -> tuple[np.ndarray, np.ndarray]:
+          n: int, n_classes: int) -> tuple[np.ndarray, np.ndarray]:
     """Per-vertex majority class over incident labeled faces, and that class's min object."""
     labeled = face_labels >= 0
     vertex = faces[labeled].ravel()
     label = np.repeat(face_labels[labeled], 3)
     segment = np.repeat(face_segments[labeled], 3)
-    votes = np.bincount(vertex * num_classes + label, minlength=n * num_classes)
-    votes = votes.reshape(n, num_classes)
+    votes = np.bincount(vertex * n_classes + label, minlength=n * n_classes)
+    votes = votes.reshape(n, n_classes)
     labels = np.where(votes.any(axis=1), votes.argmax(axis=1), -1)
     winner = label == labels[vertex]
     order = np.lexsort((segment[winner], vertex[winner]))  # by vertex, then object id

@@ -19,18 +19,18 @@ class TinyDual(nn.Module):
     """Per-point MLP + max pool; seg head sees point and global features (contract of
     ``dual_task_pointnet2``: dict of ``seg_logits``/``scene_logits``/``point_scene_logits``)."""
 
-    def __init__(self, num_classes: int = 15, num_scenes: int = 6, in_channels: int = 6,
+    def __init__(self, n_classes: int = 15, n_scenes: int = 6, in_channels: int = 6,
                  tasks=("seg", "scene"), point_scene: bool = False, width: int = 16) -> None:
         super().__init__()
-        self.config = {"type": TINY, "num_classes": num_classes, "num_scenes": num_scenes,
+        self.config = {"type": TINY, "n_classes": n_classes, "n_scenes": n_scenes,
                        "in_channels": in_channels, "tasks": list(tasks),
                        "point_scene": point_scene, "width": width}
         self.point = nn.Sequential(nn.Conv1d(3 + in_channels, width, 1), nn.BatchNorm1d(width),
                                    nn.ReLU(), nn.Conv1d(width, width, 1), nn.ReLU())
-        self.seg_head = nn.Conv1d(2 * width, num_classes, 1)
+        self.seg_head = nn.Conv1d(2 * width, n_classes, 1)
         self.scene_head = nn.Sequential(nn.Linear(width, width), nn.ReLU(), nn.Dropout(0.3),
-                                        nn.Linear(width, num_scenes))
-        self.point_scene_head = nn.Conv1d(2 * width, num_scenes, 1) if point_scene else None
+                                        nn.Linear(width, n_scenes))
+        self.point_scene_head = nn.Conv1d(2 * width, n_scenes, 1) if point_scene else None
         self.set_tasks(seg="seg" in tasks, scene="scene" in tasks)
 
     def set_tasks(self, seg: bool = True, scene: bool = True) -> None:

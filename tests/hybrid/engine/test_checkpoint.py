@@ -56,15 +56,32 @@ def test_input_spec_roundtrip_and_old_checkpoints(tmp_path, model):
 
     spec = InputSpec(features=("rgb", "normals", "height"), frame="oriented",
                      sampling="two_scale", column_size=1.5)
-    wide = build_model({"type": "tiny_dual_test", "in_channels": spec.num_channels})
+    wide = build_model({"type": "tiny_dual_test", "in_channels": spec.n_channels})
     save_checkpoint(tmp_path / "c.pt", wide, taxonomy=DEFAULT_TAXONOMY, input_spec=spec)
     assert load_checkpoint(tmp_path / "c.pt").input_spec == spec
     assert load_model(tmp_path / "c.pt").input_spec == spec
-    # the bundled model was saved before frame / sampling / column_size existed
-    raw = torch.load(demo_model_path(), weights_only=True)["input_spec"]
-    assert set(raw) == {"features", "normalize", "scale"}
-    demo = load_checkpoint(demo_model_path())
-    assert demo.input_spec == InputSpec() and demo.model_config["in_channels"] == 6
+    assert load_checkpoint(demo_model_path()).model_config["in_channels"] == 6
+
+
+def test_checkpoints_of_older_versions_load(tmp_path):
+    """Files written before frame / sampling / column_size existed, and before the model
+    config said ``n_classes`` / ``n_scenes``, load with the defaults they were trained
+    with and the current key names."""
+    model = build_model({"type": "tiny_dual_test", "in_channels": 6})
+    save_checkpoint(tmp_path / "new.pt", model, taxonomy=DEFAULT_TAXONOMY,
+                    input_spec=InputSpec())
+    data = torch.load(tmp_path / "new.pt", weights_only=True)
+    data["input_spec"] = {"features": ["rgb", "room_xyz"], "normalize": "floor", "scale": "unit"}
+    renamed = {"n_classes": "num_classes", "n_scenes": "num_scenes"}
+    data["model_config"] = {renamed.get(k, k): v for k, v in data["model_config"].items()}
+    assert "num_classes" in data["model_config"]
+    torch.save(data, tmp_path / "old.pt")
+    old = load_checkpoint(tmp_path / "old.pt", model_config=model.config)
+    assert old.input_spec == InputSpec() and old.model_config == model.config
+    loaded = load_model(tmp_path / "old.pt")
+    model.eval()
+    x = torch.randn(2, 32, 9)
+    torch.testing.assert_close(loaded(x)["seg_logits"], model(x)["seg_logits"])
 
 
 def test_load_model(tmp_path, model):

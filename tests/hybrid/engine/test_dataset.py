@@ -52,7 +52,7 @@ def test_room_inputs_channels():
     cloud = LabeledCloud(xyz=BOX, rgb=rgb)
     spec = InputSpec(features=("room_xyz", "rgb"), normalize="center", scale="none")
     got = room_inputs(cloud, spec)
-    assert got.shape == (4, 9) and spec.num_channels == 6
+    assert got.shape == (4, 9) and spec.n_channels == 6
     np.testing.assert_allclose(got[:, :3], normalize_xyz(BOX, "center", "none"))
     np.testing.assert_allclose(got[:, 3:6], [[0, 0, 0], [1, 1, 0], [0, 1, 1], [1, 0, 1]])
     np.testing.assert_allclose(got[:, 6:], rgb / 255.0, rtol=1e-6)

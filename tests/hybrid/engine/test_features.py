@@ -41,7 +41,7 @@ def _room(seed=0, n=3000):
 
 def test_channel_layout():
     spec = InputSpec(features=("height", "rgb", "normals", "room_xyz"))
-    assert spec.num_channels == 10
+    assert spec.n_channels == 10
     assert spec.channels("height") == slice(3, 4) and spec.channels("rgb") == slice(4, 7)
     assert spec.channels("normals") == slice(7, 10) and spec.channels("room_xyz") == slice(10, 13)
     assert room_inputs(_room(n=200), spec).shape == (200, 13)

@@ -16,10 +16,10 @@ class PerPoint(nn.Module):
     """Class logits of a point depend on that point only; constant scene logits; it
     records the batches it sees."""
 
-    def __init__(self, in_channels=6, num_classes=4):
+    def __init__(self, in_channels=6, n_classes=4):
         super().__init__()
         torch.manual_seed(0)
-        self.lin = nn.Linear(3 + in_channels, num_classes)
+        self.lin = nn.Linear(3 + in_channels, n_classes)
         self.scene_bias = nn.Parameter(torch.tensor([0.5, -1.0, 2.0]))
         self.config = {"in_channels": in_channels}
         self.batches = []
@@ -46,7 +46,7 @@ def test_every_point_predicted_directly(n, n_points, votes, batch):
     np.testing.assert_allclose(pred.scene_probs, torch.softmax(model.scene_bias, 0).detach(),
                                atol=1e-6)
     chunks = -(-n // n_points)
-    assert pred.num_samples == votes * chunks
+    assert pred.n_samples == votes * chunks
     assert all(b.shape[1:] == (n_points, 9) and len(b) <= batch for b in model.batches)
     # every vote covers every point: each input row is seen at least `votes` times
     seen = torch.cat(model.batches).reshape(-1, 9).numpy()
@@ -66,7 +66,7 @@ def test_probabilities_for_every_point(n, n_points, votes, max_points):
     assert pred.point_probs.shape == (n, 4) and np.isfinite(pred.point_probs).all()
     np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
     anchors = n if max_points is None else min(n, max_points)
-    assert pred.num_samples == votes * -(-anchors // n_points)
+    assert pred.n_samples == votes * -(-anchors // n_points)
 
 
 def test_max_points_interpolates_by_inverse_distance():
@@ -83,7 +83,7 @@ def test_max_points_interpolates_by_inverse_distance():
     want = (w[:, :, None] * direct[anchors[nn3]]).sum(1) / w.sum(1, keepdims=True)
     np.testing.assert_allclose(pred.point_probs[rest], want, atol=1e-6)
     np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
-    assert pred.num_samples == 2 * 3
+    assert pred.n_samples == 2 * 3
 
 
 def test_deterministic_and_batch_invariant():
@@ -206,7 +206,7 @@ def test_sliding_grid_votes_by_hand():
     np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-6)
     np.testing.assert_allclose(pred.scene_probs, torch.softmax(model.bias, 0).detach(),
                                atol=1e-6)
-    assert pred.num_samples == 3 * 2 + 3  # columns x votes + scene samples
+    assert pred.n_samples == 3 * 2 + 3  # columns x votes + scene samples
     assert all(size[1] == 3 for size in model.sizes)
 
 
@@ -219,7 +219,7 @@ def test_sliding_grid_covers_every_point():
         np.testing.assert_allclose(pred.point_probs.sum(1), 1, atol=1e-5)
         assert (pred.scene_probs is not None) is scene
     scene_only = predict(LocalX(("scene",)), cloud, n_points=32)
-    assert scene_only.point_probs is None and scene_only.num_samples == 8
+    assert scene_only.point_probs is None and scene_only.n_samples == 8
 
 
 def test_missing_demo_model(monkeypatch, tmp_path):
@@ -240,7 +240,7 @@ def test_labeler_builds_the_training_features(tmp_path):
     spec = InputSpec(features=("rgb", "normals", "height"), frame="oriented",
                      sampling="two_scale", column_size=1.5)
     torch.manual_seed(0)
-    model = build_model({"type": "tiny_dual_test", "in_channels": spec.num_channels})
+    model = build_model({"type": "tiny_dual_test", "in_channels": spec.n_channels})
     save_checkpoint(tmp_path / "m.pt", model, taxonomy=DEFAULT_TAXONOMY, input_spec=spec)
     config = PipelineConfig(mode="point_argmax")
     config.rules.enabled = False

@@ -62,7 +62,7 @@ def test_storage_decision_does_not_mutate():
 def test_model_config_fills_sizes(tiny_config):
     cfg = dataclasses.replace(tiny_config, features=["rgb", "room_xyz"], loading="point")
     got = model_config_for(cfg, 15, 6)
-    assert got == {"type": "tiny_dual_test", "num_classes": 15, "num_scenes": 6,
+    assert got == {"type": "tiny_dual_test", "n_classes": 15, "n_scenes": 6,
                    "in_channels": 6, "point_scene": True}
 
 
@@ -82,7 +82,7 @@ def test_model_config_point_loading_needs_point_scene(tiny_config):
     from hybrid.models.registry import MODELS
 
     class NoPointScene(torch.nn.Module):
-        def __init__(self, num_classes=15):
+        def __init__(self, n_classes=15):
             super().__init__()
 
     MODELS["no_point_scene_test"] = NoPointScene
@@ -94,7 +94,7 @@ def test_model_config_point_loading_needs_point_scene(tiny_config):
         # sizes the constructor does not take are not added
         plain = dataclasses.replace(cfg, loading="scene")
         assert model_config_for(plain, 15, 6) == {"type": "no_point_scene_test",
-                                                  "num_classes": 15}
+                                                  "n_classes": 15}
     finally:
         del MODELS["no_point_scene_test"]
 
@@ -352,7 +352,7 @@ def test_two_scale_smoke_run(tmp_path, tiny_config, rooms, val_rooms, monkeypatc
     assert trainer.model_.input_spec == ckpt.input_spec
     again = predict(trainer.model_, val_rooms[0], n_points=64)
     np.testing.assert_allclose(again.point_probs, pred.point_probs, atol=1e-6)
-    assert again.num_samples == pred.num_samples
+    assert again.n_samples == pred.n_samples
 
 
 def test_two_scale_room_seg_loss_and_single_tasks(tmp_path, tiny_config, rooms, val_rooms):
@@ -405,13 +405,29 @@ def test_init_weights_with_other_inputs_refused(tmp_path, tiny_config, rooms, va
     train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
     other = dataclasses.replace(cfg, frame="oriented", sampling="two_scale",
                                 init_weights=str(tmp_path / "base" / "last.pt"))
+    # the frame changes what room_xyz means; the sampling only how samples are drawn
     with pytest.raises(CheckpointError, match=r"last.pt was trained on other inputs \(frame: "
-                       r"checkpoint 'box' vs data 'oriented'; sampling: checkpoint 'room' vs "
-                       r"data 'two_scale'\); set the same options or retrain"):
+                       r"checkpoint 'box' vs data 'oriented'\); set the same options or retrain"):
         train(other, tmp_path / "other", train_rooms=rooms, val_rooms=val_rooms)
     resumed = dataclasses.replace(cfg, epochs=2, frame="oriented")
     with pytest.raises(CheckpointError, match="trained on other inputs"):
         train(resumed, tmp_path / "base", resume=True, train_rooms=rooms, val_rooms=val_rooms)
+
+
+def test_init_weights_may_change_the_sampling(tmp_path, tiny_config, rooms, val_rooms):
+    cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0)
+    train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
+    base = _weights(tmp_path / "base" / "last.pt")
+    columns = dataclasses.replace(cfg, sampling="two_scale", column_size=1.5, lr=1e-12,
+                                  weight_decay=0.0, init_weights=str(tmp_path / "base" / "last.pt"))
+    train(columns, tmp_path / "columns", train_rooms=rooms, val_rooms=val_rooms)
+    tuned = load_checkpoint(tmp_path / "columns" / "last.pt")
+    assert tuned.input_spec.sampling == "two_scale" and tuned.input_spec.column_size == 1.5
+    # Adam moves a weight by about lr per step: at lr 1e-12 the run still holds the weights
+    # it started from (BatchNorm's running statistics do move); a random start would not
+    weights = {k: v for k, v in tuned.model_state.items() if "running" not in k
+               and "num_batches" not in k}
+    assert all(torch.allclose(weights[k], base[k], atol=1e-9) for k in weights)
 
 
 def test_normals_and_height_features_train(tmp_path, tiny_config, rooms, val_rooms):

@@ -43,7 +43,7 @@ def test_registry_has_the_zoo():
 @pytest.mark.parametrize("name", NAMES)
 def test_config_round_trip_outputs_and_training_step(name):
     torch.manual_seed(0)
-    model = build_model({"type": name, "num_classes": 5, "num_scenes": 4, "in_channels": 2})
+    model = build_model({"type": name, "n_classes": 5, "n_scenes": 4, "in_channels": 2})
     assert model.config["type"] == name
     twin = build_model(model.config)
     assert twin.config == model.config
@@ -98,7 +98,7 @@ SCENE_MODULES = ["scene_sa", "scene_head"]
 
 
 def test_task_state_control_skips_disabled_branches():
-    model = DualTaskPointNet2(num_classes=5, num_scenes=3, in_channels=0).eval()
+    model = DualTaskPointNet2(n_classes=5, n_scenes=3, in_channels=0).eval()
     calls = count_calls(model, [*SEG_MODULES, *SCENE_MODULES, "trunk.1", "seg_levels.1"])
     x = points(2, 100, channels=0)
     assert set(model(x)) == {"seg_logits", "scene_logits"}
@@ -153,7 +153,7 @@ def test_single_task_construction():
 
 def test_point_scene_logits():
     torch.manual_seed(0)
-    model = DualTaskPointNet2(num_scenes=4, point_scene=True).eval()
+    model = DualTaskPointNet2(n_scenes=4, point_scene=True).eval()
     x = points(2, 80)
     out = model(x)
     assert set(out) == {"seg_logits", "scene_logits", "point_scene_logits"}
@@ -194,7 +194,7 @@ def test_input_errors():
     bad[1, 4, 2] = float("nan")
     with pytest.raises(InputError, match="points contain NaN or inf"):
         model(bad)
-    for key, value in (("num_classes", 0), ("num_scenes", 2.5)):
+    for key, value in (("n_classes", 0), ("n_scenes", 2.5)):
         with pytest.raises(InputError, match=f"{key} must be a positive int, got {value}"):
             build_model({"type": "pointnet_cls", key: value})
     with pytest.raises(InputError, match="in_channels must be an int >= 0 .* got -1"):

@@ -22,8 +22,8 @@ def checkpoint(tmp_path_factory):
 
     torch.manual_seed(0)
     spec = InputSpec()
-    model = build_model({"type": "dual_task_pointnet2", "num_classes": 15, "num_scenes": 6,
-                         "in_channels": spec.num_channels})
+    model = build_model({"type": "dual_task_pointnet2", "n_classes": 15, "n_scenes": 6,
+                         "in_channels": spec.n_channels})
     path = tmp_path_factory.mktemp("model") / "model.pt"
     save_checkpoint(path, model, taxonomy=DEFAULT_TAXONOMY, input_spec=spec)
     return path
