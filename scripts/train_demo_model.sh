@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Train the bundled demo model: the dual-task PointNet++ on the synthetic benchmark.
 #
-#   bash scripts/train_demo_model.sh            # the real run (about 2 h on 2 CPU cores)
-#   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_ROOMS=5 DEMO_POINTS=3000 DEMO_N_POINTS=256 \
-#     DEMO_BATCH=4 DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets \
-#     bash scripts/train_demo_model.sh
+#   bash scripts/train_demo_model.sh            # the real run (about 4 h on 2 CPU cores)
+#   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json bash scripts/train_demo_model.sh
+#                                               # stages 2c and 2d only, from an earlier model
+#   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_FULL_EPOCHS=1 DEMO_COSINE_EPOCHS=1 DEMO_ROOMS=5 \
+#     DEMO_POINTS=3000 DEMO_FULL_POINTS=6000 DEMO_N_POINTS=256 DEMO_BATCH=4 \
+#     DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets bash scripts/train_demo_model.sh
 #                                               # a smoke test of the whole chain
 #
-# Steps: generate the benchmark (hybrid synth), train in two stages (hybrid train; train/val
+# Steps: generate the benchmark (hybrid synth), train in four stages (hybrid train; train/val
 # splits of the generator), score the best checkpoint on every point of the test rooms (hybrid
 # evaluate, 3 votes), then copy best.pt to $DEMO_ASSETS/demo_model.pt (<= 20 MB) and write
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
@@ -20,6 +22,13 @@
 # (init_weights) with two samples per room per epoch, lr 5e-4 halved every 12 epochs
 # and cube-root class weights (balanced_cbrt), which lift the small classes (tables,
 # pillows, boards) that plain cross-entropy leaves at IoU 0; DEMO_FT_EPOCHS=0 skips it.
+# Stages 2c and 2d fine-tune 2b's best.pt (or DEMO_INIT) on the fuller rooms of the current
+# generator at DEMO_FULL_POINTS points per room, whole-room samples (two per room and epoch;
+# whole rooms beat 2 m columns at this budget, docs/training.md), cube-root class weights:
+# 2c at a constant lr 5e-4 for DEMO_FULL_EPOCHS, 2d from 2c's last.pt down a cosine from
+# 5e-4 to 1e-5 over DEMO_COSINE_EPOCHS with bfloat16 products (matmul_precision=medium,
+# faster on CPUs with AMX). DEMO_INIT_INFO (the JSON that came with DEMO_INIT) is kept in
+# demo_model.json as the history of the earlier stages.
 # The paper's storage strategy (single-task optimum) picks best.pt of the last stage.
 # Every knob is an environment variable; DEMO_EXTRA / DEMO_FT_EXTRA add `hybrid train`
 # options to a stage (e.g. "--set storage=full_task"); DEMO_REUSE=1 keeps stages
@@ -39,18 +48,31 @@ VOTES=${DEMO_VOTES:-3}
 EXTRA=${DEMO_EXTRA:-}
 FT_EPOCHS=${DEMO_FT_EPOCHS:-30}
 FT_EXTRA=${DEMO_FT_EXTRA:-}
+FULL_POINTS=${DEMO_FULL_POINTS:-100000}
+FULL_EPOCHS=${DEMO_FULL_EPOCHS:-11}
+COSINE_EPOCHS=${DEMO_COSINE_EPOCHS:-30}
+FULL_EXTRA=${DEMO_FULL_EXTRA:-}
+INIT=${DEMO_INIT:-}
+INIT_INFO=${DEMO_INIT_INFO:-}
 OUT=${DEMO_OUT:-out/demo_model}
 ASSETS=${DEMO_ASSETS:-hybrid/assets}
 if [ -x .venv/bin/hybrid ]; then BIN=.venv/bin/; else BIN=""; fi
 
 DATA="$OUT/data"
+FULL_DATA="$OUT/data_full"
 BASE_RUN="$OUT/run"
 FT_RUN="$OUT/finetune"
-if [ "$FT_EPOCHS" -gt 0 ]; then RUN="$FT_RUN"; else RUN="$BASE_RUN"; fi
+FULL_RUN="$OUT/full"
+RUN="$OUT/full_cosine"
+if [ -n "$INIT" ]; then START="$INIT"
+elif [ "$FT_EPOCHS" -gt 0 ]; then START="$FT_RUN/best.pt"
+else START="$BASE_RUN/best.pt"; fi
 mkdir -p "$OUT" "$ASSETS"
 
 SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$DATA" --rooms "$ROOMS" --points "$POINTS"
            --seed "$SEED" --overwrite)
+FULL_SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$FULL_DATA" --rooms "$ROOMS"
+                --points "$FULL_POINTS" --seed "$SEED" --overwrite)
 # shellcheck disable=SC2206  # DEMO_EXTRA is split into words on purpose
 TRAIN_CMD=("${BIN}hybrid" train --data "$DATA" --out "$BASE_RUN" --overwrite
            --set "model=dual_task_pointnet2" --set "epochs=$EPOCHS"
@@ -64,43 +86,73 @@ FT_CMD=("${BIN}hybrid" train --data "$DATA" --out "$FT_RUN" --overwrite
         --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
         --set "lr_step=12" --set "lr_gamma=0.5" --set "seg_weights=balanced_cbrt"
         --set "cache_dir=$OUT/cache" $FT_EXTRA)
-EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$DATA" --split test
-          --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache"
+# shellcheck disable=SC2206
+FULL_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$FULL_RUN" --overwrite
+          --set "model=dual_task_pointnet2" --set "init_weights=$START"
+          --set "epochs=$FULL_EPOCHS" --set "n_points=$N_POINTS" --set "batch_size=$BATCH"
+          --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
+          --set "seg_weights=balanced_cbrt" --set "cache_dir=$OUT/cache_full" $FULL_EXTRA)
+# shellcheck disable=SC2206
+COSINE_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$RUN" --overwrite
+            --set "model=dual_task_pointnet2" --set "init_weights=$FULL_RUN/last.pt"
+            --set "epochs=$COSINE_EPOCHS" --set "n_points=$N_POINTS" --set "batch_size=$BATCH"
+            --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
+            --set "lr_schedule=cosine" --set "lr_min=1e-5" --set "seg_weights=balanced_cbrt"
+            --set "matmul_precision=medium" --set "cache_dir=$OUT/cache_full" $FULL_EXTRA)
+EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$FULL_DATA"
+          --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_full"
           --out "$RUN/test_report.json")
 
 # DEMO_REUSE=1 keeps stages already done (the data set, a stopped run's best.pt): the
 # packaging then records the training time from metrics.csv and the epochs it reached
 REUSE=${DEMO_REUSE:-}
 t0=$(date +%s)
-echo "== 1/4 synthetic benchmark: $ROOMS rooms per scene, $POINTS points each"
-if [ -n "$REUSE" ] && [ -f "$DATA/splits.json" ]; then echo "(reusing $DATA)"; else "${SYNTH_CMD[@]}"; fi
+echo "== 1/4 synthetic benchmark: $ROOMS rooms per scene, $POINTS and $FULL_POINTS points each"
+if [ -z "$INIT" ]; then
+    if [ -n "$REUSE" ] && [ -f "$DATA/splits.json" ]; then echo "(reusing $DATA)"; else "${SYNTH_CMD[@]}"; fi
+fi
+if [ -n "$REUSE" ] && [ -f "$FULL_DATA/splits.json" ]; then echo "(reusing $FULL_DATA)"; else "${FULL_SYNTH_CMD[@]}"; fi
 t1=$(date +%s)
 # seconds of training recorded in a run's metrics.csv
 run_seconds() {
     "${BIN}python" -c "import csv,sys; print(round(sum(float(r['time_s']) for r in csv.DictReader(open(sys.argv[1])))))" "$1/metrics.csv"
 }
-echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH; then $FT_EPOCHS fine-tuning)"
-if [ -n "$REUSE" ] && [ -f "$BASE_RUN/last.pt" ]; then echo "(reusing $BASE_RUN)"; else "${TRAIN_CMD[@]}"; fi
-if [ "$FT_EPOCHS" -gt 0 ]; then
-    if [ -n "$REUSE" ] && [ -f "$FT_RUN/best.pt" ]; then echo "(reusing $FT_RUN)"; else "${FT_CMD[@]}"; fi
-    train_s=$(( $(run_seconds "$BASE_RUN") + $(run_seconds "$FT_RUN") ))
-else
+train_s=0
+if [ -z "$INIT" ]; then
+    echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH; then $FT_EPOCHS fine-tuning)"
+    if [ -n "$REUSE" ] && [ -f "$BASE_RUN/last.pt" ]; then echo "(reusing $BASE_RUN)"; else "${TRAIN_CMD[@]}"; fi
     train_s=$(run_seconds "$BASE_RUN")
+    if [ "$FT_EPOCHS" -gt 0 ]; then
+        if [ -n "$REUSE" ] && [ -f "$FT_RUN/best.pt" ]; then echo "(reusing $FT_RUN)"; else "${FT_CMD[@]}"; fi
+        train_s=$(( train_s + $(run_seconds "$FT_RUN") ))
+    fi
 fi
+echo "== 2c-2d/4 fine-tuning on $FULL_POINTS-point rooms ($FULL_EPOCHS + $COSINE_EPOCHS epochs) from $START"
+if [ -n "$REUSE" ] && [ -f "$FULL_RUN/last.pt" ]; then echo "(reusing $FULL_RUN)"; else "${FULL_CMD[@]}"; fi
+if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then echo "(reusing $RUN)"; else "${COSINE_CMD[@]}"; fi
+train_s=$(( train_s + $(run_seconds "$FULL_RUN") + $(run_seconds "$RUN") ))
 t2=$(date +%s)
 echo "== 3/4 evaluation on the test split ($VOTES votes)"
 "${EVAL_CMD[@]}"
 t3=$(date +%s)
 echo "== 4/4 packaging into $ASSETS"
 
-export DEMO_RUN="$RUN" DEMO_BASE_RUN="$BASE_RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
+# the stages this run trained, as "name=run_dir" words
+stages="2c=$FULL_RUN 2d=$RUN"
+if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then stages="2a=$BASE_RUN 2b=$FT_RUN $stages"
+elif [ -z "$INIT" ]; then stages="2a=$BASE_RUN $stages"; fi
+export DEMO_RUN="$RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
+export DEMO_INIT="$INIT" DEMO_INIT_INFO="$INIT_INFO" DEMO_STAGE_RUNS="$stages"
 export DEMO_SECONDS="$((t1 - t0)) $train_s $((t3 - t2))"
 export DEMO_CMDS
-DEMO_CMDS=$(printf '%q ' "${SYNTH_CMD[@]}"; printf '\n'; printf '%q ' "${TRAIN_CMD[@]}"
-            if [ "$FT_EPOCHS" -gt 0 ]; then printf '\n'; printf '%q ' "${FT_CMD[@]}"; fi
+DEMO_CMDS=$(if [ -z "$INIT" ]; then printf '%q ' "${SYNTH_CMD[@]}"; printf '\n'; fi
+            printf '%q ' "${FULL_SYNTH_CMD[@]}"; printf '\n'
+            if [ -z "$INIT" ]; then printf '%q ' "${TRAIN_CMD[@]}"; printf '\n'; fi
+            if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then printf '%q ' "${FT_CMD[@]}"; printf '\n'; fi
+            printf '%q ' "${FULL_CMD[@]}"; printf '\n'; printf '%q ' "${COSINE_CMD[@]}"
             printf '\n'; printf '%q ' "${EVAL_CMD[@]}")
 "${BIN}python" - <<'EOF'
-import json, os, platform, shutil
+import hashlib, json, os, platform, shutil
 from pathlib import Path
 
 import torch
@@ -110,11 +162,16 @@ from hybrid.engine.checkpoint import load_checkpoint
 from hybrid.fileio import write_atomic, write_json
 
 run, assets = Path(os.environ["DEMO_RUN"]), Path(os.environ["DEMO_ASSETS_DIR"])
-base = Path(os.environ["DEMO_BASE_RUN"])
 
 
 def curve(run_dir):
     return (run_dir / "metrics.csv").read_text().strip().splitlines()
+
+
+def stage(name, run_dir):
+    seconds = sum(float(row.split(",")[-1]) for row in curve(run_dir)[1:])
+    return {"stage": name, "epochs_trained": len(curve(run_dir)) - 1,
+            "train_s": round(seconds), "validation_curve": curve(run_dir)}
 
 
 best = run / "best.pt"
@@ -133,15 +190,20 @@ write_json(assets / "demo_model.json", {
     "test": {**scores, "seg_iou": report.get("seg", {}).get("iou"),
              "rooms": len(report["rooms"]), "points": report["points"],
              "votes": report["settings"]["votes"]},
-    "targets": {"seg_miou": 0.70, "scene_oacc": 0.80,
+    "targets": {"seg_miou": 0.70, "class_iou_min": 0.35, "scene_oacc": 0.95,
                 "met": bool(scores.get("seg", {}).get("miou", 0) >= 0.70
-                            and scores.get("scene", {}).get("oacc", 0) >= 0.80)},
+                            and min([v for v in report.get("seg", {}).get("iou", {}).values()
+                                    if v is not None] or [0]) >= 0.35
+                            and scores.get("scene", {}).get("oacc", 0) >= 0.95)},
     "validation_best": ckpt.extra.get("best"),
     "best_epoch": ckpt.epoch,
     "epochs_trained": len(curve(run)) - 1,
-    "validation_curve": curve(run),
-    **({"base_stage": {"epochs_trained": len(curve(base)) - 1, "validation_curve": curve(base)}}
-       if run != base else {}),
+    "stages": [stage(*word.split("=", 1)) for word in os.environ["DEMO_STAGE_RUNS"].split()],
+    **({"init": {"checkpoint": os.environ["DEMO_INIT"],
+                 "sha256": hashlib.sha256(Path(os.environ["DEMO_INIT"]).read_bytes()).hexdigest(),
+                 "info": (json.loads(Path(os.environ["DEMO_INIT_INFO"]).read_text())
+                          if os.environ["DEMO_INIT_INFO"] else None)}}
+       if os.environ["DEMO_INIT"] else {}),
     "seed": int(os.environ["DEMO_SEED_USED"]),
     "commands": os.environ["DEMO_CMDS"].splitlines(),
     "wall_time_s": {"synth": synth, "train": train, "evaluate": evaluate,
