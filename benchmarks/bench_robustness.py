@@ -3,7 +3,7 @@
 Scores a checkpoint (default: the bundled model ``hybrid/assets/demo_model.pt``, loaded
 with :func:`hybrid.engine.checkpoint.load_model`) on small sets of synthetic rooms made
 with one knob changed at a time from the base set (the knobs the model was trained
-with: 20 000 points, 1-3 scanners, noise 5 mm, axis-aligned): range noise 0.02 m, 1 and
+with: 100 000 points, 1-3 scanners, noise 5 mm, axis-aligned): range noise 0.02 m, 1 and
 6 scanners, 50k and 1M points, rooms turned by a random yaw, hand-held RGB-D capture,
 and another seed. Prints per set the point mIoU and the scene accuracy, and their drop
 from the base set; writes every set's room parameters and scores to
@@ -32,8 +32,9 @@ from hybrid.data.synthetic import check_room_params, generate_room, room_seed
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY
 from hybrid.fileio import write_json
 
-#: Base set: the knobs of the bundled model's training data (``hybrid synth --points 20000``).
-BASE = {"points": 20_000}
+#: Base set: the knobs of the bundled model's last training stages (``hybrid synth
+#: --points 100000``).
+BASE = {"points": 100_000}
 #: One knob changed per set (seed: the data-set seed offset of the "another seed" set).
 SETS: dict[str, dict] = {
     "base": {}, "noise 0.02": {"noise": 0.02}, "1 scanner": {"scanners": 1},

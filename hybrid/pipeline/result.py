@@ -110,7 +110,9 @@ class LabelingResult:
         report = {
             "schema": REPORT_SCHEMA,
             "input": {"name": cloud.name, "path": source, "points": n,
-                      "has_colors": cloud.has_colors, "has_labels": cloud.has_labels},
+                      "has_colors": cloud.has_colors, "has_labels": cloud.has_labels,
+                      # world = origin + local xyz, metres (georeferenced inputs)
+                      "origin": [float(v) for v in cloud.origin]},
             "scene": self._scene_report(),
             "classes": classes,
             "model": {"mean_confidence": float(confidence.mean()),

@@ -112,6 +112,9 @@ def test_label_is_invariant_to_a_1e7_m_translation(capsys, tmp_path, small_room,
         fields = read_fields(out / f"room.labeled.{out_format}")
         np.testing.assert_array_equal(fields["xyz"], xyz)  # LAS: in the input's units
         outputs[name] = fields
+        # the report says which local frame the points were processed in
+        origin = np.array(json.loads((out / "room.report.json").read_text())["input"]["origin"])
+        assert (origin == 0).all() if name == "near" else np.abs(origin - FAR).max() < 100
     near, far = outputs["near"], outputs["far"]
     np.testing.assert_array_equal(far["labels"], near["labels"])
     np.testing.assert_array_equal(far["segment"], near["segment"])
