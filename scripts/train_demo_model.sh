@@ -198,7 +198,8 @@ write_json(assets / "demo_model.json", {
     "validation_best": ckpt.extra.get("best"),
     "best_epoch": ckpt.epoch,
     "epochs_trained": len(curve(run)) - 1,
-    "stages": [stage(*word.split("=", 1)) for word in os.environ["DEMO_STAGE_RUNS"].split()],
+    "stages": [stage(name, Path(run_dir)) for name, run_dir in
+               (word.split("=", 1) for word in os.environ["DEMO_STAGE_RUNS"].split())],
     **({"init": {"checkpoint": os.environ["DEMO_INIT"],
                  "sha256": hashlib.sha256(Path(os.environ["DEMO_INIT"]).read_bytes()).hexdigest(),
                  "info": (json.loads(Path(os.environ["DEMO_INIT_INFO"]).read_text())
