@@ -86,19 +86,19 @@ FT_CMD=("${BIN}hybrid" train --data "$DATA" --out "$FT_RUN" --overwrite
         --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
         --set "lr_step=12" --set "lr_gamma=0.5" --set "seg_weights=balanced_cbrt"
         --set "cache_dir=$OUT/cache" $FT_EXTRA)
+# options of both full-resolution stages
+FULL_COMMON=(--set "model=dual_task_pointnet2" --set "n_points=$N_POINTS"
+             --set "batch_size=$BATCH" --set "samples_per_room=2" --set "seed=$SEED"
+             --set "device=auto" --set "lr=5e-4" --set "seg_weights=balanced_cbrt"
+             --set "cache_dir=$OUT/cache_full")
 # shellcheck disable=SC2206
 FULL_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$FULL_RUN" --overwrite
-          --set "model=dual_task_pointnet2" --set "init_weights=$START"
-          --set "epochs=$FULL_EPOCHS" --set "n_points=$N_POINTS" --set "batch_size=$BATCH"
-          --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
-          --set "seg_weights=balanced_cbrt" --set "cache_dir=$OUT/cache_full" $FULL_EXTRA)
+          "${FULL_COMMON[@]}" --set "init_weights=$START" --set "epochs=$FULL_EPOCHS" $FULL_EXTRA)
 # shellcheck disable=SC2206
 COSINE_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$RUN" --overwrite
-            --set "model=dual_task_pointnet2" --set "init_weights=$FULL_RUN/last.pt"
-            --set "epochs=$COSINE_EPOCHS" --set "n_points=$N_POINTS" --set "batch_size=$BATCH"
-            --set "samples_per_room=2" --set "seed=$SEED" --set "device=auto" --set "lr=5e-4"
-            --set "lr_schedule=cosine" --set "lr_min=1e-5" --set "seg_weights=balanced_cbrt"
-            --set "matmul_precision=medium" --set "cache_dir=$OUT/cache_full" $FULL_EXTRA)
+            "${FULL_COMMON[@]}" --set "init_weights=$FULL_RUN/last.pt"
+            --set "epochs=$COSINE_EPOCHS" --set "lr_schedule=cosine" --set "lr_min=1e-5"
+            --set "matmul_precision=medium" $FULL_EXTRA)
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$FULL_DATA"
           --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_full"
           --out "$RUN/test_report.json")
@@ -113,24 +113,16 @@ if [ -z "$INIT" ]; then
 fi
 if [ -n "$REUSE" ] && [ -f "$FULL_DATA/splits.json" ]; then echo "(reusing $FULL_DATA)"; else "${FULL_SYNTH_CMD[@]}"; fi
 t1=$(date +%s)
-# seconds of training recorded in a run's metrics.csv
-run_seconds() {
-    "${BIN}python" -c "import csv,sys; print(round(sum(float(r['time_s']) for r in csv.DictReader(open(sys.argv[1])))))" "$1/metrics.csv"
-}
-train_s=0
 if [ -z "$INIT" ]; then
     echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH; then $FT_EPOCHS fine-tuning)"
     if [ -n "$REUSE" ] && [ -f "$BASE_RUN/last.pt" ]; then echo "(reusing $BASE_RUN)"; else "${TRAIN_CMD[@]}"; fi
-    train_s=$(run_seconds "$BASE_RUN")
     if [ "$FT_EPOCHS" -gt 0 ]; then
         if [ -n "$REUSE" ] && [ -f "$FT_RUN/best.pt" ]; then echo "(reusing $FT_RUN)"; else "${FT_CMD[@]}"; fi
-        train_s=$(( train_s + $(run_seconds "$FT_RUN") ))
     fi
 fi
 echo "== 2c-2d/4 fine-tuning on $FULL_POINTS-point rooms ($FULL_EPOCHS + $COSINE_EPOCHS epochs) from $START"
 if [ -n "$REUSE" ] && [ -f "$FULL_RUN/last.pt" ]; then echo "(reusing $FULL_RUN)"; else "${FULL_CMD[@]}"; fi
 if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then echo "(reusing $RUN)"; else "${COSINE_CMD[@]}"; fi
-train_s=$(( train_s + $(run_seconds "$FULL_RUN") + $(run_seconds "$RUN") ))
 t2=$(date +%s)
 echo "== 3/4 evaluation on the test split ($VOTES votes)"
 "${EVAL_CMD[@]}"
@@ -143,7 +135,7 @@ if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then stages="2a=$BASE_RUN 2b=$FT_RU
 elif [ -z "$INIT" ]; then stages="2a=$BASE_RUN $stages"; fi
 export DEMO_RUN="$RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
 export DEMO_INIT="$INIT" DEMO_INIT_INFO="$INIT_INFO" DEMO_STAGE_RUNS="$stages"
-export DEMO_SECONDS="$((t1 - t0)) $train_s $((t3 - t2))"
+export DEMO_SECONDS="$((t1 - t0)) $((t3 - t2))"
 export DEMO_CMDS
 DEMO_CMDS=$(if [ -z "$INIT" ]; then printf '%q ' "${SYNTH_CMD[@]}"; printf '\n'; fi
             printf '%q ' "${FULL_SYNTH_CMD[@]}"; printf '\n'
@@ -180,7 +172,10 @@ if size > 20 * 2**20:
     raise SystemExit(f"{best} is {size / 2**20:.1f} MB, over the 20 MB package-data limit")
 ckpt = load_checkpoint(best)  # refuses a damaged file before it is shipped
 report = json.loads((run / "test_report.json").read_text())
-synth, train, evaluate = (int(s) for s in os.environ["DEMO_SECONDS"].split())
+synth, evaluate = (int(s) for s in os.environ["DEMO_SECONDS"].split())
+stages = [stage(name, Path(run_dir)) for name, run_dir in
+          (word.split("=", 1) for word in os.environ["DEMO_STAGE_RUNS"].split())]
+train = sum(st["train_s"] for st in stages)  # the training seconds of the stages' metrics.csv
 target = assets / "demo_model.pt"
 write_atomic(target, lambda p: shutil.copyfile(best, p))
 scores = {task: {k: report[task][k] for k in ("oacc", "macc", "miou")}
@@ -198,8 +193,7 @@ write_json(assets / "demo_model.json", {
     "validation_best": ckpt.extra.get("best"),
     "best_epoch": ckpt.epoch,
     "epochs_trained": len(curve(run)) - 1,
-    "stages": [stage(name, Path(run_dir)) for name, run_dir in
-               (word.split("=", 1) for word in os.environ["DEMO_STAGE_RUNS"].split())],
+    "stages": stages,
     **({"init": {"checkpoint": os.environ["DEMO_INIT"],
                  "sha256": hashlib.sha256(Path(os.environ["DEMO_INIT"]).read_bytes()).hexdigest(),
                  "info": (json.loads(Path(os.environ["DEMO_INIT_INFO"]).read_text())
