@@ -13,6 +13,7 @@ The command runs with ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says ot
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import logging
 import os
@@ -116,5 +117,24 @@ def _silence_stdout() -> None:
         pass
 
 
+def run() -> None:
+    """The ``hybrid`` console script: :func:`main`, then a fast exit.
+
+    When :func:`main` returns, every output is complete (written and renamed into
+    place). What the interpreter would still do is tear down the modules of torch,
+    numba and scikit-learn one by one, about 0.8 s that change nothing on disk; so the
+    streams are flushed, the ``atexit`` handlers run (coverage, logging, temporary
+    files) and the process ends. Called from Python, :func:`main` returns as usual.
+    """
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing left to say
+            pass
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
