@@ -3,13 +3,16 @@
 #
 #   bash scripts/train_demo_model.sh            # the real run (about 4 h on 2 CPU cores)
 #   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json bash scripts/train_demo_model.sh
-#                                               # stages 2c and 2d only, from an earlier model
-#   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_FULL_EPOCHS=1 DEMO_COSINE_EPOCHS=1 DEMO_ROOMS=5 \
+#                                               # stages 2c-2e only, from an earlier model
+#   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2d bash scripts/train_demo_model.sh
+#                                               # stage 2e only, from a model of stage 2d
+#   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_FULL_EPOCHS=1 DEMO_COSINE_EPOCHS=1 DEMO_MIX_EPOCHS=1 \
+#     DEMO_ROOMS=5 \
 #     DEMO_POINTS=3000 DEMO_FULL_POINTS=6000 DEMO_N_POINTS=256 DEMO_BATCH=4 \
 #     DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets bash scripts/train_demo_model.sh
 #                                               # a smoke test of the whole chain
 #
-# Steps: generate the benchmark (hybrid synth), train in four stages (hybrid train; train/val
+# Steps: generate the benchmark (hybrid synth), train in five stages (hybrid train; train/val
 # splits of the generator), score the best checkpoint on every point of the test rooms (hybrid
 # evaluate, 3 votes), then copy best.pt to $DEMO_ASSETS/demo_model.pt (<= 20 MB) and write
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
@@ -27,8 +30,13 @@
 # whole rooms beat 2 m columns at this budget, docs/training.md), cube-root class weights:
 # 2c at a constant lr 5e-4 for DEMO_FULL_EPOCHS, 2d from 2c's last.pt down a cosine from
 # 5e-4 to 1e-5 over DEMO_COSINE_EPOCHS with bfloat16 products (matmul_precision=medium,
-# faster on CPUs with AMX). DEMO_INIT_INFO (the JSON that came with DEMO_INIT) is kept in
-# demo_model.json as the history of the earlier stages.
+# faster on CPUs with AMX). Stage 2e fine-tunes 2d's best.pt on a mixed set: the scanner
+# rooms of 2c-2d (Area_1) beside as many hand-held RGB-D captures of other rooms turned by a
+# random yaw (Area_2, generator seed + 1), in the oriented frame (frame=oriented: room_xyz
+# along the footprint's own axes, so a turned scan looks like an axis-aligned one), lr 3e-4
+# down a cosine to 1e-5 over DEMO_MIX_EPOCHS. DEMO_INIT_INFO (the JSON that came with
+# DEMO_INIT) is kept in demo_model.json as the history of the earlier stages;
+# DEMO_INIT_AFTER=2d says DEMO_INIT is a stage-2d model and runs 2e only.
 # The paper's storage strategy (single-task optimum) picks best.pt of the last stage.
 # Every knob is an environment variable; DEMO_EXTRA / DEMO_FT_EXTRA add `hybrid train`
 # options to a stage (e.g. "--set storage=full_task"); DEMO_REUSE=1 keeps stages
@@ -51,19 +59,27 @@ FT_EXTRA=${DEMO_FT_EXTRA:-}
 FULL_POINTS=${DEMO_FULL_POINTS:-100000}
 FULL_EPOCHS=${DEMO_FULL_EPOCHS:-11}
 COSINE_EPOCHS=${DEMO_COSINE_EPOCHS:-30}
+MIX_EPOCHS=${DEMO_MIX_EPOCHS:-12}
 FULL_EXTRA=${DEMO_FULL_EXTRA:-}
 INIT=${DEMO_INIT:-}
 INIT_INFO=${DEMO_INIT_INFO:-}
+INIT_AFTER=${DEMO_INIT_AFTER:-2b}
+case "$INIT_AFTER" in 2b|2d) ;; *) echo "DEMO_INIT_AFTER must be 2b or 2d" >&2; exit 2;; esac
+if [ -z "$INIT" ]; then INIT_AFTER=""; fi
 OUT=${DEMO_OUT:-out/demo_model}
 ASSETS=${DEMO_ASSETS:-hybrid/assets}
 if [ -x .venv/bin/hybrid ]; then BIN=.venv/bin/; else BIN=""; fi
 
 DATA="$OUT/data"
 FULL_DATA="$OUT/data_full"
+RGBD_DATA="$OUT/data_rgbd"
+MIXED_DATA="$OUT/data_mixed"
 BASE_RUN="$OUT/run"
 FT_RUN="$OUT/finetune"
 FULL_RUN="$OUT/full"
-RUN="$OUT/full_cosine"
+COSINE_RUN="$OUT/full_cosine"
+RUN="$OUT/mixed"
+if [ "$INIT_AFTER" = 2d ]; then MIX_START="$INIT"; else MIX_START="$COSINE_RUN/best.pt"; fi
 if [ -n "$INIT" ]; then START="$INIT"
 elif [ "$FT_EPOCHS" -gt 0 ]; then START="$FT_RUN/best.pt"
 else START="$BASE_RUN/best.pt"; fi
@@ -73,6 +89,9 @@ SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$DATA" --rooms "$ROOMS" --points 
            --seed "$SEED" --overwrite)
 FULL_SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$FULL_DATA" --rooms "$ROOMS"
                 --points "$FULL_POINTS" --seed "$SEED" --overwrite)
+RGBD_SYNTH_CMD=("${BIN}hybrid" --quiet synth --out "$RGBD_DATA" --rooms "$ROOMS"
+                --points "$FULL_POINTS" --seed "$((SEED + 1))" --capture rgbd --yaw random
+                --overwrite)
 # shellcheck disable=SC2206  # DEMO_EXTRA is split into words on purpose
 TRAIN_CMD=("${BIN}hybrid" train --data "$DATA" --out "$BASE_RUN" --overwrite
            --set "model=dual_task_pointnet2" --set "epochs=$EPOCHS"
@@ -95,13 +114,43 @@ FULL_COMMON=(--set "model=dual_task_pointnet2" --set "n_points=$N_POINTS"
 FULL_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$FULL_RUN" --overwrite
           "${FULL_COMMON[@]}" --set "init_weights=$START" --set "epochs=$FULL_EPOCHS" $FULL_EXTRA)
 # shellcheck disable=SC2206
-COSINE_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$RUN" --overwrite
+COSINE_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$COSINE_RUN" --overwrite
             "${FULL_COMMON[@]}" --set "init_weights=$FULL_RUN/last.pt"
             --set "epochs=$COSINE_EPOCHS" --set "lr_schedule=cosine" --set "lr_min=1e-5"
             --set "matmul_precision=medium" $FULL_EXTRA)
+# shellcheck disable=SC2206
+MIX_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$RUN" --overwrite
+         "${FULL_COMMON[@]}" --set "cache_dir=$OUT/cache_mixed" --set "init_weights=$MIX_START"
+         --set "frame=oriented" --set "epochs=$MIX_EPOCHS" --set "lr=3e-4"
+         --set "lr_schedule=cosine" --set "lr_min=1e-5" --set "matmul_precision=medium"
+         $FULL_EXTRA)
+# the headline scores stay those of the scanner test rooms; the RGB-D ones go beside them
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$FULL_DATA"
           --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_full"
           --out "$RUN/test_report.json")
+RGBD_EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$RGBD_DATA"
+               --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_mixed"
+               --out "$RUN/test_rgbd_report.json")
+
+# The mixed set: both data sets' rooms as two areas of one S3DIS-layout folder (links),
+# with the union of their splits
+mix_data() {
+    rm -rf "$MIXED_DATA" && mkdir -p "$MIXED_DATA"
+    ln -s "$(cd "$FULL_DATA" && pwd)/Area_1" "$MIXED_DATA/Area_1"
+    ln -s "$(cd "$RGBD_DATA" && pwd)/Area_1" "$MIXED_DATA/Area_2"
+    "${BIN}python" - "$FULL_DATA" "$RGBD_DATA" "$MIXED_DATA" <<'MIX'
+import json, sys
+from pathlib import Path
+
+scanner, rgbd, mixed = (Path(p) for p in sys.argv[1:])
+first, second = (json.loads((d / "splits.json").read_text()) for d in (scanner, rgbd))
+splits = {k: first[k] + [r.replace("Area_1/", "Area_2/", 1) for r in second[k]] for k in first}
+(mixed / "splits.json").write_text(json.dumps(splits, indent=2) + "\n")
+(mixed / "sources.json").write_text(json.dumps(
+    {"Area_1": json.loads((scanner / "synth_config.json").read_text()),
+     "Area_2": json.loads((rgbd / "synth_config.json").read_text())}, indent=2) + "\n")
+MIX
+}
 
 # DEMO_REUSE=1 keeps stages already done (the data set, a stopped run's best.pt): the
 # packaging then records the training time from metrics.csv and the epochs it reached
@@ -112,6 +161,8 @@ if [ -z "$INIT" ]; then
     if [ -n "$REUSE" ] && [ -f "$DATA/splits.json" ]; then echo "(reusing $DATA)"; else "${SYNTH_CMD[@]}"; fi
 fi
 if [ -n "$REUSE" ] && [ -f "$FULL_DATA/splits.json" ]; then echo "(reusing $FULL_DATA)"; else "${FULL_SYNTH_CMD[@]}"; fi
+if [ -n "$REUSE" ] && [ -f "$RGBD_DATA/splits.json" ]; then echo "(reusing $RGBD_DATA)"; else "${RGBD_SYNTH_CMD[@]}"; fi
+mix_data
 t1=$(date +%s)
 if [ -z "$INIT" ]; then
     echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH; then $FT_EPOCHS fine-tuning)"
@@ -120,17 +171,23 @@ if [ -z "$INIT" ]; then
         if [ -n "$REUSE" ] && [ -f "$FT_RUN/best.pt" ]; then echo "(reusing $FT_RUN)"; else "${FT_CMD[@]}"; fi
     fi
 fi
-echo "== 2c-2d/4 fine-tuning on $FULL_POINTS-point rooms ($FULL_EPOCHS + $COSINE_EPOCHS epochs) from $START"
-if [ -n "$REUSE" ] && [ -f "$FULL_RUN/last.pt" ]; then echo "(reusing $FULL_RUN)"; else "${FULL_CMD[@]}"; fi
-if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then echo "(reusing $RUN)"; else "${COSINE_CMD[@]}"; fi
+if [ "$INIT_AFTER" != 2d ]; then
+    echo "== 2c-2d/4 fine-tuning on $FULL_POINTS-point rooms ($FULL_EPOCHS + $COSINE_EPOCHS epochs) from $START"
+    if [ -n "$REUSE" ] && [ -f "$FULL_RUN/last.pt" ]; then echo "(reusing $FULL_RUN)"; else "${FULL_CMD[@]}"; fi
+    if [ -n "$REUSE" ] && [ -f "$COSINE_RUN/best.pt" ]; then echo "(reusing $COSINE_RUN)"; else "${COSINE_CMD[@]}"; fi
+fi
+echo "== 2e/4 fine-tuning on scanner + turned RGB-D rooms ($MIX_EPOCHS epochs) from $MIX_START"
+if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then echo "(reusing $RUN)"; else "${MIX_CMD[@]}"; fi
 t2=$(date +%s)
-echo "== 3/4 evaluation on the test split ($VOTES votes)"
+echo "== 3/4 evaluation on the test split, scanner and RGB-D rooms ($VOTES votes)"
 "${EVAL_CMD[@]}"
+"${RGBD_EVAL_CMD[@]}"
 t3=$(date +%s)
 echo "== 4/4 packaging into $ASSETS"
 
 # the stages this run trained, as "name=run_dir" words
-stages="2c=$FULL_RUN 2d=$RUN"
+stages="2e=$RUN"
+if [ "$INIT_AFTER" != 2d ]; then stages="2c=$FULL_RUN 2d=$COSINE_RUN $stages"; fi
 if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then stages="2a=$BASE_RUN 2b=$FT_RUN $stages"
 elif [ -z "$INIT" ]; then stages="2a=$BASE_RUN $stages"; fi
 export DEMO_RUN="$RUN" DEMO_ASSETS_DIR="$ASSETS" DEMO_SEED_USED="$SEED"
@@ -139,10 +196,14 @@ export DEMO_SECONDS="$((t1 - t0)) $((t3 - t2))"
 export DEMO_CMDS
 DEMO_CMDS=$(if [ -z "$INIT" ]; then printf '%q ' "${SYNTH_CMD[@]}"; printf '\n'; fi
             printf '%q ' "${FULL_SYNTH_CMD[@]}"; printf '\n'
+            printf '%q ' "${RGBD_SYNTH_CMD[@]}"; printf '\n'
             if [ -z "$INIT" ]; then printf '%q ' "${TRAIN_CMD[@]}"; printf '\n'; fi
             if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then printf '%q ' "${FT_CMD[@]}"; printf '\n'; fi
-            printf '%q ' "${FULL_CMD[@]}"; printf '\n'; printf '%q ' "${COSINE_CMD[@]}"
-            printf '\n'; printf '%q ' "${EVAL_CMD[@]}")
+            if [ "$INIT_AFTER" != 2d ]; then
+                printf '%q ' "${FULL_CMD[@]}"; printf '\n'; printf '%q ' "${COSINE_CMD[@]}"; printf '\n'
+            fi
+            printf '%q ' "${MIX_CMD[@]}"; printf '\n'
+            printf '%q ' "${EVAL_CMD[@]}"; printf '\n'; printf '%q ' "${RGBD_EVAL_CMD[@]}")
 "${BIN}python" - <<'EOF'
 import hashlib, json, os, platform, shutil
 from pathlib import Path
@@ -172,19 +233,28 @@ if size > 20 * 2**20:
     raise SystemExit(f"{best} is {size / 2**20:.1f} MB, over the 20 MB package-data limit")
 ckpt = load_checkpoint(best)  # refuses a damaged file before it is shipped
 report = json.loads((run / "test_report.json").read_text())
+rgbd_report = json.loads((run / "test_rgbd_report.json").read_text())
 synth, evaluate = (int(s) for s in os.environ["DEMO_SECONDS"].split())
 stages = [stage(name, Path(run_dir)) for name, run_dir in
           (word.split("=", 1) for word in os.environ["DEMO_STAGE_RUNS"].split())]
 train = sum(st["train_s"] for st in stages)  # the training seconds of the stages' metrics.csv
 target = assets / "demo_model.pt"
 write_atomic(target, lambda p: shutil.copyfile(best, p))
-scores = {task: {k: report[task][k] for k in ("oacc", "macc", "miou")}
-          for task in ("seg", "scene") if task in report}
+
+
+def test_scores(report):
+    scores = {task: {k: report[task][k] for k in ("oacc", "macc", "miou")}
+              for task in ("seg", "scene") if task in report}
+    return {**scores, "seg_iou": report.get("seg", {}).get("iou"),
+            "rooms": len(report["rooms"]), "points": report["points"],
+            "votes": report["settings"]["votes"]}
+
+
+scores = test_scores(report)
 write_json(assets / "demo_model.json", {
     "model": ckpt.model_config,
-    "test": {**scores, "seg_iou": report.get("seg", {}).get("iou"),
-             "rooms": len(report["rooms"]), "points": report["points"],
-             "votes": report["settings"]["votes"]},
+    "test": scores,
+    "test_rgbd": test_scores(rgbd_report),
     "targets": {"seg_miou": 0.70, "class_iou_min": 0.35, "scene_oacc": 0.95,
                 "met": bool(scores.get("seg", {}).get("miou", 0) >= 0.70
                             and min([v for v in report.get("seg", {}).get("iou", {}).values()

@@ -144,10 +144,12 @@ class InputSpec:
                    column_size=data.get("column_size", defaults.column_size))
 
 
-#: Input-spec fields that only say how samples are drawn, not what an input channel
-#: means: fine-tuning (``init_weights``) may change them, e.g. whole-room weights
-#: fine-tuned on columns.
-SAMPLING_FIELDS = ("sampling", "column_size")
+#: Input-spec fields that fine-tuning (``init_weights``) may change: how samples are
+#: drawn (whole-room weights fine-tuned on columns) and the frame's horizontal axes. On an
+#: axis-aligned room the oriented frame's axes are the box's, taken in another order or
+#: sign, so every channel keeps its meaning and range; a box-frame model fine-tunes to
+#: turned rooms from there. The channels, their normalisation and scale must match.
+FINE_TUNE_FIELDS = ("sampling", "column_size", "frame")
 
 
 def check_input_spec(stored: InputSpec, expected: InputSpec, source: str | os.PathLike,
@@ -163,7 +165,7 @@ def check_input_spec(stored: InputSpec, expected: InputSpec, source: str | os.Pa
     source : str or path-like
         The checkpoint, for the message.
     ignore : tuple of str, default=()
-        Fields allowed to differ (fine-tuning passes :data:`SAMPLING_FIELDS`).
+        Fields allowed to differ (fine-tuning passes :data:`FINE_TUNE_FIELDS`).
     """
     a, b = stored.to_dict(), expected.to_dict()
     diffs = [f"{k}: checkpoint {a[k]!r} vs data {b[k]!r}" for k in a

@@ -60,7 +60,7 @@ from hybrid.engine.checkpoint import (
 )
 from hybrid.engine.config import TrainConfig
 from hybrid.engine.dataset import RoomSamples, load_split
-from hybrid.engine.features import SAMPLING_FIELDS, check_input_spec, room_features
+from hybrid.engine.features import FINE_TUNE_FIELDS, check_input_spec, room_features
 from hybrid.engine.losses import DualTaskLoss, class_weights
 from hybrid.engine.precision import matmul_precision
 from hybrid.engine.schedule import batch_kinds, interleave, lr_factor
@@ -256,7 +256,7 @@ class Trainer:
         if cfg.init_weights and not resume:  # on resume, last.pt already holds them
             ckpt = load_checkpoint(cfg.init_weights, map_location=ctx.device,
                                    model_config=model.config, taxonomy=taxonomy)
-            check_input_spec(ckpt.input_spec, spec, cfg.init_weights, ignore=SAMPLING_FIELDS)
+            check_input_spec(ckpt.input_spec, spec, cfg.init_weights, ignore=FINE_TUNE_FIELDS)
             model.load_state_dict(ckpt.model_state)
             logger.info("initialised from %s", cfg.init_weights)
         if resume:

@@ -403,26 +403,30 @@ def test_resume_two_scale_exact(tmp_path, tiny_config, rooms, val_rooms):
 def test_init_weights_with_other_inputs_refused(tmp_path, tiny_config, rooms, val_rooms):
     cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0)
     train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
-    other = dataclasses.replace(cfg, frame="oriented", sampling="two_scale",
+    other = dataclasses.replace(cfg, normalize="center", frame="oriented", sampling="two_scale",
                                 init_weights=str(tmp_path / "base" / "last.pt"))
-    # the frame changes what room_xyz means; the sampling only how samples are drawn
-    with pytest.raises(CheckpointError, match=r"last.pt was trained on other inputs \(frame: "
-                       r"checkpoint 'box' vs data 'oriented'\); set the same options or retrain"):
+    # the vertical origin changes what the z channel means; the frame and the sampling
+    # may change when fine-tuning
+    with pytest.raises(CheckpointError, match=r"last.pt was trained on other inputs "
+                       r"\(normalize: checkpoint 'floor' vs data 'center'\); set the same "
+                       r"options or retrain"):
         train(other, tmp_path / "other", train_rooms=rooms, val_rooms=val_rooms)
     resumed = dataclasses.replace(cfg, epochs=2, frame="oriented")
     with pytest.raises(CheckpointError, match="trained on other inputs"):
         train(resumed, tmp_path / "base", resume=True, train_rooms=rooms, val_rooms=val_rooms)
 
 
-def test_init_weights_may_change_the_sampling(tmp_path, tiny_config, rooms, val_rooms):
+def test_init_weights_may_change_the_sampling_and_frame(tmp_path, tiny_config, rooms, val_rooms):
     cfg = dataclasses.replace(tiny_config, epochs=1, save_every=0)
     train(cfg, tmp_path / "base", train_rooms=rooms, val_rooms=val_rooms)
     base = _weights(tmp_path / "base" / "last.pt")
-    columns = dataclasses.replace(cfg, sampling="two_scale", column_size=1.5, lr=1e-12,
-                                  weight_decay=0.0, init_weights=str(tmp_path / "base" / "last.pt"))
+    columns = dataclasses.replace(cfg, sampling="two_scale", column_size=1.5, frame="oriented",
+                                  lr=1e-12, weight_decay=0.0,
+                                  init_weights=str(tmp_path / "base" / "last.pt"))
     train(columns, tmp_path / "columns", train_rooms=rooms, val_rooms=val_rooms)
     tuned = load_checkpoint(tmp_path / "columns" / "last.pt")
     assert tuned.input_spec.sampling == "two_scale" and tuned.input_spec.column_size == 1.5
+    assert tuned.input_spec.frame == "oriented"
     # Adam moves a weight by about lr per step: at lr 1e-12 the run still holds the weights
     # it started from (BatchNorm's running statistics do move); a random start would not
     weights = {k: v for k, v in tuned.model_state.items() if "running" not in k
