@@ -21,6 +21,9 @@ macro_f        mean of ``f1`` over classes present (as for ``miou``)
 
 Calibration of probabilities: :func:`expected_calibration_error` (ECE, 15 equal-width
 confidence bins, as Guo et al., "On calibration of modern neural networks", ICML 2017).
+On few samples (a test split's 60 scenes) the binned ECE is biased upwards:
+:func:`calibrated_ece_reference` gives what a perfectly calibrated model with the same
+confidences would show, the yardstick for such an ECE.
 
 Per-class values of a class absent from both truth and prediction are NaN (0/0) and
 never enter a mean. For a present class, an undefined precision (never predicted) or
@@ -291,6 +294,51 @@ def binned_calibration_error(confidence: np.ndarray, right: np.ndarray, n_bins: 
                  - np.bincount(bins, weights=confidence, minlength=n_bins))
     # sum_b |B_b|/n * |acc_b - conf_b| = sum_b |sum right - sum conf| / n
     return float(gap.sum() / confidence.size)
+
+
+def calibrated_ece_reference(confidence: np.ndarray, n_bins: int = 15, n_draws: int = 2000,
+                             seed: int = 0) -> tuple[float, float]:
+    """The ECE of a perfectly calibrated model with these confidences.
+
+    Each sample is right with probability equal to its confidence; ``n_draws`` such
+    draws of right and wrong are scored with :func:`binned_calibration_error`. A measured
+    ECE near the mean of these draws is what sampling alone gives at this sample count.
+
+    Parameters
+    ----------
+    confidence : array-like of shape (n_samples,), float in [0, 1]
+        Largest probability of each sample.
+    n_bins : int, default=15
+    n_draws : int, default=2000
+    seed : int, default=0
+
+    Returns
+    -------
+    (mean, p95) : tuple of float
+        The mean and the 95th percentile of the ECE over the draws (NaN for no samples).
+
+    Examples
+    --------
+    >>> calibrated_ece_reference([1.0, 1.0, 0.0])  # certain outcomes: no sampling noise
+    (0.0, 0.0)
+    """
+    confidence = np.asarray(confidence, dtype=np.float64).ravel()
+    if int(n_bins) != n_bins or n_bins < 1:
+        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    if int(n_draws) != n_draws or n_draws < 1:
+        raise ValueError(f"n_draws must be a positive integer, got {n_draws!r}")
+    if not confidence.size:
+        return float("nan"), float("nan")
+    if not np.isfinite(confidence).all() or confidence.min() < 0 or confidence.max() > 1:
+        raise ValueError("confidence must be finite and in [0, 1]")
+    edges = np.linspace(0.0, 1.0, int(n_bins) + 1)
+    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, int(n_bins) - 1)
+    onehot = np.zeros((confidence.size, int(n_bins)))
+    onehot[np.arange(confidence.size), bins] = 1.0
+    right = np.random.default_rng(seed).random((int(n_draws), confidence.size)) < confidence
+    # per draw: sum_b |sum right - sum conf| / n, as binned_calibration_error
+    errors = np.abs(right @ onehot - confidence @ onehot).sum(axis=1) / confidence.size
+    return float(errors.mean()), float(np.quantile(errors, 0.95))
 
 
 def _as_labels(a: np.ndarray, what: str) -> np.ndarray:

@@ -460,8 +460,10 @@ def _summary(report: dict) -> dict:
     return {"modes": {mode: {k: s[k] for k in ("oacc", "macc", "miou", "micro_f", "macro_f",
                                                "scene_oacc_rules")}
                       for mode, s in report["modes"].items()},
-            "scene": report["scene"], "ece": {"class": report["calibration"]["ece_class"],
-                                              "scene": report["calibration"]["ece_scene"]}}
+            "scene": report["scene"],
+            "ece": {"class": report["calibration"]["ece_class"],
+                    "scene": report["calibration"]["ece_scene"],
+                    "scene_reference": report["calibration"]["ece_scene_reference"]}}
 
 
 def calibrate(labeler: HybridLabeler, rooms: Sequence[LabeledCloud], **params) -> Calibration:

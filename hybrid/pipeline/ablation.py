@@ -12,7 +12,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hybrid.data.cloud import LabeledCloud
-from hybrid.metrics import binned_calibration_error, segmentation_scores
+from hybrid.metrics import binned_calibration_error, calibrated_ece_reference, segmentation_scores
 from hybrid.pipeline.config import MODES
 from hybrid.pipeline.labeler import HybridLabeler, PreparedCloud
 
@@ -82,6 +82,7 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
             broken += right
         for stage, seconds in result.timings.items():
             timings[stage] = timings.get(stage, 0.0) + seconds / len(rooms)
+    reference = calibrated_ece_reference(scene_conf)
     report = {"modes": {}, "scene": {
         "rooms": len(rooms), "scene_mode": scene_mode,
         "oacc_model": model_right / len(rooms),
@@ -91,6 +92,8 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
             "ece_class": binned_calibration_error(np.concatenate(point_conf),
                                                   np.concatenate(point_right)),
             "ece_scene": binned_calibration_error(scene_conf, scene_right),
+            # what sampling alone gives a perfectly calibrated model at this room count
+            "ece_scene_reference": {"mean": reference[0], "p95": reference[1]},
             "class_temperature": labeler.config.calibration.class_temperature,
             "scene_temperature": labeler.config.calibration.scene_temperature,
             "file": labeler.config.calibration.file},
@@ -122,4 +125,9 @@ def format_table(report: dict) -> str:
         lines.append(f"ECE (15 bins): classes {cal['ece_class']:.4f}, scenes "
                      f"{cal['ece_scene']:.4f} (temperatures {cal['class_temperature']:.3g} / "
                      f"{cal['scene_temperature']:.3g}, calibration {cal['file']})")
+        ref = cal.get("ece_scene_reference")
+        if ref:
+            lines.append(f"scene ECE of a perfectly calibrated model with these confidences "
+                         f"({sc['rooms']} rooms): {ref['mean']:.4f} on average, "
+                         f"{ref['p95']:.4f} at the 95th percentile")
     return "\n".join(lines)

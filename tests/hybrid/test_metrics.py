@@ -11,6 +11,7 @@ from sklearn import metrics as skm
 from hybrid.metrics import (
     SegmentationScores,
     binned_calibration_error,
+    calibrated_ece_reference,
     confusion_matrix,
     expected_calibration_error,
     segmentation_scores,
@@ -213,6 +214,27 @@ def test_ece_of_perfect_and_of_overconfident_predictions():
     assert expected_calibration_error(np.eye(3), [0, 1, 2]) == 0.0
     assert expected_calibration_error(np.eye(3), [1, 2, 0]) == 1.0
     assert np.isnan(expected_calibration_error(np.eye(2), [-1, -1]))
+
+
+def test_calibrated_ece_reference_against_enumerated_outcomes():
+    # two samples at confidence 0.5, one bin: k right answers of 2 give |k - 1| / 2, so the
+    # ECE is 0.5 with probability 1/2 (k = 0 or 2) and 0 otherwise: mean 0.25
+    mean, p95 = calibrated_ece_reference([0.5, 0.5], n_bins=1, n_draws=40_000)
+    assert mean == pytest.approx(0.25, abs=0.01) and p95 == 0.5
+    # one sample at 0.8, 5 bins: ECE |1 - 0.8| = 0.2 (p 0.8) or 0.8 (p 0.2): mean 0.32
+    mean, p95 = calibrated_ece_reference([0.8], n_bins=5, n_draws=40_000)
+    assert mean == pytest.approx(0.32, abs=0.01) and p95 == pytest.approx(0.8)
+    assert calibrated_ece_reference([1.0, 0.0, 1.0]) == (0.0, 0.0)
+    assert all(np.isnan(calibrated_ece_reference([])))
+    # the bias falls with the sample count
+    few = calibrated_ece_reference(np.full(20, 0.7))[0]
+    many = calibrated_ece_reference(np.full(2000, 0.7))[0]
+    assert many < few / 4
+    for bad, match in (({"n_bins": 0}, "n_bins"), ({"n_draws": 0}, "n_draws")):
+        with pytest.raises(ValueError, match=match):
+            calibrated_ece_reference([0.5], **bad)
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        calibrated_ece_reference([1.5])
 
 
 @settings(max_examples=40, deadline=None)

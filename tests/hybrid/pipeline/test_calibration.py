@@ -14,6 +14,7 @@ from hybrid.calibration import Calibration, Calibrator, apply_temperature, fit_t
 from hybrid.cli.main import main
 from hybrid.data.synthetic import generate_room, write_benchmark
 from hybrid.errors import InputError
+from hybrid.metrics import calibrated_ece_reference
 from hybrid.pipeline import HybridLabeler
 from hybrid.pipeline.ablation import evaluate_modes
 from hybrid.pipeline.labeler import edge_factors, presence_rules, segment_unary
@@ -100,6 +101,10 @@ def test_before_scores_are_the_starting_pipeline(fitted, labeler, rooms):
     for mode, scores in report["modes"].items():
         assert before["modes"][mode]["miou"] == pytest.approx(scores["miou"])
     assert before["ece"]["class"] == pytest.approx(report["calibration"]["ece_class"])
+    scene_conf = [float(labeler.label(room).scene_probs.max()) for room in rooms]
+    reference = calibrated_ece_reference(scene_conf)
+    assert before["ece"]["scene_reference"] == report["calibration"]["ece_scene_reference"] \
+        == {"mean": pytest.approx(reference[0]), "p95": pytest.approx(reference[1])}
     assert before["scene"]["oacc_rules"] == pytest.approx(report["scene"]["oacc_rules"])
 
 
