@@ -52,6 +52,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from hybrid.config import check_choice
@@ -261,7 +262,8 @@ def _footprint_axes(xy: np.ndarray) -> np.ndarray:
     from scipy.spatial import ConvexHull, QhullError
 
     try:
-        hull = xy[ConvexHull(xy).vertices]
+        hull = _hull_candidates(xy)
+        hull = hull[ConvexHull(hull).vertices]
     except (QhullError, ValueError):  # collinear or too few points: no area to orient
         return np.eye(2)
     edges = np.roll(hull, -1, axis=0) - hull
@@ -275,8 +277,40 @@ def _footprint_axes(xy: np.ndarray) -> np.ndarray:
     if depth[best] > width[best]:
         axes = axes[::-1]
     proj = _project(xy - xy.mean(axis=0), axes)
-    signs = np.where((proj ** 3).mean(axis=0) < 0, -1.0, 1.0)
+    signs = np.where((proj * proj * proj).sum(axis=0) < 0, -1.0, 1.0)  # ** 3: 5x slower
     return axes * signs[:, None]
+
+
+def _hull_candidates(xy: np.ndarray) -> np.ndarray:
+    # Akl-Toussaint: a point strictly inside the polygon of the 8 extreme points (along x,
+    # y and both diagonals) is inside the hull, so it cannot be a vertex; dropping those
+    # leaves the hull unchanged and spares qhull nearly all of a room's points
+    extremes = np.r_[[f(v) for v in (xy[:, 0], xy[:, 1], xy[:, 0] + xy[:, 1],
+                                     xy[:, 1] - xy[:, 0]) for f in (np.argmin, np.argmax)]]
+    corners = np.unique(xy[extremes], axis=0)
+    centre = corners.mean(axis=0)
+    # counter-clockwise around the centre
+    corners = corners[np.argsort(np.arctan2(*(corners - centre).T[::-1]))]
+    if len(corners) < 3:
+        return xy
+    return xy[~_strictly_inside(xy, corners)]
+
+
+@numba.njit(cache=True, nogil=True)
+def _strictly_inside(xy, polygon):  # pragma: no cover (compiled)
+    # strictly left of every edge of the counter-clockwise convex polygon
+    inside = np.empty(len(xy), np.bool_)
+    n = len(polygon)
+    for i in range(len(xy)):
+        x, y = xy[i, 0], xy[i, 1]
+        inside[i] = True
+        for j in range(n):
+            ax, ay = polygon[j, 0], polygon[j, 1]
+            bx, by = polygon[(j + 1) % n, 0], polygon[(j + 1) % n, 1]
+            if (bx - ax) * (y - ay) - (by - ay) * (x - ax) <= 0:
+                inside[i] = False
+                break
+    return inside
 
 
 def normalize_xyz(xyz: np.ndarray, normalize: str = "floor", scale: str = "unit",

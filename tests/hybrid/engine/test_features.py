@@ -172,3 +172,29 @@ def test_degenerate_footprint_keeps_world_axes():
     xyz = np.c_[np.linspace(0, 3, 20), np.zeros(20), np.linspace(0, 2, 20)]  # a vertical line
     frame = RoomFrame.of(xyz, InputSpec(frame="oriented"))
     np.testing.assert_array_equal(frame.axes, np.eye(2))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(3, 3000), st.booleans())
+def test_hull_candidates_keep_the_hull(seed, n, rounded):
+    # the points the Akl-Toussaint filter keeps have the same convex hull as all points
+    # (rounded coordinates: ties, repeated points and collinear runs on the edges)
+    from scipy.spatial import ConvexHull, QhullError
+
+    from hybrid.engine.features import _hull_candidates
+
+    rng = np.random.default_rng(seed)
+    xy = rng.normal(size=(n, 2)) * rng.uniform(0.1, 5, 2) + rng.uniform(-50, 50, 2)
+    if rounded:
+        xy = np.round(xy, 1)
+    kept = _hull_candidates(xy)
+    assert len(kept) <= len(xy) and set(map(tuple, kept)) <= set(map(tuple, xy))
+    try:
+        full = ConvexHull(xy)
+    except QhullError:  # all points on one line: nothing to compare
+        return
+    sub = ConvexHull(kept)
+    assert set(map(tuple, xy[full.vertices])) == set(map(tuple, kept[sub.vertices]))
+    # a room-like footprint: a filled rectangle leaves only points near its outline
+    room = rng.uniform([0, 0], [6, 4], size=(20_000, 2))
+    assert len(_hull_candidates(room)) < 2_000
