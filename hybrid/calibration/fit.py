@@ -9,8 +9,10 @@ expensive stages) is cached; every candidate is scored from that cache:
 2. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
    calibrated class probabilities; the one with the best pooled mIoU of the segment-MRF
    labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
-   validation rooms). Ties go to the earlier grid entry.
-3. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels).
+   validation rooms), unless it gains less than ``min_gain`` over the best ``lam = 0``
+   entry: then the MRF stays off. Ties go to the earlier grid entry.
+3. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels, the
+   same ``min_gain`` over ``lam = 0``).
 4. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
    MRF and the calibrated scene probabilities; the best scene accuracy with rules wins,
    ties going to the one that changes fewest scenes, then to the smaller delta.
@@ -42,6 +44,7 @@ from hybrid.calibration.grids import (
     DEFAULT_DELTAS,
     DEFAULT_ETAS,
     DEFAULT_LAMS,
+    DEFAULT_MIN_GAIN,
     DEFAULT_PRESENCE_FRACTIONS,
     DEFAULT_PRESENCE_POINTS,
     DEFAULT_VOXEL_LAMS,
@@ -83,6 +86,9 @@ class Calibrator(BaseEstimator):
     presence_min_points : sequence of int >= 1
     presence_min_fractions : sequence of float in [0, 1]
         Presence-threshold grids of the rules.
+    min_gain : float, default=0.005
+        Validation mIoU a lambda > 0 (segment or voxel MRF) must gain over lambda = 0 to
+        be chosen (:data:`~hybrid.calibration.grids.DEFAULT_MIN_GAIN`); 0 takes the best.
     nll_points : int, default=200000
         Most labeled points the class temperature is fitted on.
     seed : int, default=0
@@ -122,7 +128,8 @@ class Calibrator(BaseEstimator):
                  deltas: Sequence[float] = DEFAULT_DELTAS,
                  presence_min_points: Sequence[int] = DEFAULT_PRESENCE_POINTS,
                  presence_min_fractions: Sequence[float] = DEFAULT_PRESENCE_FRACTIONS,
-                 nll_points: int = 200_000, seed: int = 0) -> None:
+                 min_gain: float = DEFAULT_MIN_GAIN, nll_points: int = 200_000,
+                 seed: int = 0) -> None:
         self.temperatures = temperatures
         self.lams = lams
         self.etas = etas
@@ -132,6 +139,7 @@ class Calibrator(BaseEstimator):
         self.deltas = deltas
         self.presence_min_points = presence_min_points
         self.presence_min_fractions = presence_min_fractions
+        self.min_gain = min_gain
         self.nll_points = nll_points
         self.seed = seed
 
@@ -150,9 +158,9 @@ class Calibrator(BaseEstimator):
             An empty grid that needs a value, a grid value out of range, or an unknown
             edge weighting or unary scale.
         ValueError
-            ``nll_points`` below 1 or a negative ``seed``.
+            ``nll_points`` below 1, a negative ``seed`` or ``min_gain`` outside [0, 1].
         TypeError
-            ``nll_points`` or ``seed`` not an integer.
+            ``nll_points`` or ``seed`` not an integer, ``min_gain`` not a number.
         """
         params = self.get_params()
 
@@ -188,6 +196,8 @@ class Calibrator(BaseEstimator):
         params["nll_points"] = check_number(params["nll_points"], "nll_points",
                                             numbers.Integral, min_val=1)
         params["seed"] = check_number(params["seed"], "seed", numbers.Integral, min_val=0)
+        params["min_gain"] = float(check_number(params["min_gain"], "min_gain", numbers.Real,
+                                                min_val=0.0, max_val=1.0))
         return params
 
     def __getattr__(self, name: str) -> Any:
@@ -346,8 +356,7 @@ class Calibrator(BaseEstimator):
                 confusion[(u, w, eta, lam)] += t.segment_confusion(node)
                 labels[(u, w, eta, lam)].append(node)
         scores = {key: segmentation_scores(m) for key, m in confusion.items()}
-        best = max(keys, key=lambda k: (round(scores[k].miou, 12), round(scores[k].oacc, 12),
-                                        -keys.index(k)))
+        best = pick_lambda(keys, scores, lambda key: key[3] == 0, self.min_gain)
         self.mrf_ = {"unary_scale": best[0], "edge_weights": best[1], "eta": float(best[2]),
                      "lam": float(best[3])}
         self.search_["segment_mrf"] = [
@@ -378,8 +387,7 @@ class Calibrator(BaseEstimator):
                 confusion[lam] += confusion_matrix(room.labels, node[ids], n)
         scores = {lam: segmentation_scores(m) for lam, m in confusion.items()}
         lams = list(self.voxel_lams)
-        best = max(lams, key=lambda v: (round(scores[v].miou, 12), round(scores[v].oacc, 12),
-                                        -lams.index(v)))
+        best = pick_lambda(lams, scores, lambda lam: lam == 0, self.min_gain)
         self.voxel_lam_ = float(best)
         self.search_["voxel_mrf"] = [{"lam": lam, "miou": scores[lam].miou,
                                       "oacc": scores[lam].oacc} for lam in lams]
@@ -453,6 +461,35 @@ class _RoomTruth:
         """Points per predicted class (all points) under a segment labeling."""
         return (np.bincount(node_labels, weights=self.sizes, minlength=self.n_classes)
                 .astype(np.int64) + self.outside_counts)
+
+
+def pick_lambda(candidates: Sequence, scores: dict, is_off: Any, min_gain: float) -> Any:
+    """The candidate of best validation mIoU (then oAcc, then the earlier one), or the best
+    one with the MRF off when the winner gains less than ``min_gain`` mIoU over it.
+
+    Parameters
+    ----------
+    candidates : sequence
+        Grid entries in grid order (keys of ``scores``).
+    scores : dict
+        Candidate -> :class:`~hybrid.metrics.SegmentationScores` (``miou``, ``oacc``).
+    is_off : callable
+        Candidate -> True where its lambda is 0.
+    min_gain : float
+        mIoU (in [0, 1]) the best candidate must gain over the best one that is off.
+    """
+    order = list(candidates)
+
+    def rank(key: Any) -> tuple:
+        return round(scores[key].miou, 12), round(scores[key].oacc, 12), -order.index(key)
+
+    best = max(order, key=rank)
+    off = [key for key in order if is_off(key)]
+    if not is_off(best) and off:
+        best_off = max(off, key=rank)
+        if scores[best].miou - scores[best_off].miou < min_gain:
+            return best_off
+    return best
 
 
 def _summary(report: dict) -> dict:

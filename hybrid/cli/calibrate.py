@@ -58,7 +58,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
         "`hybrid label --calibration FILE` applies it.",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", required=True, help="data set root (S3DIS layout)")
+    parser.add_argument("--data", required=True, nargs="+", metavar="DATA",
+                        help="data set root (S3DIS layout); several roots are fitted on "
+                             "together (e.g. scanner and RGB-D rooms)")
     parser.add_argument("--split", default="val", help="split to fit on (default val)")
     parser.add_argument("--out", required=True, type=Path, help="calibration file to write")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
@@ -86,6 +88,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       default=list(fit.DEFAULT_PRESENCE_FRACTIONS),
                       help=f"rules presence_min_fraction (default "
                            f"{show(fit.DEFAULT_PRESENCE_FRACTIONS)})")
+    grid.add_argument("--min-gain", type=float, default=fit.DEFAULT_MIN_GAIN,
+                      help=f"validation mIoU an MRF lambda > 0 must gain over lambda 0 to be "
+                           f"kept (default {fit.DEFAULT_MIN_GAIN}; 0 takes the best)")
     grid.add_argument("--no-temperatures", action="store_true",
                       help="keep the temperatures of the starting config")
     grid.add_argument("--nll-points", type=int, default=200_000,
@@ -116,13 +121,16 @@ def run(args: argparse.Namespace) -> int:
         temperatures=not args.no_temperatures, lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
-        presence_min_fractions=args.presence_fractions, nll_points=args.nll_points)
+        presence_min_fractions=args.presence_fractions, min_gain=args.min_gain,
+        nll_points=args.nll_points)
     calibrator._validate_params()  # before the model and the rooms load
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
-    rooms = load_split(args.data, args.split, args.cache_dir)[: args.limit]
+    rooms = [room for root in args.data
+             for room in load_split(root, args.split, args.cache_dir)][: args.limit]
     model = Path(args.model) if args.model else demo_model_path()
     rules = Path(args.rules) if args.rules else DEFAULT_RULES
-    fitted_on = {"data": str(args.data), "split": args.split,
+    fitted_on = {"data": args.data[0] if len(args.data) == 1 else list(args.data),
+                 "split": args.split,
                  "model": str(args.model) if args.model else "bundled",
                  "model_sha256": file_sha256(model),
                  "rules": (str(args.rules) if args.rules else "bundled")

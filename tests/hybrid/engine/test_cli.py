@@ -68,10 +68,10 @@ def test_two_scale_train_evaluate_and_spec_mismatch(tmp_path, data, capsys):
     assert "segmentation  oAcc" in capsys.readouterr().out
     # fine-tuning it on other inputs: one line naming the difference, no run written
     assert main(["--quiet", "train", "--data", str(data), "--out", str(tmp_path / "ft"),
-                 *TINY, "--set", "epochs=1", *two[:-2], "--set", "frame=box",
+                 *TINY, "--set", "epochs=1", *two[:-2], "--set", "normalize=center",
                  "--set", f"init_weights={run / 'last.pt'}"]) == 1
     err = capsys.readouterr().err
-    assert "was trained on other inputs (frame: checkpoint 'oriented' vs data 'box')" in err
+    assert "was trained on other inputs (normalize: checkpoint 'floor' vs data 'center')" in err
     assert err.count("\n") == 1 and not (tmp_path / "ft" / "last.pt").exists()
 
 

@@ -231,6 +231,18 @@ def test_calibrate_command_and_label_with_the_file(capsys, tmp_path, checkpoint,
     # an existing file is kept unless --overwrite
     assert main(args) == 1
     assert "exists; pass --overwrite" in capsys.readouterr().err
+    # several data roots are fitted on together, in the order given
+    other = write_benchmark(tmp_path / "other", 2, seed=6, points=2500, progress=False,
+                            split=(0.5, 0.5, 0.0))
+    both = tmp_path / "both.json"
+    two = [a if a != str(out) else str(both) for a in args]
+    two[two.index(str(root))] = str(other)
+    two[two.index("--data") + 1:two.index("--data") + 1] = [str(root)]
+    two[two.index("--limit") + 1] = "8"  # 6 val rooms in root, 2 more from other
+    assert main(["--quiet", *two]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    fitted = json.loads(both.read_text())["fitted_on"]
+    assert fitted["data"] == [str(root), str(other)] and fitted["rooms"] == 8
     # hybrid label applies it, and the report says so
     cloud = tmp_path / "room.ply"
     from hybrid.data.io import write_cloud
