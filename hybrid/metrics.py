@@ -282,14 +282,9 @@ def binned_calibration_error(confidence: np.ndarray, right: np.ndarray, n_bins: 
     if confidence.shape != right.shape:
         raise ValueError(f"confidence and right must have the same length, got "
                          f"{confidence.size} and {right.size}")
-    if int(n_bins) != n_bins or n_bins < 1:
-        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    bins, n_bins = _confidence_bins(confidence, n_bins)
     if not confidence.size:
         return float("nan")
-    n_bins = int(n_bins)
-    edges = np.linspace(0.0, 1.0, n_bins + 1)
-    # (lo, hi] bins: a confidence equal to an edge belongs to the bin below it
-    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, n_bins - 1)
     gap = np.abs(np.bincount(bins, weights=right, minlength=n_bins)
                  - np.bincount(bins, weights=confidence, minlength=n_bins))
     # sum_b |B_b|/n * |acc_b - conf_b| = sum_b |sum right - sum conf| / n
@@ -323,22 +318,30 @@ def calibrated_ece_reference(confidence: np.ndarray, n_bins: int = 15, n_draws: 
     (0.0, 0.0)
     """
     confidence = np.asarray(confidence, dtype=np.float64).ravel()
-    if int(n_bins) != n_bins or n_bins < 1:
-        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    bins, n_bins = _confidence_bins(confidence, n_bins)
     if int(n_draws) != n_draws or n_draws < 1:
         raise ValueError(f"n_draws must be a positive integer, got {n_draws!r}")
     if not confidence.size:
         return float("nan"), float("nan")
     if not np.isfinite(confidence).all() or confidence.min() < 0 or confidence.max() > 1:
         raise ValueError("confidence must be finite and in [0, 1]")
-    edges = np.linspace(0.0, 1.0, int(n_bins) + 1)
-    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, int(n_bins) - 1)
-    onehot = np.zeros((confidence.size, int(n_bins)))
+    onehot = np.zeros((confidence.size, n_bins))
     onehot[np.arange(confidence.size), bins] = 1.0
     right = np.random.default_rng(seed).random((int(n_draws), confidence.size)) < confidence
     # per draw: sum_b |sum right - sum conf| / n, as binned_calibration_error
     errors = np.abs(right @ onehot - confidence @ onehot).sum(axis=1) / confidence.size
     return float(errors.mean()), float(np.quantile(errors, 0.95))
+
+
+def _confidence_bins(confidence: np.ndarray, n_bins: int) -> tuple[np.ndarray, int]:
+    # the bin of each confidence among n_bins equal-width (lo, hi] bins (a confidence on
+    # an edge belongs to the bin below it, 0 to the first), and n_bins as an int
+    if int(n_bins) != n_bins or n_bins < 1:
+        raise ValueError(f"n_bins must be a positive integer, got {n_bins!r}")
+    n_bins = int(n_bins)
+    edges = np.linspace(0.0, 1.0, n_bins + 1)
+    bins = np.clip(np.searchsorted(edges, confidence, side="left") - 1, 0, n_bins - 1)
+    return bins, n_bins
 
 
 def _as_labels(a: np.ndarray, what: str) -> np.ndarray:
