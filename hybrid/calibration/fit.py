@@ -27,7 +27,7 @@ from __future__ import annotations
 import logging
 import numbers
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from datetime import datetime, timezone
 from typing import Any
@@ -463,7 +463,8 @@ class _RoomTruth:
                 .astype(np.int64) + self.outside_counts)
 
 
-def pick_lambda(candidates: Sequence, scores: dict, is_off: Any, min_gain: float) -> Any:
+def pick_lambda(candidates: Sequence, scores: dict, is_off: Callable[[Any], bool],
+                min_gain: float) -> Any:
     """The candidate of best validation mIoU (then oAcc, then the earlier one), or the best
     one with the MRF off when the winner gains less than ``min_gain`` mIoU over it.
 

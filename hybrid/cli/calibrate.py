@@ -160,11 +160,10 @@ def format_calibration(data: dict) -> str:
         lines.append(f"{label:<16}{before['scene'][key]:>12.4f}{after['scene'][key]:>12.4f}")
     for label, key in (("ECE classes", "class"), ("ECE scenes", "scene")):
         lines.append(f"{label:<16}{before['ece'][key]:>12.4f}{after['ece'][key]:>12.4f}")
-    reference = after["ece"].get("scene_reference")
-    if reference:  # files written before the reference existed lack it
-        lines.append(f"(a perfectly calibrated model with the fitted scene confidences: ECE "
-                     f"{reference['mean']:.4f} on average, {reference['p95']:.4f} at the "
-                     "95th percentile)")
+    reference = after["ece"]["scene_reference"]
+    lines.append(f"(a perfectly calibrated model with the fitted scene confidences: ECE "
+                 f"{reference['mean']:.4f} on average, {reference['p95']:.4f} at the "
+                 "95th percentile)")
     lines.append(f"rules changed {after['scene']['changed']} scene(s): {after['scene']['fixed']} "
                  f"fixed, {after['scene']['broken']} broken")
     return "\n".join(lines)

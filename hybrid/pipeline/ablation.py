@@ -125,9 +125,8 @@ def format_table(report: dict) -> str:
         lines.append(f"ECE (15 bins): classes {cal['ece_class']:.4f}, scenes "
                      f"{cal['ece_scene']:.4f} (temperatures {cal['class_temperature']:.3g} / "
                      f"{cal['scene_temperature']:.3g}, calibration {cal['file']})")
-        ref = cal.get("ece_scene_reference")
-        if ref:
-            lines.append(f"scene ECE of a perfectly calibrated model with these confidences "
-                         f"({sc['rooms']} rooms): {ref['mean']:.4f} on average, "
-                         f"{ref['p95']:.4f} at the 95th percentile")
+        ref = cal["ece_scene_reference"]
+        lines.append(f"scene ECE of a perfectly calibrated model with these confidences "
+                     f"({sc['rooms']} rooms): {ref['mean']:.4f} on average, "
+                     f"{ref['p95']:.4f} at the 95th percentile")
     return "\n".join(lines)
