@@ -2,7 +2,7 @@
 
 One inference and one segmentation per validation room are cached; from them
 :class:`Calibrator` fits the temperatures of the class and scene probabilities (NLL),
-the segment MRF's lambda, eta and edge weighting and the voxel MRF's lambda (mIoU), and
+per-class decision biases (mIoU of the segment argmax, :mod:`.bias`), the segment MRF's lambda, eta and edge weighting and the voxel MRF's lambda (mIoU), and
 the rules' delta and presence thresholds (scene accuracy with rules). The result is a
 versioned :class:`Calibration` file that :func:`hybrid.pipeline.load_pipeline_config`
 applies as a configuration layer (``hybrid calibrate``; docs/pipeline.md).
@@ -14,6 +14,7 @@ Everything loads on first use, so `hybrid --help` (which reads the default grids
 _LAZY = {"BUNDLED_CALIBRATION": "file", "CALIBRATION_FORMAT": "file", "Calibration": "file",
          "resolve_calibration": "file", "apply_temperature": "temperature",
          "fit_temperature": "temperature", "temperature_nll": "temperature",
+         "apply_class_bias": "bias", "fit_class_bias": "bias",
          "Calibrator": "fit", "calibrate": "fit"}
 
 __all__ = list(_LAZY)

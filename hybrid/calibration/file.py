@@ -3,7 +3,8 @@
 Layout (JSON, ``format`` = :data:`CALIBRATION_FORMAT`)::
 
     {"format": "hybrid-calibration/1",
-     "values": {"calibration": {"class_temperature": .., "scene_temperature": ..},
+     "values": {"calibration": {"class_temperature": .., "scene_temperature": ..,
+                                "class_bias": [..] or null},
                 "mrf": {"lam": .., "eta": .., "edge_weights": ..}, "voxel": {"lam": ..},
                 "rules": {"delta": .., "presence_min_points": .., "presence_min_fraction": ..}},
      "validation": {"before": {...}, "after": {...}},   # scores measured on the fit rooms

@@ -6,14 +6,20 @@ expensive stages) is cached; every candidate is scored from that cache:
 1. **Temperatures** of the class and of the scene probabilities: the T minimising the
    NLL of the true labels (:func:`fit_temperature`; class NLL over at most
    ``nll_points`` labeled points drawn from all rooms).
-2. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
-   calibrated class probabilities; the one with the best pooled mIoU of the segment-MRF
+2. **Class biases** (:mod:`hybrid.calibration.bias`): per-class log-biases of the
+   labelings' decisions, by coordinate ascent over ``bias_grid``: one set on the pooled
+   mIoU of the segment argmax (segments and the points outside them as decision units)
+   for the segment labelings, one on that of the point argmax (the points the class
+   temperature is fitted on) for the point argmax and the voxel MRF; each kept when it
+   gains ``min_gain`` over no biases. The reported probabilities stay unbiased.
+3. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
+   calibrated, biased class probabilities; the one with the best pooled mIoU of the segment-MRF
    labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
    validation rooms), unless it gains less than ``min_gain`` over the best ``lam = 0``
    entry: then the MRF stays off. Ties go to the earlier grid entry.
-3. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels, the
+4. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels, the
    same ``min_gain`` over ``lam = 0``).
-4. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
+5. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
    MRF and the calibrated scene probabilities; the best scene accuracy with rules wins,
    ties going to the one that changes fewest scenes, then to the smaller delta.
 
@@ -39,8 +45,10 @@ from tqdm import tqdm
 
 import mrf
 from hybrid import __version__
+from hybrid.calibration.bias import apply_class_bias, check_class_bias, fit_class_bias
 from hybrid.calibration.file import Calibration
 from hybrid.calibration.grids import (
+    DEFAULT_BIAS_GRID,
     DEFAULT_DELTAS,
     DEFAULT_ETAS,
     DEFAULT_LAMS,
@@ -75,6 +83,12 @@ class Calibrator(BaseEstimator):
     ----------
     temperatures : bool, default=True
         Fit the class and scene temperatures; False keeps the labeler's.
+    class_bias : bool, default=True
+        Fit per-class decision biases (segment and point labelings); False keeps the
+        labeler's.
+    bias_grid : sequence of float
+        Candidate values of each class bias
+        (:data:`~hybrid.calibration.grids.DEFAULT_BIAS_GRID`).
     lams, etas : sequence of float
         Segment-MRF grid of lambda (>= 0) and eta (in [0, 1]).
     edge_weights : sequence of str, default=all of :data:`~hybrid.pipeline.EDGE_WEIGHTS`
@@ -87,8 +101,9 @@ class Calibrator(BaseEstimator):
     presence_min_fractions : sequence of float in [0, 1]
         Presence-threshold grids of the rules.
     min_gain : float, default=0.005
-        Validation mIoU a lambda > 0 (segment or voxel MRF) must gain over lambda = 0 to
-        be chosen (:data:`~hybrid.calibration.grids.DEFAULT_MIN_GAIN`); 0 takes the best.
+        Validation mIoU a lambda > 0 (segment or voxel MRF), or a set of class biases,
+        must gain over lambda = 0 (no biases) to be chosen
+        (:data:`~hybrid.calibration.grids.DEFAULT_MIN_GAIN`); 0 takes the best.
     nll_points : int, default=200000
         Most labeled points the class temperature is fitted on.
     seed : int, default=0
@@ -99,6 +114,9 @@ class Calibrator(BaseEstimator):
     prepared_ : list of PreparedCloud
         The cached inference and segmentation of every room.
     class_temperature_, scene_temperature_ : float
+    segment_class_bias_, point_class_bias_ : list of float or None
+        One log-bias per class for the segment and for the point labelings (None: no
+        biases).
     mrf_ : dict
         ``lam``, ``eta``, ``edge_weights``, ``unary_scale`` chosen.
     voxel_lam_ : float or None
@@ -120,7 +138,9 @@ class Calibrator(BaseEstimator):
     >>> cal.calibration_.save("calibration.json")                      # doctest: +SKIP
     """
 
-    def __init__(self, *, temperatures: bool = True, lams: Sequence[float] = DEFAULT_LAMS,
+    def __init__(self, *, temperatures: bool = True, class_bias: bool = True,
+                 bias_grid: Sequence[float] = DEFAULT_BIAS_GRID,
+                 lams: Sequence[float] = DEFAULT_LAMS,
                  etas: Sequence[float] = DEFAULT_ETAS,
                  edge_weights: Sequence[str] = tuple(EDGE_WEIGHTS),
                  unary_scales: Sequence[str] = tuple(UNARY_SCALES),
@@ -131,6 +151,8 @@ class Calibrator(BaseEstimator):
                  min_gain: float = DEFAULT_MIN_GAIN, nll_points: int = 200_000,
                  seed: int = 0) -> None:
         self.temperatures = temperatures
+        self.class_bias = class_bias
+        self.bias_grid = bias_grid
         self.lams = lams
         self.etas = etas
         self.edge_weights = edge_weights
@@ -181,6 +203,7 @@ class Calibrator(BaseEstimator):
                                  f"got {list(values)}")
             params[name] = tuple(str(v) for v in values)
 
+        floats("bias_grid", -20.0, 20.0, not params["class_bias"])
         floats("lams", 0.0, float("inf"), False)
         floats("etas", 0.0, 1.0, False)
         floats("voxel_lams", 0.0, float("inf"), True)
@@ -251,20 +274,28 @@ class Calibrator(BaseEstimator):
         self._fit_temperatures(rooms, base, has_scene)
         probs = [apply_temperature(p.point_probs, self.class_temperature_)
                  for p in self.prepared_]
-        truth = [_RoomTruth(room, p, labeler.taxonomy.n_classes) for room, p
-                 in zip(rooms, self.prepared_, strict=True)]
+        n_classes = labeler.taxonomy.n_classes
+        self._fit_class_biases(rooms, probs, base, n_classes)
+        # the MRF and rules grids decide on the biased probabilities, as the labeler does
+        point_probs = [apply_class_bias(p, self.point_class_bias_) for p in probs]
+        probs = [apply_class_bias(p, self.segment_class_bias_) for p in probs]
+        truth = [_RoomTruth(room, p, n_classes, room_probs) for room, p, room_probs
+                 in zip(rooms, self.prepared_, probs, strict=True)]
         self.search_ = {"temperature": {
             "class_nll_before": self._class_nll(rooms, 1.0),
             "class_nll_after": self._class_nll(rooms, self.class_temperature_),
             "scene_nll_before": self._scene_nll(rooms, 1.0) if has_scene else None,
             "scene_nll_after": (self._scene_nll(rooms, self.scene_temperature_)
-                                if has_scene else None)}}
+                                if has_scene else None)},
+            "class_bias": self._bias_search}
         labels = self._fit_segment_mrf(probs, truth, base, progress)
-        self._fit_voxel_mrf(rooms, probs, truth, base, progress)
+        self._fit_voxel_mrf(rooms, point_probs, truth, base, progress)
         config = replace(
             base, calibration=replace(base.calibration, file="<fitted>",
                                       class_temperature=self.class_temperature_,
-                                      scene_temperature=self.scene_temperature_),
+                                      scene_temperature=self.scene_temperature_,
+                                      segment_class_bias=self.segment_class_bias_,
+                                      point_class_bias=self.point_class_bias_),
             mrf=replace(base.mrf, **self.mrf_),
             voxel=replace(base.voxel, lam=self.voxel_lam_))
         self.rules_ = {}
@@ -281,7 +312,9 @@ class Calibrator(BaseEstimator):
                                              prepared=self.prepared_))}
         self.seconds_ = time.perf_counter() - started
         values = {"calibration": {"class_temperature": self.class_temperature_,
-                                  "scene_temperature": self.scene_temperature_},
+                                  "scene_temperature": self.scene_temperature_,
+                                  "segment_class_bias": self.segment_class_bias_,
+                                  "point_class_bias": self.point_class_bias_},
                   "mrf": dict(self.mrf_), "voxel": {"lam": self.voxel_lam_}}
         if self.rules_:
             values["rules"] = dict(self.rules_)
@@ -296,18 +329,22 @@ class Calibrator(BaseEstimator):
     # --- stages ---------------------------------------------------------------------------
 
     def _grid(self) -> dict:
-        return {"lams": list(self.lams), "etas": list(self.etas),
+        return {"class_bias": self.class_bias, "bias_grid": list(self.bias_grid),
+                "lams": list(self.lams), "etas": list(self.etas),
                 "edge_weights": list(self.edge_weights),
                 "unary_scales": list(self.unary_scales), "voxel_lams": list(self.voxel_lams),
                 "deltas": list(self.deltas), "presence_min_points": list(self.presence_min_points),
                 "presence_min_fractions": list(self.presence_min_fractions),
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
 
-    def _class_samples(self, rooms: Sequence[LabeledCloud]) -> tuple[np.ndarray, np.ndarray]:
+    def _class_samples(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
         # labeled points of every room, at most nll_points in all (a seeded uniform draw,
-        # so every call of one fit sees the same points)
-        probs = np.concatenate([p.point_probs[r.labels >= 0]
-                                for r, p in zip(rooms, self.prepared_, strict=True)])
+        # so every call of one fit sees the same points), with the model's probabilities
+        # or the given ones
+        probs = probs or [p.point_probs for p in self.prepared_]
+        probs = np.concatenate([room_probs[r.labels >= 0]
+                                for r, room_probs in zip(rooms, probs, strict=True)])
         labels = np.concatenate([r.labels[r.labels >= 0] for r in rooms])
         if len(labels) > self.nll_points:
             pick = np.random.default_rng(self.seed).choice(len(labels), self.nll_points,
@@ -336,6 +373,33 @@ class Calibrator(BaseEstimator):
                 np.array([r.scene for r in rooms]))
         logger.info("temperatures: classes %.3f, scenes %.3f", self.class_temperature_,
                     self.scene_temperature_)
+
+    def _fit_class_biases(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray],
+                          base: PipelineConfig, n_classes: int) -> None:
+        floor = base.mrf.floor
+        for kind in ("segment", "point"):
+            key = f"{kind}_class_bias"
+            start = check_class_bias(getattr(base.calibration, key), n_classes, key)
+            setattr(self, f"{key}_", None if start is None else start.tolist())
+        self._bias_search = None
+        if not self.class_bias:
+            return
+        units = [_RoomTruth(room, p, n_classes, room_probs).decision_units(room_probs, floor)
+                 for room, p, room_probs in zip(rooms, self.prepared_, probs, strict=True)]
+        point_probs, point_labels = self._class_samples(rooms, probs)
+        decision_units = {
+            "segment": (np.concatenate([u[0] for u in units]),
+                        np.concatenate([u[1] for u in units])),
+            "point": (np.log(np.maximum(point_probs, floor)), point_labels)}
+        self._bias_search = {}
+        for kind, (scores, truth) in decision_units.items():
+            bias, before, after = fit_class_bias(scores, truth, self.bias_grid)
+            kept = after - before >= self.min_gain
+            setattr(self, f"{kind}_class_bias_", bias.tolist() if kept and bias.any() else None)
+            self._bias_search[kind] = {"fitted": bias.tolist(), "kept": bool(kept),
+                                       "miou_before": before, "miou_after": after}
+            logger.info("%s class biases: %s (%s-argmax val mIoU %.4f -> %.4f)", kind,
+                        np.round(bias, 2).tolist(), kind, before, after)
 
     def _fit_segment_mrf(self, probs: list[np.ndarray], truth: list[_RoomTruth],
                          base: PipelineConfig, progress: bool) -> list[np.ndarray]:
@@ -435,8 +499,10 @@ class Calibrator(BaseEstimator):
 class _RoomTruth:
     """Per-segment truth histograms of one room, to score segment labelings fast."""
 
-    def __init__(self, room: LabeledCloud, prepared: PreparedCloud, n_classes: int) -> None:
+    def __init__(self, room: LabeledCloud, prepared: PreparedCloud, n_classes: int,
+                 probs: np.ndarray) -> None:
         seg = prepared.grower.segmentation_
+        self.segmentation = seg
         self.n_classes = n_classes
         ids, labels = seg.point_segment, room.labels
         inside, labeled = ids >= 0, labels >= 0
@@ -445,11 +511,23 @@ class _RoomTruth:
         self.hist = np.bincount(ids[use] * n_classes + labels[use],
                                 minlength=seg.n_segments * n_classes
                                 ).reshape(seg.n_segments, n_classes)
-        argmax = prepared.point_probs.argmax(axis=1)
-        # points outside every segment keep their own argmax (as the labeler does)
-        self.outside = confusion_matrix(labels[~inside], argmax[~inside], n_classes)
+        # points outside every segment keep their own argmax of ``probs`` (as the
+        # labeler does)
+        self.outside_mask = ~inside
+        self.outside_labels = labels[~inside]
+        argmax = probs[~inside].argmax(axis=1)
+        self.outside = confusion_matrix(self.outside_labels, argmax, n_classes)
         self.sizes = seg.sizes
-        self.outside_counts = np.bincount(argmax[~inside], minlength=n_classes)
+        self.outside_counts = np.bincount(argmax, minlength=n_classes)
+
+    def decision_units(self, probs: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+        """Log-likelihood rows and truth histograms of the room's decision units: its
+        segments (mean log-probabilities), then its labeled points outside every segment."""
+        labeled = self.outside_labels >= 0
+        point_scores = np.log(np.maximum(probs[self.outside_mask][labeled], floor))
+        point_truth = np.eye(self.n_classes, dtype=np.int64)[self.outside_labels[labeled]]
+        return (np.concatenate([-segment_unary(probs, self.segmentation, floor), point_scores]),
+                np.concatenate([self.hist, point_truth]))
 
     def segment_confusion(self, node_labels: np.ndarray) -> np.ndarray:
         """Confusion matrix (rows = truth) of the points under a segment labeling."""

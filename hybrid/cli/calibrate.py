@@ -1,4 +1,5 @@
-"""`hybrid calibrate`: fit temperatures, MRF and rules values on a validation split."""
+"""`hybrid calibrate`: fit temperatures, class biases, MRF and rules values on a validation
+split."""
 
 from __future__ import annotations
 
@@ -49,9 +50,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         return ",".join(str(v) for v in values)
 
     parser = subparsers.add_parser(
-        "calibrate", help="fit temperatures, MRF and rules values on a validation split",
+        "calibrate", help="fit temperatures, class biases, MRF and rules values on a "
+                          "validation split",
         description="Run inference and region growing once per room of SPLIT, then fit: "
-        "temperatures of the class and scene probabilities (NLL), the segment MRF's "
+        "temperatures of the class and scene probabilities (NLL), per-class decision "
+        "biases (coordinate ascent, best segment-argmax mIoU), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
         "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best scene accuracy with rules). "
         "Writes a versioned calibration file with the fitted values and the validation "
@@ -67,6 +70,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--limit", type=int, help="fit on the first N rooms only")
     parser.add_argument("--cache-dir", help="cache for parsed rooms (npz)")
     grid = parser.add_argument_group("search grids (comma-separated)")
+    grid.add_argument("--bias-grid", type=_floats, default=list(fit.DEFAULT_BIAS_GRID),
+                      help=f"candidate values of each class bias, log-probability units "
+                           f"(default {show(fit.DEFAULT_BIAS_GRID)})")
     grid.add_argument("--lams", type=_floats, default=list(fit.DEFAULT_LAMS),
                       help=f"segment-MRF lambda (default {show(fit.DEFAULT_LAMS)})")
     grid.add_argument("--etas", type=_floats, default=list(fit.DEFAULT_ETAS),
@@ -93,6 +99,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                            f"kept (default {fit.DEFAULT_MIN_GAIN}; 0 takes the best)")
     grid.add_argument("--no-temperatures", action="store_true",
                       help="keep the temperatures of the starting config")
+    grid.add_argument("--no-class-bias", action="store_true",
+                      help="keep the class biases of the starting config (none by default)")
     grid.add_argument("--nll-points", type=int, default=200_000,
                       help="labeled points the class temperature is fitted on (default 200000)")
     add_pipeline_options(parser)
@@ -118,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
     config = pipeline_config(args)
     check_pipeline_files(args, config)
     calibrator = Calibrator(
-        temperatures=not args.no_temperatures, lams=args.lams, etas=args.etas,
+        temperatures=not args.no_temperatures, class_bias=not args.no_class_bias,
+        bias_grid=args.bias_grid, lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
         presence_min_fractions=args.presence_fractions, min_gain=args.min_gain,

@@ -16,6 +16,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 
+from hybrid.calibration.bias import check_class_bias
 from hybrid.config import check_choice, check_number
 from hybrid.engine.precision import check_matmul_precision
 
@@ -119,10 +120,15 @@ class RulesConfig:
 
 @dataclass
 class CalibrationConfig:
-    """Temperatures applied to the model's probabilities, and where the values came from.
+    """Temperatures and decision biases applied to the model's probabilities, and where
+    the values came from.
 
     ``p_T(c) ∝ exp(log p(c) / T)``, before the MRF unaries and the rules' margin; T = 1
-    leaves the model's probabilities unchanged.
+    leaves the model's probabilities unchanged. The class biases (one log-bias per
+    class, :mod:`hybrid.calibration.bias`) shift what the labelings decide on, ``log
+    p_T(c) + b_c``: ``segment_class_bias`` the segment argmax and MRF,
+    ``point_class_bias`` the point argmax and the voxel MRF; the reported probabilities
+    stay ``p_T``. None (or zeros) leaves the argmax.
     """
 
     #: calibration file: None (not chosen; `hybrid label` and ``HybridLabeler.from_files``
@@ -131,6 +137,8 @@ class CalibrationConfig:
     file: str | None = None
     class_temperature: float = 1.0
     scene_temperature: float = 1.0
+    segment_class_bias: list[float] | None = None
+    point_class_bias: list[float] | None = None
 
 
 @dataclass
@@ -227,6 +235,8 @@ def _check_calibrated_values(config: PipelineConfig) -> None:
         if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < 1e6:
             raise ValueError(f"calibration.{key} must be a number > 0 (1 = unchanged), "
                              f"got {value!r}")
+    for key in ("segment_class_bias", "point_class_bias"):
+        check_class_bias(getattr(config.calibration, key), name=f"calibration.{key}")
     lam = config.voxel.lam
     if lam is not None and (isinstance(lam, bool) or not isinstance(lam, int | float)
                             or not 0 <= lam < float("inf")):

@@ -29,6 +29,7 @@ import mrf
 import rules
 import segmentation
 from hybrid.assets import DEFAULT_RULES
+from hybrid.calibration.bias import apply_class_bias, check_class_bias
 from hybrid.calibration.temperature import apply_temperature
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
@@ -40,6 +41,14 @@ logger = logging.getLogger(__name__)
 
 #: Grey given to the model for clouds without colour (the model was trained with rgb).
 NEUTRAL_GREY = 128
+
+
+#: The calibration's class biases each labeling decides with: the segment labelings'
+#: units are segments, the point and voxel labelings' units points.
+BIAS_OF_MODE: dict[str, str] = {"point_argmax": "point_class_bias",
+                                "segment_argmax": "segment_class_bias",
+                                "segment_mrf": "segment_class_bias",
+                                "voxel_mrf": "point_class_bias"}
 
 
 @dataclass
@@ -132,6 +141,12 @@ class HybridLabeler:
         self.taxonomy: Taxonomy = model.taxonomy
         if rules is not None:
             check_rules_taxonomy(rules, self.taxonomy)
+        try:
+            for key in dict.fromkeys(BIAS_OF_MODE.values()):
+                check_class_bias(getattr(self.config.calibration, key), self.taxonomy.n_classes,
+                                 f"calibration.{key}")
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
 
     @classmethod
     def from_files(cls, checkpoint: str | os.PathLike | None = None,
@@ -190,12 +205,16 @@ class HybridLabeler:
                        modes: Iterable[str]) -> dict[str, LabelingResult]:
         """Label one cloud with several modes from its :meth:`prepare` output.
 
-        The calibration's temperatures and every other value of this labeler's config
-        apply here, so one :class:`PreparedCloud` can be labeled under many configs.
+        The calibration's temperatures and class biases and every other value of this
+        labeler's config apply here, so one :class:`PreparedCloud` can be labeled under
+        many configs. Each labeling decides on the probabilities biased for it
+        (:data:`BIAS_OF_MODE`); the result reports the tempered ones.
         """
         modes = _check_modes(modes)
         cal = self.config.calibration
         point_probs = apply_temperature(prepared.point_probs, cal.class_temperature)
+        decision_probs = {key: apply_class_bias(point_probs, getattr(cal, key))
+                          for key in {BIAS_OF_MODE[mode] for mode in modes}}
         scene_probs = (None if prepared.scene_probs is None
                        else apply_temperature(prepared.scene_probs, cal.scene_temperature))
         grower, timings = prepared.grower, prepared.timings
@@ -204,7 +223,8 @@ class HybridLabeler:
         for mode in modes:
             stage_times = dict(timings)
             clock = time.perf_counter()
-            labels, summary = self._labeling(mode, cloud, point_probs, seg)
+            labels, summary = self._labeling(mode, cloud, decision_probs[BIAS_OF_MODE[mode]],
+                                             seg)
             stage_times["labeling"] = time.perf_counter() - clock
             clock = time.perf_counter()
             correction = self._correct_scene(scene_probs, labels)

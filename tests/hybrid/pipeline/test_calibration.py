@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 import mrf
-from hybrid.calibration import Calibration, Calibrator, apply_temperature, fit_temperature
+from hybrid.calibration import (
+    Calibration,
+    Calibrator,
+    apply_class_bias,
+    apply_temperature,
+    fit_temperature,
+)
 from hybrid.cli.main import main
 from hybrid.data.synthetic import generate_room, write_benchmark
 from hybrid.errors import InputError
@@ -123,6 +129,56 @@ def test_labeler_applies_the_temperatures(labeler, rooms):
     assert report["config"]["calibration"]["class_temperature"] == 2.0
 
 
+def test_labeler_decides_on_the_class_biases_and_reports_the_tempered_probabilities(
+        labeler, rooms):
+    room = rooms[1]
+    prepared = labeler.prepare(room)
+    n = labeler.taxonomy.n_classes
+    point_bias, segment_bias = np.zeros(n), np.zeros(n)
+    point_bias[3] = 50.0     # class 3 wins every point where the model gives it anything
+    segment_bias[4] = 50.0   # class 4 every segment
+    config = replace(labeler.config, calibration=replace(
+        labeler.config.calibration, class_temperature=2.0,
+        point_class_bias=point_bias.tolist(), segment_class_bias=segment_bias.tolist()))
+    biased = HybridLabeler(labeler.model, labeler.rules, config=config)
+    results = biased.label_prepared(room, prepared, ["point_argmax", "segment_argmax"])
+    tempered = apply_temperature(prepared.point_probs, 2.0)
+    expected = np.where(tempered[:, 3] > 0, 3, tempered.argmax(axis=1))
+    np.testing.assert_array_equal(results["point_argmax"].labels, expected)
+    np.testing.assert_allclose(results["point_argmax"].point_probs, tempered, rtol=1e-6)
+    np.testing.assert_allclose(results["segment_argmax"].point_probs, tempered, rtol=1e-6)
+    seg = prepared.grower.segmentation_
+    unary = segment_unary(apply_class_bias(tempered, segment_bias), seg,
+                          labeler.config.mrf.floor)
+    inside = seg.point_segment >= 0
+    np.testing.assert_array_equal(results["segment_argmax"].labels[inside],
+                                  unary.argmin(axis=1)[seg.point_segment[inside]])
+    assert (results["segment_argmax"].labels[inside] == 4).mean() > 0.9
+    with pytest.raises(InputError, match="point_class_bias has 2 values for the model's 15 "
+                                         "classes"):
+        HybridLabeler(labeler.model, labeler.rules, config=replace(
+            labeler.config, calibration=replace(labeler.config.calibration,
+                                                point_class_bias=[0.0, 1.0])))
+
+
+@pytest.mark.parametrize(("kind", "mode"), [("segment", "segment_argmax"),
+                                            ("point", "point_argmax")])
+def test_fitted_class_biases_score_as_the_pipeline_labels(fitted, labeler, rooms, kind, mode):
+    search = fitted.search_["class_bias"][kind]
+    assert search["miou_after"] >= search["miou_before"]
+    for key, bias in (("miou_before", None), ("miou_after", search["fitted"])):
+        config = replace(fitted.config_, calibration=replace(
+            fitted.config_.calibration, **{f"{kind}_class_bias": bias}))
+        report = evaluate_modes(HybridLabeler(labeler.model, labeler.rules, config=config),
+                                rooms, [mode], progress=False, prepared=fitted.prepared_)
+        assert report["modes"][mode]["miou"] == pytest.approx(search[key], abs=1e-9)
+    # kept only with a gain of min_gain, and then in the file's values
+    kept = search["miou_after"] - search["miou_before"] >= 0.005
+    assert search["kept"] == kept
+    assert fitted.calibration_.values["calibration"][f"{kind}_class_bias"] == (
+        search["fitted"] if kept and any(search["fitted"]) else None)
+
+
 def test_contrast_weights_reach_the_segment_mrf(labeler, rooms):
     room = rooms[1]
     prepared = labeler.prepare(room)
@@ -220,7 +276,7 @@ def test_calibrate_command_and_label_with_the_file(capsys, tmp_path, checkpoint,
               "--set", "inference.votes=1", "--set", "inference.n_points=1024"]
     args = ["calibrate", "--data", str(root), "--out", str(out), "--limit", "2", "--lams", "0,1",
             "--etas", "0.8", "--voxel-lams", "", "--deltas", "0,0.3", "--presence-points",
-            "50", "--presence-fractions", "0.005", *common]
+            "50", "--presence-fractions", "0.005", "--no-class-bias", *common]
     assert main(["--quiet", *args]) == 0, capsys.readouterr().err
     captured = capsys.readouterr()
     assert "segment_mrf" in captured.out and "ECE classes" in captured.out
@@ -228,6 +284,9 @@ def test_calibrate_command_and_label_with_the_file(capsys, tmp_path, checkpoint,
     assert data["fitted_on"]["split"] == "val" and data["fitted_on"]["rooms"] == 2
     assert data["values"]["mrf"]["lam"] in (0.0, 1.0)
     assert data["values"]["voxel"]["lam"] is None  # empty grid keeps it
+    # --no-class-bias keeps the starting config's: none
+    assert data["values"]["calibration"]["segment_class_bias"] is None
+    assert data["values"]["calibration"]["point_class_bias"] is None
     # an existing file is kept unless --overwrite
     assert main(args) == 1
     assert "exists; pass --overwrite" in capsys.readouterr().err
@@ -269,7 +328,7 @@ def test_calibrate_command_and_label_with_the_file(capsys, tmp_path, checkpoint,
     assert code == 0, capsys.readouterr().err
     both = json.loads(scores.read_text())
     assert both["calibration"]["file"] == str(out) and both["compare"]["calibration"]["file"] == "none"
-    # a temperature never moves the argmax
+    # a temperature never moves the argmax (and this file has no class biases)
     assert both["modes"]["point_argmax"]["confusion"] == both["compare"]["modes"][
         "point_argmax"]["confusion"]
     assert "== calibration none" in capsys.readouterr().out

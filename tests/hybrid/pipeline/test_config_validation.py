@@ -28,6 +28,9 @@ from hybrid.pipeline import HybridLabeler, PipelineConfig
     ("inference.max_points=0", "inference.max_points == 0, must be >= 1"),
     ("inference.batch_size=true", "inference.batch_size must be an instance of int, not bool"),
     ("rules.delta=.nan", "rules.delta == nan, must be a finite number"),
+    ("calibration.segment_class_bias=[0.5,.nan]",
+     "calibration.segment_class_bias must be a list of finite"),
+    ("calibration.point_class_bias=0.5", "calibration.point_class_bias must be a list of finite"),
 ])
 def test_bad_stage_parameters_fail_when_the_config_is_built(override, message):
     with pytest.raises(InputError, match=message):
