@@ -13,7 +13,7 @@ expensive stages) is cached; every candidate is scored from that cache:
    temperature is fitted on) for the point argmax and the voxel MRF; each kept when it
    gains ``min_gain`` over no biases. The reported probabilities stay unbiased.
 3. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
-   calibrated, biased class probabilities; the one with the best pooled mIoU of the segment-MRF
+   calibrated class probabilities and the segment biases; the best pooled mIoU of the segment-MRF
    labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
    validation rooms), unless it gains less than ``min_gain`` over the best ``lam = 0``
    entry: then the MRF stays off. Ties go to the earlier grid entry.
@@ -275,7 +275,7 @@ class Calibrator(BaseEstimator):
         probs = [apply_temperature(p.point_probs, self.class_temperature_)
                  for p in self.prepared_]
         n_classes = labeler.taxonomy.n_classes
-        self._fit_class_biases(rooms, probs, base, n_classes)
+        bias_search = self._fit_class_biases(rooms, probs, base, n_classes)
         # the MRF and rules grids decide on the biased probabilities, as the labeler does
         point_probs = [apply_class_bias(p, self.point_class_bias_) for p in probs]
         probs = [apply_class_bias(p, self.segment_class_bias_) for p in probs]
@@ -287,7 +287,7 @@ class Calibrator(BaseEstimator):
             "scene_nll_before": self._scene_nll(rooms, 1.0) if has_scene else None,
             "scene_nll_after": (self._scene_nll(rooms, self.scene_temperature_)
                                 if has_scene else None)},
-            "class_bias": self._bias_search}
+            "class_bias": bias_search}
         labels = self._fit_segment_mrf(probs, truth, base, progress)
         self._fit_voxel_mrf(rooms, point_probs, truth, base, progress)
         config = replace(
@@ -375,15 +375,15 @@ class Calibrator(BaseEstimator):
                     self.scene_temperature_)
 
     def _fit_class_biases(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray],
-                          base: PipelineConfig, n_classes: int) -> None:
+                          base: PipelineConfig, n_classes: int) -> dict | None:
+        # sets segment_class_bias_ and point_class_bias_; returns what the search saw
         floor = base.mrf.floor
         for kind in ("segment", "point"):
             key = f"{kind}_class_bias"
             start = check_class_bias(getattr(base.calibration, key), n_classes, key)
             setattr(self, f"{key}_", None if start is None else start.tolist())
-        self._bias_search = None
         if not self.class_bias:
-            return
+            return None
         units = [_RoomTruth(room, p, n_classes, room_probs).decision_units(room_probs, floor)
                  for room, p, room_probs in zip(rooms, self.prepared_, probs, strict=True)]
         point_probs, point_labels = self._class_samples(rooms, probs)
@@ -391,15 +391,16 @@ class Calibrator(BaseEstimator):
             "segment": (np.concatenate([u[0] for u in units]),
                         np.concatenate([u[1] for u in units])),
             "point": (np.log(np.maximum(point_probs, floor)), point_labels)}
-        self._bias_search = {}
+        search = {}
         for kind, (scores, truth) in decision_units.items():
             bias, before, after = fit_class_bias(scores, truth, self.bias_grid)
             kept = after - before >= self.min_gain
             setattr(self, f"{kind}_class_bias_", bias.tolist() if kept and bias.any() else None)
-            self._bias_search[kind] = {"fitted": bias.tolist(), "kept": bool(kept),
-                                       "miou_before": before, "miou_after": after}
+            search[kind] = {"fitted": bias.tolist(), "kept": bool(kept),
+                            "miou_before": before, "miou_after": after}
             logger.info("%s class biases: %s (%s-argmax val mIoU %.4f -> %.4f)", kind,
                         np.round(bias, 2).tolist(), kind, before, after)
+        return search
 
     def _fit_segment_mrf(self, probs: list[np.ndarray], truth: list[_RoomTruth],
                          base: PipelineConfig, progress: bool) -> list[np.ndarray]:

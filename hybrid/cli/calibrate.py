@@ -95,8 +95,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help=f"rules presence_min_fraction (default "
                            f"{show(fit.DEFAULT_PRESENCE_FRACTIONS)})")
     grid.add_argument("--min-gain", type=float, default=fit.DEFAULT_MIN_GAIN,
-                      help=f"validation mIoU an MRF lambda > 0 must gain over lambda 0 to be "
-                           f"kept (default {fit.DEFAULT_MIN_GAIN}; 0 takes the best)")
+                      help=f"validation mIoU an MRF lambda > 0 must gain over lambda 0, or class "
+                           f"biases over none, to be kept (default {fit.DEFAULT_MIN_GAIN}; 0 "
+                           "takes the best)")
     grid.add_argument("--no-temperatures", action="store_true",
                       help="keep the temperatures of the starting config")
     grid.add_argument("--no-class-bias", action="store_true",
