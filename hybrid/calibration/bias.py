@@ -6,8 +6,10 @@ it favours the large classes: a cushion segment at 0.45 cushion / 0.55 sofa goes
 sofa, and the cushion's IoU falls to 0 while the sofa's barely moves. mIoU weighs every
 class the same; its optimal decision gives small classes a head start, a class-wise shift
 of the log-probabilities (the "logit adjustment" of long-tailed classification). The
-biases are fitted on validation rooms by coordinate ascent over a grid, on *decision
-units*: for the segment labelings, segments with their mean log-likelihoods and truth
+biases are fitted on validation rooms by coordinate ascent over a grid, then scaled
+down by the factor of best cross-validated mIoU (fits on half the rooms scored on the
+other half: the full-strength biases of one split over-shoot on the other), on
+*decision units*: for the segment labelings, segments with their mean log-likelihoods and truth
 histograms (and the points outside every segment); for the point labelings, labeled
 points. They change the labels only: the probabilities the pipeline reports stay the
 calibrated ones.
@@ -145,3 +147,54 @@ def fit_class_bias(scores: ArrayLike, truth: ArrayLike, grid: ArrayLike, *,
         if not changed:
             break
     return bias, before, best
+
+
+def shrink_class_bias(scores: ArrayLike, truth: ArrayLike, groups: ArrayLike, grid: ArrayLike,
+                      shrinkages: ArrayLike, *, folds: int = 2, passes: int = 3) -> dict:
+    """Biases fitted on all units, scaled by the shrinkage of best cross-validated mIoU.
+
+    Units are split into ``folds`` by ``groups % folds`` (a group is a room, so a room's
+    units stay together); for each fold, :func:`fit_class_bias` on the other folds gives
+    ``b_k``, and every ``s * b_k`` is scored on the fold. The shrinkage ``s`` of the best
+    pooled held-out mIoU (ties: the smaller) scales the fit on all units. With fewer than
+    two non-empty folds there is nothing to cross-validate: ``s = 1``.
+
+    Parameters
+    ----------
+    scores, truth
+        As :func:`fit_class_bias`.
+    groups : array-like of shape (n_units,), int >= 0
+        Room of each unit.
+    grid : array-like of float
+    shrinkages : array-like of float in [0, 1]
+        Candidate scale factors (should hold 0: no biases).
+
+    Returns
+    -------
+    dict
+        ``bias`` (n_classes,) the scaled biases, ``fitted`` the fit on all units,
+        ``shrinkage``, ``cv_miou`` (shrinkage -> pooled held-out mIoU; empty without
+        folds), ``miou_before`` / ``miou_after`` on all units at no bias and at ``bias``.
+    """
+    scores = np.asarray(scores, np.float64)
+    truth = np.asarray(truth, np.int64)
+    fold_of = np.asarray(groups, np.int64) % folds
+    shrinkages = sorted(float(v) for v in shrinkages)
+    fitted, before, _ = fit_class_bias(scores, truth, grid, passes=passes)
+    n_classes = scores.shape[1]
+    cv_miou: dict[float, float] = {}
+    if len(np.unique(fold_of)) >= 2:
+        held_out = {v: np.zeros((n_classes, n_classes), np.int64) for v in shrinkages}
+        for k in np.unique(fold_of):
+            train, test = fold_of != k, fold_of == k
+            fold_bias, _, _ = fit_class_bias(scores[train], truth[train], grid, passes=passes)
+            for v in shrinkages:
+                held_out[v] += unit_confusion(scores[test], truth[test], v * fold_bias)
+        cv_miou = {v: float(segmentation_scores(m).miou) for v, m in held_out.items()}
+        shrinkage = max(shrinkages, key=lambda v: (round(cv_miou[v], 12), -v))
+    else:
+        shrinkage = 1.0
+    bias = shrinkage * fitted
+    after = float(segmentation_scores(unit_confusion(scores, truth, bias)).miou)
+    return {"bias": bias, "fitted": fitted, "shrinkage": shrinkage, "cv_miou": cv_miou,
+            "miou_before": before, "miou_after": after}

@@ -10,8 +10,10 @@ expensive stages) is cached; every candidate is scored from that cache:
    labelings' decisions, by coordinate ascent over ``bias_grid``: one set on the pooled
    mIoU of the segment argmax (segments and the points outside them as decision units)
    for the segment labelings, one on that of the point argmax (the points the class
-   temperature is fitted on) for the point argmax and the voxel MRF; each kept when it
-   gains ``min_gain`` over no biases. The reported probabilities stay unbiased.
+   temperature is fitted on) for the point argmax and the voxel MRF. Each is scaled by the
+   shrinkage of best ``bias_folds``-fold cross-validated mIoU (rooms split into folds)
+   and kept when that held-out mIoU gains ``min_gain`` over no biases. The reported
+   probabilities stay unbiased.
 3. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
    calibrated class probabilities and the segment biases; the best pooled mIoU of the segment-MRF
    labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
@@ -45,10 +47,11 @@ from tqdm import tqdm
 
 import mrf
 from hybrid import __version__
-from hybrid.calibration.bias import apply_class_bias, check_class_bias, fit_class_bias
+from hybrid.calibration.bias import apply_class_bias, check_class_bias, shrink_class_bias
 from hybrid.calibration.file import Calibration
 from hybrid.calibration.grids import (
     DEFAULT_BIAS_GRID,
+    DEFAULT_BIAS_SHRINKAGES,
     DEFAULT_DELTAS,
     DEFAULT_ETAS,
     DEFAULT_LAMS,
@@ -89,6 +92,10 @@ class Calibrator(BaseEstimator):
     bias_grid : sequence of float
         Candidate values of each class bias
         (:data:`~hybrid.calibration.grids.DEFAULT_BIAS_GRID`).
+    bias_shrinkages : sequence of float in [0, 1]
+        Scale factors of the fitted biases that cross-validation chooses from.
+    bias_folds : int >= 2, default=2
+        Folds of rooms (room ``i`` in fold ``i % bias_folds``) for that choice.
     lams, etas : sequence of float
         Segment-MRF grid of lambda (>= 0) and eta (in [0, 1]).
     edge_weights : sequence of str, default=all of :data:`~hybrid.pipeline.EDGE_WEIGHTS`
@@ -140,7 +147,8 @@ class Calibrator(BaseEstimator):
 
     def __init__(self, *, temperatures: bool = True, class_bias: bool = True,
                  bias_grid: Sequence[float] = DEFAULT_BIAS_GRID,
-                 lams: Sequence[float] = DEFAULT_LAMS,
+                 bias_shrinkages: Sequence[float] = DEFAULT_BIAS_SHRINKAGES,
+                 bias_folds: int = 2, lams: Sequence[float] = DEFAULT_LAMS,
                  etas: Sequence[float] = DEFAULT_ETAS,
                  edge_weights: Sequence[str] = tuple(EDGE_WEIGHTS),
                  unary_scales: Sequence[str] = tuple(UNARY_SCALES),
@@ -153,6 +161,8 @@ class Calibrator(BaseEstimator):
         self.temperatures = temperatures
         self.class_bias = class_bias
         self.bias_grid = bias_grid
+        self.bias_shrinkages = bias_shrinkages
+        self.bias_folds = bias_folds
         self.lams = lams
         self.etas = etas
         self.edge_weights = edge_weights
@@ -204,6 +214,7 @@ class Calibrator(BaseEstimator):
             params[name] = tuple(str(v) for v in values)
 
         floats("bias_grid", -20.0, 20.0, not params["class_bias"])
+        floats("bias_shrinkages", 0.0, 1.0, not params["class_bias"])
         floats("lams", 0.0, float("inf"), False)
         floats("etas", 0.0, 1.0, False)
         floats("voxel_lams", 0.0, float("inf"), True)
@@ -216,6 +227,8 @@ class Calibrator(BaseEstimator):
                for p in points):
             raise InputError(f"presence_min_points must hold integers >= 1, got {list(points)}")
         params["presence_min_points"] = tuple(int(p) for p in points)
+        params["bias_folds"] = check_number(params["bias_folds"], "bias_folds",
+                                            numbers.Integral, min_val=2)
         params["nll_points"] = check_number(params["nll_points"], "nll_points",
                                             numbers.Integral, min_val=1)
         params["seed"] = check_number(params["seed"], "seed", numbers.Integral, min_val=0)
@@ -330,6 +343,7 @@ class Calibrator(BaseEstimator):
 
     def _grid(self) -> dict:
         return {"class_bias": self.class_bias, "bias_grid": list(self.bias_grid),
+                "bias_shrinkages": list(self.bias_shrinkages), "bias_folds": self.bias_folds,
                 "lams": list(self.lams), "etas": list(self.etas),
                 "edge_weights": list(self.edge_weights),
                 "unary_scales": list(self.unary_scales), "voxel_lams": list(self.voxel_lams),
@@ -338,22 +352,23 @@ class Calibrator(BaseEstimator):
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
 
     def _class_samples(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray] | None = None
-                       ) -> tuple[np.ndarray, np.ndarray]:
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # labeled points of every room, at most nll_points in all (a seeded uniform draw,
         # so every call of one fit sees the same points), with the model's probabilities
-        # or the given ones
+        # or the given ones: probabilities, labels and the index of each point's room
         probs = probs or [p.point_probs for p in self.prepared_]
         probs = np.concatenate([room_probs[r.labels >= 0]
                                 for r, room_probs in zip(rooms, probs, strict=True)])
         labels = np.concatenate([r.labels[r.labels >= 0] for r in rooms])
+        room_index = np.repeat(np.arange(len(rooms)), [int((r.labels >= 0).sum()) for r in rooms])
         if len(labels) > self.nll_points:
             pick = np.random.default_rng(self.seed).choice(len(labels), self.nll_points,
                                                            replace=False)
-            probs, labels = probs[pick], labels[pick]
-        return probs, labels
+            probs, labels, room_index = probs[pick], labels[pick], room_index[pick]
+        return probs, labels, room_index
 
     def _class_nll(self, rooms: Sequence[LabeledCloud], temperature: float) -> float:
-        return temperature_nll(*self._class_samples(rooms), temperature)
+        return temperature_nll(*self._class_samples(rooms)[:2], temperature)
 
     def _scene_nll(self, rooms: Sequence[LabeledCloud], temperature: float) -> float:
         return temperature_nll(np.stack([p.scene_probs for p in self.prepared_]),
@@ -366,7 +381,7 @@ class Calibrator(BaseEstimator):
         self.scene_temperature_ = float(cal.scene_temperature)
         if not self.temperatures:
             return
-        self.class_temperature_ = fit_temperature(*self._class_samples(rooms))
+        self.class_temperature_ = fit_temperature(*self._class_samples(rooms)[:2])
         if has_scene:
             self.scene_temperature_ = fit_temperature(
                 np.stack([p.scene_probs for p in self.prepared_]),
@@ -386,20 +401,28 @@ class Calibrator(BaseEstimator):
             return None
         units = [_RoomTruth(room, p, n_classes, room_probs).decision_units(room_probs, floor)
                  for room, p, room_probs in zip(rooms, self.prepared_, probs, strict=True)]
-        point_probs, point_labels = self._class_samples(rooms, probs)
+        point_probs, point_labels, point_rooms = self._class_samples(rooms, probs)
         decision_units = {
             "segment": (np.concatenate([u[0] for u in units]),
-                        np.concatenate([u[1] for u in units])),
-            "point": (np.log(np.maximum(point_probs, floor)), point_labels)}
+                        np.concatenate([u[1] for u in units]),
+                        np.repeat(np.arange(len(units)), [len(u[0]) for u in units])),
+            "point": (np.log(np.maximum(point_probs, floor)), point_labels, point_rooms)}
         search = {}
-        for kind, (scores, truth) in decision_units.items():
-            bias, before, after = fit_class_bias(scores, truth, self.bias_grid)
-            kept = after - before >= self.min_gain
-            setattr(self, f"{kind}_class_bias_", bias.tolist() if kept and bias.any() else None)
-            search[kind] = {"fitted": bias.tolist(), "kept": bool(kept),
-                            "miou_before": before, "miou_after": after}
-            logger.info("%s class biases: %s (%s-argmax val mIoU %.4f -> %.4f)", kind,
-                        np.round(bias, 2).tolist(), kind, before, after)
+        for kind, (scores, truth, groups) in decision_units.items():
+            fit = shrink_class_bias(scores, truth, groups, self.bias_grid, self.bias_shrinkages,
+                                    folds=self.bias_folds)
+            cv = fit["cv_miou"]
+            gain = (cv[fit["shrinkage"]] - cv[min(cv)] if cv
+                    else fit["miou_after"] - fit["miou_before"])
+            kept = bool(gain >= self.min_gain and fit["bias"].any())
+            setattr(self, f"{kind}_class_bias_", fit["bias"].tolist() if kept else None)
+            search[kind] = {"applied": fit["bias"].tolist(), "fitted": fit["fitted"].tolist(),
+                            "shrinkage": fit["shrinkage"], "kept": kept,
+                            "cv_miou": {str(v): m for v, m in cv.items()},
+                            "miou_before": fit["miou_before"], "miou_after": fit["miou_after"]}
+            logger.info("%s class biases: %s x %.2f (%s-argmax val mIoU %.4f -> %.4f)", kind,
+                        np.round(fit["fitted"], 2).tolist(), fit["shrinkage"], kind,
+                        fit["miou_before"], fit["miou_after"])
         return search
 
     def _fit_segment_mrf(self, probs: list[np.ndarray], truth: list[_RoomTruth],

@@ -5,6 +5,8 @@
 #: a class's odds).
 DEFAULT_BIAS_GRID = (-1.5, -1.25, -1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25,
                      1.5, 1.75, 2.0)
+#: Scale factors of the fitted class biases that cross-validation chooses from.
+DEFAULT_BIAS_SHRINKAGES = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Default grids (λ = 0 is the segment argmax; η = 0 opens the gate on almost every edge).
 DEFAULT_LAMS = (0.0, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0)
 DEFAULT_ETAS = (0.0, 0.5, 0.7, 0.8, 0.9)

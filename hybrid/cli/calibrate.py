@@ -73,6 +73,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     grid.add_argument("--bias-grid", type=_floats, default=list(fit.DEFAULT_BIAS_GRID),
                       help=f"candidate values of each class bias, log-probability units "
                            f"(default {show(fit.DEFAULT_BIAS_GRID)})")
+    grid.add_argument("--bias-shrinkages", type=_floats,
+                      default=list(fit.DEFAULT_BIAS_SHRINKAGES),
+                      help=f"scale factors of the fitted class biases that cross-validation "
+                           f"chooses from (default {show(fit.DEFAULT_BIAS_SHRINKAGES)})")
+    grid.add_argument("--bias-folds", type=int, default=2,
+                      help="folds of rooms for that choice (default 2)")
     grid.add_argument("--lams", type=_floats, default=list(fit.DEFAULT_LAMS),
                       help=f"segment-MRF lambda (default {show(fit.DEFAULT_LAMS)})")
     grid.add_argument("--etas", type=_floats, default=list(fit.DEFAULT_ETAS),
@@ -128,7 +134,8 @@ def run(args: argparse.Namespace) -> int:
     check_pipeline_files(args, config)
     calibrator = Calibrator(
         temperatures=not args.no_temperatures, class_bias=not args.no_class_bias,
-        bias_grid=args.bias_grid, lams=args.lams, etas=args.etas,
+        bias_grid=args.bias_grid, bias_shrinkages=args.bias_shrinkages,
+        bias_folds=args.bias_folds, lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
         presence_min_fractions=args.presence_fractions, min_gain=args.min_gain,

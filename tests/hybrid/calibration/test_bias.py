@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from hybrid.calibration import apply_class_bias, fit_class_bias
-from hybrid.calibration.bias import STEP_GAIN, check_class_bias, unit_confusion
+from hybrid.calibration.bias import (
+    STEP_GAIN,
+    check_class_bias,
+    shrink_class_bias,
+    unit_confusion,
+)
 from hybrid.metrics import segmentation_scores
 
 
@@ -97,6 +102,42 @@ def test_a_single_pass_changes_each_class_at_most_once_per_value():
     bias, before, after = fit_class_bias(scores, truth, [0.0, 1.0], passes=1)
     assert before == 0.0 and after == 1.0
     np.testing.assert_array_equal(bias, [0.0, 1.0])
+
+
+def _noisy_units(seed: int, n: int = 400, c: int = 4):
+    rng = np.random.default_rng(seed)
+    truth = rng.multinomial(20, [0.6, 0.25, 0.1, 0.05], n)
+    scores = np.log(rng.dirichlet(np.ones(c), n)) + 0.5 * np.log(truth + 1)
+    return scores, truth, rng.integers(0, 10, n)
+
+
+def test_shrinkage_is_the_best_cross_validated_scale_of_the_fit():
+    scores, truth, groups = _noisy_units(5)
+    grid, shrinkages = np.arange(-1.0, 1.01, 0.5), [0.0, 0.5, 1.0]
+    result = shrink_class_bias(scores, truth, groups, grid, shrinkages)
+    # the folds by hand: rooms of even and odd index
+    fold = groups % 2
+    held_out = {v: np.zeros((4, 4), np.int64) for v in shrinkages}
+    for k in (0, 1):
+        bias_k, _, _ = fit_class_bias(scores[fold != k], truth[fold != k], grid)
+        for v in shrinkages:
+            held_out[v] += unit_confusion(scores[fold == k], truth[fold == k], v * bias_k)
+    cv = {v: segmentation_scores(m).miou for v, m in held_out.items()}
+    assert result["cv_miou"] == pytest.approx(cv)
+    assert result["shrinkage"] == max(shrinkages, key=lambda v: (round(cv[v], 12), -v))
+    full, before, _ = fit_class_bias(scores, truth, grid)
+    np.testing.assert_array_equal(result["fitted"], full)
+    np.testing.assert_allclose(result["bias"], result["shrinkage"] * full)
+    assert result["miou_before"] == pytest.approx(before)
+    assert result["miou_after"] == pytest.approx(
+        segmentation_scores(unit_confusion(scores, truth, result["bias"])).miou)
+
+
+def test_one_room_cannot_be_cross_validated_and_keeps_the_full_fit():
+    scores, truth, _ = _noisy_units(6, n=60)
+    result = shrink_class_bias(scores, truth, np.zeros(60, int), [-0.5, 0.0, 0.5], [0.0, 0.5])
+    assert result["shrinkage"] == 1.0 and result["cv_miou"] == {}
+    np.testing.assert_array_equal(result["bias"], result["fitted"])
 
 
 @pytest.mark.parametrize(("bias", "match"), [

@@ -165,18 +165,20 @@ def test_labeler_decides_on_the_class_biases_and_reports_the_tempered_probabilit
                                             ("point", "point_argmax")])
 def test_fitted_class_biases_score_as_the_pipeline_labels(fitted, labeler, rooms, kind, mode):
     search = fitted.search_["class_bias"][kind]
-    assert search["miou_after"] >= search["miou_before"]
-    for key, bias in (("miou_before", None), ("miou_after", search["fitted"])):
+    np.testing.assert_allclose(search["applied"],
+                               search["shrinkage"] * np.asarray(search["fitted"]))
+    for key, bias in (("miou_before", None), ("miou_after", search["applied"])):
         config = replace(fitted.config_, calibration=replace(
             fitted.config_.calibration, **{f"{kind}_class_bias": bias}))
         report = evaluate_modes(HybridLabeler(labeler.model, labeler.rules, config=config),
                                 rooms, [mode], progress=False, prepared=fitted.prepared_)
         assert report["modes"][mode]["miou"] == pytest.approx(search[key], abs=1e-9)
-    # kept only with a gain of min_gain, and then in the file's values
-    kept = search["miou_after"] - search["miou_before"] >= 0.005
+    # kept only with a held-out gain of min_gain over no biases, and then in the file
+    cv = search["cv_miou"]
+    kept = cv[str(search["shrinkage"])] - cv["0.0"] >= 0.005 and any(search["applied"])
     assert search["kept"] == kept
     assert fitted.calibration_.values["calibration"][f"{kind}_class_bias"] == (
-        search["fitted"] if kept and any(search["fitted"]) else None)
+        search["applied"] if kept else None)
 
 
 def test_contrast_weights_reach_the_segment_mrf(labeler, rooms):
@@ -244,6 +246,8 @@ def test_presence_overrides_apply_to_a_copy(labeler):
     ({"edge_weights": ("bogus",)}, "edge_weights must be a non-empty subset of uniform"),
     ({"presence_min_points": (0,)}, "presence_min_points must hold integers >= 1"),
     ({"unary_scales": ("sum",)}, "unary_scales must be a non-empty subset of mean, size"),
+    ({"bias_shrinkages": (1.5,)}, r"bias_shrinkages must hold numbers in \[0.0, 1.0\]"),
+    ({"bias_grid": ()}, "bias_grid needs at least one value"),
 ])
 def test_bad_grids_are_refused(params, match):
     with pytest.raises(InputError, match=match):
@@ -254,6 +258,7 @@ def test_bad_grids_are_refused(params, match):
     ({"nll_points": 0}, ValueError, "nll_points == 0, must be >= 1"),
     ({"nll_points": 2.5}, TypeError, "nll_points must be an instance of int, not float"),
     ({"seed": -1}, ValueError, "seed == -1, must be >= 0"),
+    ({"bias_folds": 1}, ValueError, "bias_folds == 1, must be >= 2"),
 ])
 def test_bad_counts_are_refused(params, error, match):
     with pytest.raises(error, match=match):
