@@ -5,13 +5,14 @@ The argmax of calibrated probabilities minimises the expected number of wrong po
 it favours the large classes: a cushion segment at 0.45 cushion / 0.55 sofa goes to the
 sofa, and the cushion's IoU falls to 0 while the sofa's barely moves. mIoU weighs every
 class the same; its optimal decision gives small classes a head start, a class-wise shift
-of the log-probabilities (the "logit adjustment" of long-tailed classification). The
-biases are fitted on validation rooms by coordinate ascent over a grid, then scaled
-down by the factor of best cross-validated mIoU (fits on half the rooms scored on the
-other half: the full-strength biases of one split over-shoot on the other), on
-*decision units*: for the segment labelings, segments with their mean log-likelihoods and truth
+of the log-probabilities (the "logit adjustment" of long-tailed classification).
+
+The biases are fitted on validation rooms by coordinate ascent over a grid, on *decision
+units*: for the segment labelings, segments with their mean log-likelihoods and truth
 histograms (and the points outside every segment); for the point labelings, labeled
-points. They change the labels only: the probabilities the pipeline reports stay the
+points. The fit is then scaled down by the factor of best cross-validated mIoU (fits on
+half the rooms scored on the other half: full-strength biases of one half over-shoot on
+the other). They change the labels only: the probabilities the pipeline reports stay the
 calibrated ones.
 """
 
