@@ -54,7 +54,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                           "validation split",
         description="Run inference and region growing once per room of SPLIT, then fit: "
         "temperatures of the class and scene probabilities (NLL), per-class decision "
-        "biases (coordinate ascent, best segment-argmax mIoU), the segment MRF's "
+        "biases of the segment and of the point labelings (coordinate ascent on their "
+        "argmax mIoU, shrunk by cross-validation over rooms), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
         "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best scene accuracy with rules). "
         "Writes a versioned calibration file with the fitted values and the validation "
