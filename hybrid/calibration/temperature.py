@@ -48,13 +48,19 @@ def apply_temperature(probs: ArrayLike, temperature: float) -> np.ndarray:
         raise ValueError(f"temperature must be a finite number > 0, got {temperature!r}")
     if temperature == 1.0:
         return probs
+    # float32 rows are scaled in float32 (rounding 1e-7 of a probability; a float64
+    # pass over a million rows costs five times as long)
+    work = probs.dtype.type if probs.dtype.itemsize >= 8 else np.float32
     with np.errstate(divide="ignore"):  # log 0 = -inf: a zero stays a zero
-        log_p = np.log(probs.astype(np.float64)) / temperature
+        log_p = np.log(probs, dtype=work)
+    log_p /= work(temperature)
     top = log_p.max(axis=-1, keepdims=True)
-    scaled = np.exp(log_p - np.where(np.isfinite(top), top, 0.0))
-    total = scaled.sum(axis=-1, keepdims=True)
+    log_p -= np.where(np.isfinite(top), top, 0.0).astype(work)
+    np.exp(log_p, out=log_p)
+    total = log_p.sum(axis=-1, keepdims=True)
     # an all-zero row stays all zero
-    return np.divide(scaled, total, out=np.zeros_like(scaled), where=total > 0).astype(probs.dtype)
+    return np.divide(log_p, total, out=np.zeros_like(log_p),
+                     where=total > 0).astype(probs.dtype, copy=False)
 
 
 def temperature_nll(probs: ArrayLike, labels: ArrayLike, temperature: float) -> float:

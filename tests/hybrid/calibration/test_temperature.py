@@ -21,6 +21,12 @@ def test_temperature_one_is_identity_and_dtype_is_kept():
     p = np.array([[0.7, 0.2, 0.1]], np.float32)
     assert apply_temperature(p, 1.0) is p
     assert apply_temperature(p, 3.0).dtype == np.float32
+    # float32 rows are scaled in float32, to float32 rounding of the float64 result
+    rows = np.random.default_rng(1).dirichlet(np.full(15, 0.3), 500)
+    exact = apply_temperature(rows, 0.9)
+    np.testing.assert_allclose(apply_temperature(rows.astype(np.float32), 0.9), exact,
+                               atol=1e-6)
+    assert apply_temperature(rows.astype(np.float16), 0.9).dtype == np.float16
     # a zero stays zero, the row still sums to 1
     np.testing.assert_array_equal(apply_temperature([0.0, 1.0], 4.0), [0.0, 1.0])
     np.testing.assert_array_equal(apply_temperature([[0.0, 0.0]], 4.0), [[0.0, 0.0]])
