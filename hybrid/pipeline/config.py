@@ -101,8 +101,10 @@ class InferenceConfig:
     max_points: int | None = 60_000
     device: str | None = None
     seed: int = 0
-    #: float32 matrix-product precision: "highest", "high" or "medium" (bfloat16 on AMX CPUs)
-    matmul_precision: str = "highest"
+    #: float32 matrix-product precision: "highest", "high" or "medium" (bfloat16 products
+    #: where the CPU has them, as the bundled model was trained; the same scores as
+    #: "highest" and a faster forward, docs/training.md)
+    matmul_precision: str = "medium"
 
 
 @dataclass
