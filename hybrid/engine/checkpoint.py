@@ -30,6 +30,7 @@ import json
 import logging
 import os
 import random
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -159,12 +160,15 @@ def load_checkpoint(path: str | os.PathLike, *, map_location: Any = "cpu",
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise CheckpointError(f"checkpoint {path} cannot be read (corrupt, truncated, or not a "
+                              "torch checkpoint): torch.save writes a zip archive, and this "
+                              "file is not one")
     try:
         data = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # torch raises many types for damaged or foreign files
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise CheckpointError(f"checkpoint {path} cannot be read (corrupt, truncated, or not "
-                              f"a plain-tensor checkpoint): {first}") from None
+                              f"a plain-tensor checkpoint): {_load_error(exc)}") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a hybrid checkpoint (no format={FORMAT!r} entry); "
                               "it was not written by hybrid.engine.checkpoint.save_checkpoint")
@@ -200,6 +204,18 @@ def load_checkpoint(path: str | os.PathLike, *, map_location: Any = "cpu",
         extra=data.get("extra") or {}, optimizer_state=data.get("optimizer_state"),
         scheduler_state=data.get("scheduler_state"), rng_state=data.get("rng_state"),
     )
+
+
+
+def _load_error(exc: Exception) -> str:
+    # the reason in torch's error; its weights-only refusal opens with advice to load the
+    # file with weights_only=False, which would run whatever code the file holds
+    text = str(exc).strip()
+    marker = "WeightsUnpickler error:"
+    if marker in text:
+        reason = text.split(marker, 1)[1].strip().split("\n\n")[0].split(". ")[0].strip()
+        return f"torch's weights-only loader refused it ({reason})"
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def check_model_config(stored: dict, expected: dict, path: str | os.PathLike) -> None:

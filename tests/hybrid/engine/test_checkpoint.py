@@ -123,6 +123,10 @@ def test_weights_do_not_fit(tmp_path, model):
         load_model(path)
 
 
+class Opaque:
+    """A class torch's weights-only loader does not allow."""
+
+
 def test_corrupt_and_foreign_files(tmp_path, model):
     with pytest.raises(CheckpointError, match="does not exist"):
         load_checkpoint(tmp_path / "none.pt")
@@ -132,8 +136,14 @@ def test_corrupt_and_foreign_files(tmp_path, model):
     with pytest.raises(CheckpointError, match="cannot be read .*corrupt, truncated"):
         load_checkpoint(tmp_path / "cut.pt")
     (tmp_path / "text.pt").write_text("hello")
-    with pytest.raises(CheckpointError, match="cannot be read"):
+    with pytest.raises(CheckpointError, match="cannot be read .*not a torch checkpoint.*zip"):
         load_checkpoint(tmp_path / "text.pt")
+    # a zip checkpoint holding a pickled object that is not plain data: torch's reason is
+    # kept, its advice to load with weights_only=False is not
+    torch.save({"model": Opaque()}, tmp_path / "opaque.pt")
+    with pytest.raises(CheckpointError, match="weights-only loader refused it .*Opaque") as err:
+        load_checkpoint(tmp_path / "opaque.pt")
+    assert "weights_only" not in str(err.value) and "\n" not in str(err.value)
     torch.save({"state_dict": model.state_dict()}, tmp_path / "foreign.pt")
     with pytest.raises(CheckpointError, match="is not a hybrid checkpoint"):
         load_checkpoint(tmp_path / "foreign.pt")
