@@ -160,9 +160,11 @@ class PipelineConfig:
             raise ValueError(f"unknown mode {self.mode!r}; choose one of {', '.join(MODES)}")
         check_choice(self.mrf.edge_weights, "mrf.edge_weights", EDGE_WEIGHTS)
         check_choice(self.mrf.unary_scale, "mrf.unary_scale", UNARY_SCALES)
-        _check_calibrated_values(self)
         check_matmul_precision(self.inference.matmul_precision, "inference.matmul_precision")
+        # the stages first: `--lam -1` sets mrf.lam and voxel.lam, and mrf.lam is the one
+        # to name
         self._validate_stages()
+        _check_calibrated_values(self)
 
     def _validate_stages(self) -> None:
         """Every stage's parameters, by the checks of the estimators that use them.
@@ -239,10 +241,6 @@ def _check_calibrated_values(config: PipelineConfig) -> None:
                              f"got {value!r}")
     for key in ("segment_class_bias", "point_class_bias"):
         check_class_bias(getattr(config.calibration, key), name=f"calibration.{key}")
-    lam = config.voxel.lam
-    if lam is not None and (isinstance(lam, bool) or not isinstance(lam, int | float)
-                            or not 0 <= lam < float("inf")):
-        raise ValueError(f"voxel.lam must be a number >= 0 or null (= mrf.lam), got {lam!r}")
     points = config.rules.presence_min_points
     if points is not None and (isinstance(points, bool) or not isinstance(points, int)
                                or points < 1):

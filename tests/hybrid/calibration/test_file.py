@@ -99,7 +99,10 @@ def test_bad_files_are_refused(tmp_path, content, match):
 
 @pytest.mark.parametrize(("override", "match"), [
     ("calibration.scene_temperature=0", "scene_temperature must be a number > 0"),
-    ("voxel.lam=-1", "voxel.lam must be a number >= 0"),
+    ("voxel.lam=-1", r"voxel.lam == -1.0, must be >= 0"),
+    ("voxel.lam=true", "voxel.lam must be an instance of float, not bool"),
+    ("voxel.lam=inf", "voxel.lam == inf, must be a finite number"),
+    ("mrf.lam=-1", r"mrf.lam == -1.0, must be >= 0"),
     ("rules.presence_min_points=0", "presence_min_points must be an integer >= 1"),
     ("rules.presence_min_fraction=2", r"presence_min_fraction must lie in \[0, 1\]"),
     ("mrf.edge_weights=bogus", "edge_weights must be one of uniform, contact, contrast"),
