@@ -206,7 +206,6 @@ def load_checkpoint(path: str | os.PathLike, *, map_location: Any = "cpu",
     )
 
 
-
 def _load_error(exc: Exception) -> str:
     # the reason in torch's error; its weights-only refusal opens with advice to load the
     # file with weights_only=False, which would run whatever code the file holds
