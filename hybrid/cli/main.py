@@ -2,7 +2,9 @@
 
 Every subcommand lives in its own module of :mod:`hybrid.cli` (listed in ``COMMANDS``).
 User errors (bad files, impossible parameters, mismatched checkpoints) end as one line
-on stderr and exit status 1; ``--debug`` shows the traceback instead. SIGTERM is handled
+on stderr and exit status 1; ``--debug`` shows the traceback instead. Warnings (a cloud
+without colours, a calibration fitted for another checkpoint) are one line each too,
+``hybrid COMMAND: warning: ...``; ``--debug`` shows where they were raised. SIGTERM is handled
 like Ctrl-C (partial outputs removed; status 143, 130 for Ctrl-C), and a closed pipe on
 stdout ends the command quietly (status 141, as a SIGPIPE would).
 
@@ -72,6 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.quiet:
         os.environ["TQDM_DISABLE"] = "1"  # tqdm reads it for every new bar
     previous = _handle_sigterm()
+    shown = warnings.showwarning
+    if not args.debug:
+        warnings.showwarning = _one_line_warning(args.command)
     try:
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
@@ -92,8 +97,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hybrid {args.command}: interrupted", file=sys.stderr)
         return 130
     finally:
+        warnings.showwarning = shown
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line_warning(command: str):
+    # the user needs the message, not the source line of the library that raised it
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: object = None, line: str | None = None) -> None:
+        text = str(message).strip().splitlines()
+        print(f"hybrid {command}: warning: {text[0] if text else category.__name__}",
+              file=file or sys.stderr)
+
+    return show
 
 
 def _raise_terminated(signum: int, frame: object) -> None:

@@ -1,5 +1,10 @@
 """CPU backend: numba farthest point sampling and scipy ``cKDTree`` neighbours.
 
+The clouds of a batch are split over the kernel threads
+(:func:`hybrid.models.ops._threads.for_each_item`); each cloud's sampling and queries
+run single-threaded, since a multi-worker ``cKDTree`` query starts Python threads on
+every call, which cost more than these queries (a few ms each) take.
+
 Neighbour indices are computed off the autograd graph (NumPy); gradients flow only
 through :func:`group`, as the contract in :mod:`hybrid.models.ops` says. Inputs are
 validated by the public functions of :mod:`hybrid.models.ops`.
@@ -15,6 +20,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from hybrid.models.ops._common import finish_ball_query, group, weighted_gather_sum
+from hybrid.models.ops._threads import for_each_item
 
 __all__ = ["ball_query", "farthest_point_sample", "group", "knn", "weighted_gather_sum"]
 
@@ -67,16 +73,15 @@ def farthest_point_sample(xyz: torch.Tensor, npoint: int, start: torch.Tensor) -
     ``start`` (B,) int64 holds the first index."""
     pts = _numpy(xyz).astype(np.float32, copy=False)
     out = np.empty((len(pts), npoint), np.int64)
-    for b, s in enumerate(start.tolist()):
-        _fps(pts[b], s, out[b])
+    starts = start.tolist()
+    for_each_item(len(pts), lambda b: _fps(pts[b], starts[b], out[b]))
     return torch.from_numpy(out)
 
 
 def _query(tree: cKDTree, centers: np.ndarray, k: int,
            bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
-    """k nearest within ``bound`` (missing: index n, distance inf), on torch's thread count."""
-    dist, idx = tree.query(centers, k=k, distance_upper_bound=bound,
-                           workers=torch.get_num_threads())
+    """k nearest within ``bound`` (missing: index n, distance inf), single-threaded."""
+    dist, idx = tree.query(centers, k=k, distance_upper_bound=bound)
     return dist.reshape(len(centers), k), idx.reshape(len(centers), k)
 
 
@@ -88,15 +93,17 @@ def ball_query(xyz: torch.Tensor, centers: torch.Tensor, radii: Sequence[float],
     k = min(max(nsamples), pts.shape[1])
     # a hair above the largest radius so the tree never prunes a point lying on it
     bound = max(radii) * (1 + 1e-6) + 1e-12
-    dists, idxs = [], []
-    for b in range(len(pts)):
+    dists, idxs = [None] * len(pts), [None] * len(pts)
+
+    def one(b: int) -> None:
         tree = cKDTree(pts[b])
         dist, idx = _query(tree, ctr[b], k, bound)
         empty = np.flatnonzero(idx[:, 0] == len(pts[b]))
         if empty.size:
             dist[empty, :1], idx[empty, :1] = _query(tree, ctr[b][empty], 1)
-        dists.append(dist)
-        idxs.append(idx)
+        dists[b], idxs[b] = dist, idx
+
+    for_each_item(len(pts), one)
     return finish_ball_query(torch.from_numpy(np.stack(dists)),
                              torch.from_numpy(np.stack(idxs).astype(np.int64)), radii, nsamples)
 
@@ -104,5 +111,11 @@ def ball_query(xyz: torch.Tensor, centers: torch.Tensor, radii: Sequence[float],
 def knn(xyz: torch.Tensor, centers: torch.Tensor, k: int) -> torch.Tensor:
     """Indices (B, S, k) of the k nearest points of ``xyz`` to every centre, nearest first."""
     pts, ctr = _numpy(xyz), _numpy(centers)
-    idx = np.stack([_query(cKDTree(pts[b]), ctr[b], k)[1] for b in range(len(pts))])
+    idx = [None] * len(pts)
+
+    def one(b: int) -> None:
+        idx[b] = _query(cKDTree(pts[b]), ctr[b], k)[1]
+
+    for_each_item(len(pts), one)
+    idx = np.stack(idx)
     return torch.from_numpy(idx.astype(np.int64))

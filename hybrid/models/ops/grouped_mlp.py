@@ -30,8 +30,9 @@ So a ``[w0, w1, w2]`` MLP keeps ``w1`` floats per distinct ball row for the back
 instead of about ``2 (w0 + w1 + w2)`` per padded row. BatchNorm/ReLU/pool/scatter are
 single numba passes over chunks (no full-size temporaries); the Linear layers are
 PyTorch GEMMs per chunk. Each kernel call is split over ``torch.get_num_threads()``
-Python threads (the kernels release the GIL; each thread owns its balls or clouds), so
-``torch.set_num_threads(1)`` makes everything serial. numba's own ``parallel=True`` is
+threads of one persistent pool (:mod:`hybrid.models.ops._threads`; the kernels release
+the GIL; each thread owns its balls or clouds), so ``torch.set_num_threads(1)`` makes
+everything serial. numba's own ``parallel=True`` is
 avoided on purpose: its OpenMP backend is a second OpenMP runtime beside torch's, after
 which torch's CPU ops ran 20-50x slower (measured on a 2-core VM). torch's OpenMP
 workers, when they spin after each op (``OMP_WAIT_POLICY`` ACTIVE, or the runtime's
@@ -44,10 +45,8 @@ Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torc
 
 from __future__ import annotations
 
-import os
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -55,6 +54,7 @@ import numpy as np
 import torch
 
 from hybrid.models.ops._common import check_index
+from hybrid.models.ops._threads import kernel_threads, run_parts
 
 __all__ = ["CHUNK_ROWS", "fused_grouped_mlp"]
 
@@ -343,43 +343,25 @@ def _scratch(slot: int, shape: tuple[int, int], dtype: type) -> np.ndarray:
     return buf[:size].reshape(shape)
 
 
-_pool: ThreadPoolExecutor | None = None
-_pool_key = (0, 0)  # (pid, workers): a forked child must not reuse its parent's threads
-
-
-def _threads() -> int:
-    """Kernel threads: torch's intra-op thread count, so ``torch.set_num_threads`` rules."""
-    return torch.get_num_threads()
-
-
 def _each(lo: int, hi: int, off: np.ndarray, fn: Callable[[int, int, int], None]) -> None:
     """``fn(part, a, b)`` over contiguous sub-ranges of [lo, hi), one per kernel thread,
     run concurrently (the numba kernels release the GIL); inline for one thread.
     ``off`` (hi + 1 or more,) are the row offsets of the items: the sub-ranges hold
     about equal rows."""
-    global _pool, _pool_key
-    parts = max(1, min(_threads(), hi - lo))
+    parts = max(1, min(kernel_threads(), hi - lo))
     if parts == 1:
         fn(0, lo, hi)
         return
-    if _pool is None or _pool_key[0] != os.getpid() or _pool_key[1] < parts - 1:
-        if _pool is not None and _pool_key[0] == os.getpid():
-            _pool.shutdown(wait=False)
-        _pool, _pool_key = ThreadPoolExecutor(parts - 1, "hybrid-ops"), (os.getpid(), parts - 1)
     edges = (np.searchsorted(off[lo:hi + 1], np.linspace(off[lo], off[hi], parts + 1)) + lo)
     edges[0], edges[-1] = lo, hi
-    edges = edges.tolist()
-    futures = [_pool.submit(fn, i, edges[i], edges[i + 1]) for i in range(1, parts)]
-    fn(0, edges[0], edges[1])
-    for future in futures:
-        future.result()
+    run_parts(fn, edges.tolist())
 
 
 def _sum_each(lo: int, hi: int, off: np.ndarray, shape: tuple[int, ...], dtype: type,
               fn: Callable[[int, int, np.ndarray], None]) -> np.ndarray:
     """:func:`_each` for reductions: ``fn(a, b, acc)`` adds into a zeroed accumulator of
     its own; returns their float64 sum."""
-    accs = [np.zeros(shape, dtype) for _ in range(max(1, min(_threads(), hi - lo)))]
+    accs = [np.zeros(shape, dtype) for _ in range(max(1, min(kernel_threads(), hi - lo)))]
     _each(lo, hi, off, lambda i, a, b: fn(a, b, accs[i]))
     return np.sum(accs, axis=0, dtype=np.float64)
 

@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -147,6 +148,24 @@ def test_degenerate_cloud_is_warned(capsys, tmp_path, checkpoint, rules_file, ca
     line = LabeledCloud(np.column_stack([np.arange(50.0), np.zeros(50), np.zeros(50)]))
     assert "lie on one line" in line.degeneracy()
     assert replace(line, xyz=np.random.default_rng(0).random((50, 3))).degeneracy() is None
+
+
+def test_missing_colours_are_one_warning_line(capsys, tmp_path, small_room, checkpoint,
+                                              rules_file):
+    path = write_cloud(tmp_path / "grey.ply", replace(small_room, rgb=None))
+    args = (path, "--model", checkpoint, "--rules", rules_file, "--no-png")
+    code, cap = label(capsys, *args, "--out", tmp_path / "o")
+    assert code == 0, cap.err
+    assert cap.err == ("hybrid label: warning: cloud 'grey' has no colours: the model sees "
+                       "neutral grey and region growing runs on normals only\n")
+    assert (tmp_path / "o" / "grey.labeled.ply").is_file()
+    # --debug leaves warnings to Python (here pytest's recorder); main() restores the hook
+    before = warnings.showwarning
+    with pytest.warns(UserWarning, match="no colours"):
+        code = main(["--debug", "label", *map(str, args), "--out", str(tmp_path / "d"), *FAST])
+    assert code == 0
+    assert "hybrid label: warning" not in capsys.readouterr().err
+    assert warnings.showwarning is before
 
 
 def test_remove_stale_staging(tmp_path):
