@@ -9,7 +9,9 @@ views); ``start-up`` is the rest of the wall time (interpreter, imports of torch
 scikit-learn..., loading the model and rules, writing the report). Targets: 1M points
 <= 12 s wall on 2 cores, peak RSS <= 2 GB.
 
-On a shared machine wall time follows the load, CPU time much less: give --base a
+On a shared machine wall time follows the load, CPU time much less; the ``steal %``
+column is the share of the machine's CPU time the hypervisor gave to other guests during
+each run (Linux), so contended runs can be told apart. Give --base a
 checkout of another revision to alternate runs of the two trees (A B A B ...), so that
 both see the same load. Each tree first labels a small room untimed, so numba's caches
 are filled as they are after installation's first run.
@@ -30,6 +32,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _common import cpu_counters, steal_percent
 
 #: Report stages shown, in the order the process runs them.
 STAGES = ("read", "inference", "segmentation", "labeling", "rules", "write")
@@ -63,11 +67,13 @@ def room(data: Path, points: int) -> Path:
 def label_once(path: Path, env: dict[str, str]) -> dict:
     """Run `hybrid label` on ``path`` in a child; its wall, CPU, peak RSS and stages."""
     with tempfile.TemporaryDirectory(prefix="bench_label_") as out:
+        counters = cpu_counters()
         clock = time.perf_counter()
         child = subprocess.Popen([*hybrid_command(), "--quiet", "label", str(path), "--out", out],
                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         _, status, usage = os.wait4(child.pid, 0)  # this child's own rusage, not all children's
         wall = time.perf_counter() - clock
+        steal = steal_percent(counters, cpu_counters())
         child.returncode = os.waitstatus_to_exitcode(status)
         errors = child.stderr.read().decode()
         child.stderr.close()
@@ -78,14 +84,18 @@ def label_once(path: Path, env: dict[str, str]) -> dict:
     stages = {stage: timings.get(stage, 0.0) for stage in STAGES}
     stages["start-up"] = wall - sum(stages.values())
     return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime,
-            "peak_mb": usage.ru_maxrss / 1024, "stages": stages,
+            "peak_mb": usage.ru_maxrss / 1024, "stages": stages, "steal": steal,
             "miou": (report["metrics"] or {}).get("miou")}
 
 
 def print_row(name: str, points: int, run: dict) -> None:
     stages = " ".join(f"{run['stages'][s]:>8.2f}" for s in ("start-up", *STAGES))
     print(f"{name:>6} {points:>9} {run['wall']:>7.2f} {run['cpu']:>7.2f} {run['peak_mb']:>8.0f} "
-          f"{stages} {points / run['wall']:>9.0f}", flush=True)
+          f"{stages} {points / run['wall']:>9.0f} {_percent(run['steal']):>7}", flush=True)
+
+
+def _percent(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.0f}"
 
 
 def main() -> None:
@@ -107,7 +117,7 @@ def main() -> None:
     print(f"== `hybrid label ROOM --out DIR` on {os.cpu_count()} cores, load "
           f"{os.getloadavg()[0]:.1f}: seconds, peak RSS in MB")
     print(f"{'tree':>6} {'points':>9} {'wall':>7} {'cpu':>7} {'peak MB':>8} "
-          + " ".join(f"{s:>8}" for s in ("start-up", *STAGES)) + f" {'pts/s':>9}")
+          + " ".join(f"{s:>8}" for s in ("start-up", *STAGES)) + f" {'pts/s':>9} {'steal %':>7}")
     for points in args.sizes:
         path = room(args.data, points)
         runs: dict[str, list[dict]] = {name: [] for name in trees}
