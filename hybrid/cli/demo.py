@@ -8,7 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+from hybrid.cli.progress import StageBar
 from hybrid.data.taxonomy import DEFAULT_TAXONOMY
+
+#: What the demo's progress line shows, in order.
+DEMO_STAGES = ("generating", "inference", "segmentation", "labeling", "writing")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -37,12 +41,16 @@ def run(args: argparse.Namespace) -> int:
     config = pipeline_config(args)
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
     print(f"generating a synthetic {args.scene} (seed {args.seed}, {args.points} points)...")
-    cloud = generate_room(args.scene, args.seed, index=args.seed, points=args.points)
-    result = labeler.label(cloud)
     out = Path(args.out)
-    input_path = out / f"{cloud.name}.input.ply"
-    paths = write_outputs(out, cloud, result, source=input_path, html=True)
-    paths["input"] = write_cloud(input_path, cloud)
+    with StageBar(f"{args.scene} {args.seed}", DEMO_STAGES) as stage:
+        cloud = generate_room(args.scene, args.seed, index=args.seed, points=args.points)
+        prepared = labeler.prepare(cloud, on_stage=stage)
+        stage("labeling")
+        result = labeler.label_prepared(cloud, prepared, (config.mode,))[config.mode]
+        stage("writing")
+        input_path = out / f"{cloud.name}.input.ply"
+        paths = write_outputs(out, cloud, result, source=input_path, html=True)
+        paths["input"] = write_cloud(input_path, cloud)
     report = result.to_report(cloud, str(input_path))
     scene = report["scene"]
     print(f"true scene: {cloud.scene_name}")

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from tqdm import tqdm
 
 from hybrid.cli.pipeline_options import add_pipeline_options, check_pipeline_files, pipeline_config
+from hybrid.cli.progress import StageBar
 from hybrid.data.formats import SUPPORTED_EXTENSIONS
 from hybrid.errors import HybridError, InputError, first_line
 from hybrid.fileio import check_output_dir
@@ -80,24 +81,35 @@ def expand_inputs(patterns: list[str]) -> list[Path]:
     return found
 
 
+#: What a file's progress bar shows, in order.
+FILE_STAGES = ("reading", "inference", "segmentation", "labeling", "writing")
+
+
 def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
                png: bool, html: bool, stem: str | None = None) -> dict:
     """Read, label and write one input (outputs named ``stem.*``); returns its report,
-    whose timings add ``read`` and ``write`` seconds to the pipeline's stages."""
+    whose timings add ``read`` and ``write`` seconds to the pipeline's stages. A
+    progress bar (on a terminal) names the stage under way."""
     from hybrid.data.io import read_cloud
     from hybrid.report.outputs import write_outputs
 
-    clock = time.perf_counter()
-    cloud = read_cloud(path)
-    read_seconds = time.perf_counter() - clock
-    reason = cloud.degeneracy()
-    if reason:
-        logger.warning("%s: %s; the labels will be meaningless", path, reason)
-    result = labeler.label(cloud)
-    report = result.to_report(cloud, os.fspath(path))
-    report["timings"]["read"] = read_seconds
-    write_outputs(out_dir, cloud, result, source=path, cloud_format=cloud_format, png=png,
-                  html=html, report=report, stem=stem)
+    with StageBar(path.name, FILE_STAGES) as stage:
+        stage("reading")
+        clock = time.perf_counter()
+        cloud = read_cloud(path)
+        read_seconds = time.perf_counter() - clock
+        reason = cloud.degeneracy()
+        if reason:
+            logger.warning("%s: %s; the labels will be meaningless", path, reason)
+        prepared = labeler.prepare(cloud, on_stage=stage)
+        stage("labeling")
+        mode = labeler.config.mode
+        result = labeler.label_prepared(cloud, prepared, (mode,))[mode]
+        report = result.to_report(cloud, os.fspath(path))
+        report["timings"]["read"] = read_seconds
+        stage("writing")
+        write_outputs(out_dir, cloud, result, source=path, cloud_format=cloud_format, png=png,
+                      html=html, report=report, stem=stem)
     return report
 
 
@@ -142,6 +154,7 @@ def _init_worker(model: str | None, rules: str | None, config: PipelineConfig) -
     from hybrid.pipeline import HybridLabeler
 
     torch.set_num_threads(1)  # one core per process
+    os.environ["TQDM_DISABLE"] = "1"  # the parent's bar counts the files; no bars per worker
     _WORKER = HybridLabeler.from_files(model, rules, config=config)
 
 

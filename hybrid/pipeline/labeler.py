@@ -19,7 +19,7 @@ import logging
 import os
 import time
 import warnings
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -185,16 +185,24 @@ class HybridLabeler:
         modes = _check_modes(modes)
         return self.label_prepared(cloud, self.prepare(cloud), modes)
 
-    def prepare(self, cloud: LabeledCloud) -> PreparedCloud:
-        """Run the shared stages on one cloud: inference and region growing."""
+    def prepare(self, cloud: LabeledCloud,
+                on_stage: Callable[[str], None] | None = None) -> PreparedCloud:
+        """Run the shared stages on one cloud: inference and region growing.
+
+        ``on_stage`` (optional) is called with ``"inference"`` and then
+        ``"segmentation"`` as each stage starts, e.g. to show progress.
+        """
         self._check_cloud(cloud)
+        on_stage = on_stage or (lambda stage: None)
         timings: dict[str, float] = {}
+        on_stage("inference")
         clock = time.perf_counter()
         prediction = self._predict(cloud)
         timings["inference"] = time.perf_counter() - clock
         if prediction.point_probs is None:
             raise CheckpointError("the model's segmentation task is off; the pipeline needs "
                                   "per-point class probabilities")
+        on_stage("segmentation")
         clock = time.perf_counter()
         grower = self._segment(cloud)
         timings["segmentation"] = time.perf_counter() - clock

@@ -3,6 +3,7 @@ in one line with a non-zero exit and no partial outputs, batches go on past fail
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from hybrid.cli import demo as demo_cli
 from hybrid.cli import label as label_cli
 from hybrid.cli.main import main
 from hybrid.data.formats import SUPPORTED_EXTENSIONS
@@ -157,6 +159,67 @@ def test_jobs_label_files_in_parallel(capsys, tmp_path, room, checkpoint, rules_
     assert code == 0, cap.err
     reports = [json.loads((out / f"room{i}.report.json").read_text()) for i in range(2)]
     assert reports[0]["classes"] == reports[1]["classes"]  # same cloud, same labels
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:  # tqdm draws its bars (disable=None) on terminals only
+        return True
+
+
+def test_a_file_bar_names_each_stage_as_it_starts(capsys, monkeypatch, tmp_path, room_file,
+                                                   checkpoint, rules_file):
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    monkeypatch.setenv("COLUMNS", "120")
+    code, _ = run_label(capsys, room_file, "--out", tmp_path / "o", "--model", checkpoint,
+                        "--rules", rules_file, "--no-png")
+    assert code == 0
+    shown = [f"office_3.ply: {stage} ({k}/5 stages done" for k, stage in
+             enumerate(label_cli.FILE_STAGES)]
+    drawn = terminal.getvalue()
+    positions = [drawn.find(text) for text in shown]
+    assert -1 not in positions, drawn
+    assert positions == sorted(positions)  # in the order the stages run
+    assert "labeling: 100%" in drawn  # the files bar around it
+
+
+def test_demo_labels_a_room_and_prints_its_report(capsys, monkeypatch, tmp_path, checkpoint,
+                                                  rules_file):
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    out = tmp_path / "demo"
+    code = main(["demo", "--points", "4000", "--out", str(out), "--model", str(checkpoint),
+                 "--rules", str(rules_file), "--set", "inference.votes=1",
+                 "--set", "inference.n_points=1024"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"office_7.input.ply", "office_7.labeled.ply", "office_7.report.json",
+            "office_7.html"} <= names
+    report = json.loads((out / "office_7.report.json").read_text())
+    assert "true scene: office" in printed
+    assert f"model scene: {report['scene']['predicted']}" in printed
+    truth = read_fields(out / "office_7.input.ply")["labels"]
+    names = report["metrics"]["class_names"]
+    present = [names[c] for c in np.unique(truth[truth >= 0])]
+    assert len(present) >= 5  # wall, floor, ceiling, door, furniture...
+    for name in present:  # one line per class of the room, with the report's IoU
+        assert f"  {name:<10} IoU {report['metrics']['iou'][name]:.3f}" in printed
+    assert printed.count(" IoU ") == len(present)
+    assert f"mIoU {report['metrics']['miou']:.3f}" in printed
+    # the input written beside the outputs is the room that was labeled
+    assert len(read_fields(out / "office_7.input.ply")["xyz"]) == report["input"]["points"]
+    drawn = terminal.getvalue()
+    assert all(f"office 7: {stage}" in drawn for stage in demo_cli.DEMO_STAGES), drawn
+
+
+def test_prepare_reports_its_stages_in_order(labeler, room):
+    stages = []
+    prepared = labeler.prepare(room, on_stage=stages.append)
+    assert stages == ["inference", "segmentation"]
+    mode = labeler.config.mode
+    np.testing.assert_array_equal(labeler.label_prepared(room, prepared, (mode,))[mode].labels,
+                                  labeler.label(room).labels)
 
 
 def test_every_label_format_is_a_cloud_format():
