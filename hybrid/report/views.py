@@ -1,6 +1,7 @@
 """PNG views of a labeled cloud: top-down and perspective, rendered by z-buffer splatting.
 
-Rendering is vectorised numpy (no GL context needed, so it works on headless servers).
+Rendering is numpy with a numba z-buffer (no GL context needed, so it works on headless
+servers).
 Two cut-aways open the room to the viewer:
 
 * the ceiling would hide the room from above, so both views drop the top of the room
@@ -15,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
+import numba
 import numpy as np
 
 from hybrid.data.taxonomy import Taxonomy
@@ -153,15 +155,23 @@ def project(xyz: np.ndarray, view: str = "perspective", size: tuple[int, int] = 
         scale = 0.95 * min(width, height) / spread
     px = np.rint(u * scale + width / 2).astype(np.int64)
     py = np.rint(v * scale + height / 2).astype(np.int64)
-    # nearest point wins each pixel: sort far-to-near, later writes overwrite earlier ones;
-    # a 2x2 splat closes the gaps between sparse points
-    order = np.argsort(-depth, kind="stable")
-    px, py, index = px[order], py[order], index[order]
-    for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
-        x, y = px + dx, py + dy
-        inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-        winner[y[inside], x[inside]] = index[inside]
+    _splat(px, py, np.ascontiguousarray(depth, np.float64), index, winner,
+           np.full((height, width), np.inf))
     return winner
+
+
+@numba.njit(cache=True, nogil=True)
+def _splat(px, py, depth, index, winner, nearest):  # pragma: no cover (compiled)
+    # z-buffer: each point covers the 2 x 2 pixels from (px, py), which closes the gaps
+    # between sparse points, and the nearest point wins each pixel (at equal depth the
+    # later one); one pass instead of a depth sort of every point
+    height, width = winner.shape
+    for j in range(px.shape[0]):
+        for y in range(max(py[j], 0), min(py[j] + 2, height)):
+            for x in range(max(px[j], 0), min(px[j] + 2, width)):
+                if depth[j] <= nearest[y, x]:
+                    nearest[y, x] = depth[j]
+                    winner[y, x] = index[j]
 
 
 def paint(winner: np.ndarray, colors: np.ndarray, background: int = 255) -> np.ndarray:

@@ -148,6 +148,26 @@ def test_panels_share_one_camera():
     assert (painted_a[60:] == painted_b[60:]).all()
 
 
+def test_splat_is_a_z_buffer_of_2x2_splats():
+    from hybrid.report.views import _splat
+
+    rng = np.random.default_rng(11)
+    n, width, height = 400, 9, 7
+    px, py = rng.integers(-2, width + 1, n), rng.integers(-2, height + 1, n)
+    depth = rng.integers(0, 6, n).astype(np.float64)  # many equal depths: ties matter
+    index = np.sort(rng.choice(10 * n, n, replace=False))
+    winner = np.full((height, width), -1, np.int64)
+    _splat(px, py, depth, index, winner, np.full((height, width), np.inf))
+    for y in range(height):  # brute force: the nearest covering point, the later at a tie
+        for x in range(width):
+            cover = np.flatnonzero((px <= x) & (x <= px + 1) & (py <= y) & (y <= py + 1))
+            if len(cover) == 0:
+                assert winner[y, x] == -1
+                continue
+            nearest = cover[depth[cover] == depth[cover].min()]
+            assert winner[y, x] == index[nearest[-1]]
+
+
 def test_projection_hides_points_behind_others_and_serves_every_colouring():
     rng = np.random.default_rng(5)
     xyz = rng.uniform([0, 0, 0], [4, 3, 2.5], (300, 3))
