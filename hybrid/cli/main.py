@@ -4,9 +4,9 @@ Every subcommand lives in its own module of :mod:`hybrid.cli` (listed in ``COMMA
 User errors (bad files, impossible parameters, mismatched checkpoints) end as one line
 on stderr and exit status 1; ``--debug`` shows the traceback instead. Warnings (a cloud
 without colours, a calibration fitted for another checkpoint) are one line each too,
-``hybrid COMMAND: warning: ...``; ``--debug`` shows where they were raised. SIGTERM is handled
-like Ctrl-C (partial outputs removed; status 143, 130 for Ctrl-C), and a closed pipe on
-stdout ends the command quietly (status 141, as a SIGPIPE would).
+``hybrid COMMAND: warning: ...``; ``--debug`` shows where they were raised. SIGTERM is
+handled like Ctrl-C (partial outputs removed; status 143, 130 for Ctrl-C), and a closed
+pipe on stdout ends the command quietly (status 141, as a SIGPIPE would).
 
 The command runs with ``OMP_WAIT_POLICY=PASSIVE`` unless the environment says otherwise
 (set in :mod:`hybrid.cli`, which loads first).
@@ -23,6 +23,7 @@ import signal
 import sys
 import threading
 import warnings
+from collections.abc import Callable
 
 from hybrid import __version__
 from hybrid.errors import HybridError, Terminated, first_line
@@ -102,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _one_line_warning(command: str):
+def _one_line_warning(command: str) -> Callable[..., None]:
     # the user needs the message, not the source line of the library that raised it
     def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
              file: object = None, line: str | None = None) -> None:

@@ -48,4 +48,9 @@ def for_each_item(n_items: int, fn: Callable[[int], None]) -> None:
     """``fn(i)`` for i in [0, n_items), the items split evenly over the kernel threads."""
     parts = max(1, min(kernel_threads(), n_items))
     edges = np.linspace(0, n_items, parts + 1).round().astype(int).tolist()
-    run_parts(lambda part, a, b: [fn(i) for i in range(a, b)], edges)
+
+    def items(part: int, a: int, b: int) -> None:
+        for i in range(a, b):
+            fn(i)
+
+    run_parts(items, edges)

@@ -32,12 +32,11 @@ single numba passes over chunks (no full-size temporaries); the Linear layers ar
 PyTorch GEMMs per chunk. Each kernel call is split over ``torch.get_num_threads()``
 threads of one persistent pool (:mod:`hybrid.models.ops._threads`; the kernels release
 the GIL; each thread owns its balls or clouds), so ``torch.set_num_threads(1)`` makes
-everything serial. numba's own ``parallel=True`` is
-avoided on purpose: its OpenMP backend is a second OpenMP runtime beside torch's, after
-which torch's CPU ops ran 20-50x slower (measured on a 2-core VM). torch's OpenMP
-workers, when they spin after each op (``OMP_WAIT_POLICY`` ACTIVE, or the runtime's
-default spin), take cores from these threads; the ``hybrid`` command runs with PASSIVE
-(:mod:`hybrid.cli`).
+everything serial. numba's own ``parallel=True`` is avoided on purpose: its OpenMP
+backend is a second OpenMP runtime beside torch's, after which torch's CPU ops ran
+20-50x slower (measured on a 2-core VM). torch's OpenMP workers, when they spin after
+each op (``OMP_WAIT_POLICY`` ACTIVE, or the runtime's default spin), take cores from
+these threads; the ``hybrid`` command runs with PASSIVE (:mod:`hybrid.cli`).
 
 Used by ``GroupedMLP`` for CPU tensors under the ``cpu`` ops backend; the ``torch`` and
 ``dense`` backends run the plain modules, which the tests compare this against.
