@@ -44,9 +44,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     with StageBar(f"{args.scene} {args.seed}", DEMO_STAGES) as stage:
         cloud = generate_room(args.scene, args.seed, index=args.seed, points=args.points)
-        prepared = labeler.prepare(cloud, on_stage=stage)
-        stage("labeling")
-        result = labeler.label_prepared(cloud, prepared, (config.mode,))[config.mode]
+        result = labeler.label(cloud, on_stage=stage)
         stage("writing")
         input_path = out / f"{cloud.name}.input.ply"
         paths = write_outputs(out, cloud, result, source=input_path, html=True)

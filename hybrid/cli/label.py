@@ -101,10 +101,7 @@ def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: 
         reason = cloud.degeneracy()
         if reason:
             logger.warning("%s: %s; the labels will be meaningless", path, reason)
-        prepared = labeler.prepare(cloud, on_stage=stage)
-        stage("labeling")
-        mode = labeler.config.mode
-        result = labeler.label_prepared(cloud, prepared, (mode,))[mode]
+        result = labeler.label(cloud, on_stage=stage)
         report = result.to_report(cloud, os.fspath(path))
         report["timings"]["read"] = read_seconds
         stage("writing")

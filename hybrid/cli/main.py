@@ -104,12 +104,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _one_line_warning(command: str) -> Callable[..., None]:
-    # the user needs the message, not the source line of the library that raised it
-    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+    # the user needs the message, not the source line of the library that raised it;
+    # warnings.warn hands a Warning instance even when given a string
+    def show(message: Warning, category: type[Warning], filename: str, lineno: int,
              file: object = None, line: str | None = None) -> None:
-        text = str(message).strip().splitlines()
-        print(f"hybrid {command}: warning: {text[0] if text else category.__name__}",
-              file=file or sys.stderr)
+        print(f"hybrid {command}: warning: {first_line(message)}", file=file or sys.stderr)
 
     return show
 

@@ -40,7 +40,7 @@ import torch
 
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.engine.dataset import InputSpec
-from hybrid.errors import CheckpointError
+from hybrid.errors import CheckpointError, first_line
 from hybrid.fileio import atomic_path
 
 logger = logging.getLogger(__name__)
@@ -214,7 +214,7 @@ def _load_error(exc: Exception) -> str:
     if marker in text:
         reason = text.split(marker, 1)[1].strip().split("\n\n")[0].split(". ")[0].strip()
         return f"torch's weights-only loader refused it ({reason})"
-    return text.splitlines()[0] if text else type(exc).__name__
+    return first_line(exc)
 
 
 def check_model_config(stored: dict, expected: dict, path: str | os.PathLike) -> None:

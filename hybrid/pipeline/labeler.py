@@ -176,21 +176,30 @@ class HybridLabeler:
 
     # --- stages -------------------------------------------------------------------------
 
-    def label(self, cloud: LabeledCloud) -> LabelingResult:
-        """Label one cloud with the configured mode."""
-        return self.label_modes(cloud, (self.config.mode,))[self.config.mode]
+    def label(self, cloud: LabeledCloud,
+              on_stage: Callable[[str], None] | None = None) -> LabelingResult:
+        """Label one cloud with the configured mode; ``on_stage`` as in :meth:`label_modes`."""
+        return self.label_modes(cloud, (self.config.mode,), on_stage)[self.config.mode]
 
-    def label_modes(self, cloud: LabeledCloud, modes: Iterable[str]) -> dict[str, LabelingResult]:
-        """Label one cloud with several modes, sharing inference and segmentation."""
+    def label_modes(self, cloud: LabeledCloud, modes: Iterable[str],
+                    on_stage: Callable[[str], None] | None = None) -> dict[str, LabelingResult]:
+        """Label one cloud with several modes, sharing inference and segmentation.
+
+        ``on_stage`` (optional) is called with ``"inference"``, ``"segmentation"`` and
+        ``"labeling"`` as each stage starts, e.g. to show progress.
+        """
         modes = _check_modes(modes)
-        return self.label_prepared(cloud, self.prepare(cloud), modes)
+        prepared = self.prepare(cloud, on_stage)
+        if on_stage is not None:
+            on_stage("labeling")
+        return self.label_prepared(cloud, prepared, modes)
 
     def prepare(self, cloud: LabeledCloud,
                 on_stage: Callable[[str], None] | None = None) -> PreparedCloud:
         """Run the shared stages on one cloud: inference and region growing.
 
         ``on_stage`` (optional) is called with ``"inference"`` and then
-        ``"segmentation"`` as each stage starts, e.g. to show progress.
+        ``"segmentation"`` as each stage starts.
         """
         self._check_cloud(cloud)
         on_stage = on_stage or (lambda stage: None)

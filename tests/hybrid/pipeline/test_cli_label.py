@@ -213,13 +213,14 @@ def test_demo_labels_a_room_and_prints_its_report(capsys, monkeypatch, tmp_path,
     assert all(f"office 7: {stage}" in drawn for stage in demo_cli.DEMO_STAGES), drawn
 
 
-def test_prepare_reports_its_stages_in_order(labeler, room):
+def test_label_reports_its_stages_in_order(labeler, room):
     stages = []
-    prepared = labeler.prepare(room, on_stage=stages.append)
+    labels = labeler.label(room, on_stage=stages.append).labels
+    assert stages == ["inference", "segmentation", "labeling"]
+    np.testing.assert_array_equal(labels, labeler.label(room).labels)
+    stages.clear()
+    labeler.prepare(room, on_stage=stages.append)
     assert stages == ["inference", "segmentation"]
-    mode = labeler.config.mode
-    np.testing.assert_array_equal(labeler.label_prepared(room, prepared, (mode,))[mode].labels,
-                                  labeler.label(room).labels)
 
 
 def test_every_label_format_is_a_cloud_format():
