@@ -3,9 +3,10 @@
 For each size a synthetic office is generated once (`hybrid synth --one office`, kept in
 --data so later runs reuse it) and labeled by the `hybrid` command in a child process.
 The child's own resource usage (os.wait4) gives its user+sys CPU seconds and peak RSS;
-the JSON report it writes gives the stages: ``read``, the pipeline's ``inference``,
-``segmentation``, ``labeling`` and ``rules``, and ``write`` (labeled cloud, config, PNG
-views); ``start-up`` is the rest of the wall time (interpreter, imports of torch, numba,
+the JSON report it writes gives the stages: ``read``, the pipeline's ``inference`` and
+``segmentation`` (each alone; they run side by side, so ``prepare`` gives the wall time
+of both), ``labeling`` and ``rules``, and ``write`` (labeled cloud, config, PNG views);
+``start-up`` is the rest of the wall time (interpreter, imports of torch, numba,
 scikit-learn..., loading the model and rules, writing the report). Targets: 1M points
 <= 12 s wall on 2 cores, peak RSS <= 2 GB.
 
@@ -36,7 +37,9 @@ from pathlib import Path
 from _common import cpu_counters, steal_percent
 
 #: Report stages shown, in the order the process runs them.
-STAGES = ("read", "inference", "segmentation", "labeling", "rules", "write")
+STAGES = ("read", "inference", "segmentation", "prepare", "labeling", "rules", "write")
+#: The stages that follow one another: their sum and start-up make the wall time.
+SEQUENTIAL_STAGES = ("read", "prepare", "labeling", "rules", "write")
 WARMUP_POINTS = 20_000
 
 
@@ -82,7 +85,9 @@ def label_once(path: Path, env: dict[str, str]) -> dict:
         report = json.loads((Path(out) / f"{path.name.split('.')[0]}.report.json").read_text())
     timings = report["timings"]
     stages = {stage: timings.get(stage, 0.0) for stage in STAGES}
-    stages["start-up"] = wall - sum(stages.values())
+    if "prepare" not in timings:  # a tree that ran the two stages one after the other
+        stages["prepare"] = stages["inference"] + stages["segmentation"]
+    stages["start-up"] = wall - sum(stages[stage] for stage in SEQUENTIAL_STAGES)
     return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime,
             "peak_mb": usage.ru_maxrss / 1024, "stages": stages, "steal": steal,
             "miou": (report["metrics"] or {}).get("miou")}

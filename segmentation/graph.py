@@ -83,7 +83,7 @@ def _contract(edges: np.ndarray, contact: np.ndarray,
     return np.stack([keys // width, keys % width], axis=1), summed
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _mapped_keys(edges, contact, mapping, width):  # pragma: no cover - numba
     """``lo * width + hi`` and the contact of every edge whose mapped ends differ."""
     keys = np.empty(len(edges), np.int64)
@@ -105,7 +105,7 @@ def _unique_sorted(values: np.ndarray) -> np.ndarray:
     return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
     """Segment pairs (a < b), int32, one per k-NN link i -> q joining two segments.
 
@@ -134,7 +134,7 @@ def _cross_pairs(labels, neighbors):  # pragma: no cover - numba
     return a, b
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _first_seen_ids(labels, n_segments):  # pragma: no cover - numba
     """Renumber ids in order of first appearance (canonical ids); -1 stays -1."""
     new_id = np.full(n_segments, -1, np.int64)
@@ -174,7 +174,7 @@ def _segment_statistics(labels: np.ndarray, n_segments: int, xyz: np.ndarray,
     return sizes, centroids, mean_normal, mean_color
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _segment_sums(labels, n_segments, xyz, normals, colors, has_color,
                   order):  # pragma: no cover - numba
     """Per-segment sums; ``reference[v]`` = first point of segment v in ``order``."""

@@ -39,7 +39,7 @@ def _components(n_nodes: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _union_find(n_nodes, np.asarray(a, np.int64), np.asarray(b, np.int64))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _union_find(n_nodes, a, b):  # pragma: no cover - numba
     """Connected components; roots are the lowest node, ids follow the roots' order."""
     parent = np.arange(n_nodes)
@@ -83,7 +83,7 @@ def _merge_by_color(edges: np.ndarray, colors: np.ndarray, threshold: float,
     return _components(len(colors), edges[similar, 0], edges[similar, 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _similar(edges, colors, threshold2, normals, gate, cos_theta):  # pragma: no cover
     """Edges whose mean colours differ by less than the threshold (and, with ``gate``,
     whose mean normals are within the angle, sign ignored)."""
@@ -134,7 +134,7 @@ def _merge_small(edges: np.ndarray, contact: np.ndarray, sizes: np.ndarray, min_
     return mapping, edges, contact
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _closest_neighbors(edges, contact, small, mean, euclidean):  # pragma: no cover
     """For every small region with a neighbour: (region, its closest neighbour).
 

@@ -69,7 +69,7 @@ def _normals(points: np.ndarray, neighbors: np.ndarray) -> tuple[np.ndarray, np.
     return normals, curvature
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _normals_kernel(points, neighbors, normals, curvature):  # pragma: no cover - numba
     n, k = neighbors.shape
     for i in range(n):

@@ -46,7 +46,7 @@ def _grow(neighbors: np.ndarray, normals: np.ndarray, colors: np.ndarray | None,
     return labels, n_regions
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _grow_kernel(order, neighbors, normals, colors, use_color, curvature, cos_theta,
                  color_threshold2, curvature_threshold, labels):  # pragma: no cover - numba
     labels[:] = -1

@@ -148,6 +148,10 @@ class PipelineConfig:
     """Everything `hybrid label` does, in one place."""
 
     mode: str = "segment_mrf"
+    #: run region growing in a second thread while the model predicts (the two stages
+    #: are independent; the same results, less wall time); false runs them one after
+    #: the other, e.g. to time each stage alone
+    concurrent_stages: bool = True
     segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
     mrf: MRFConfig = field(default_factory=MRFConfig)
     voxel: VoxelConfig = field(default_factory=VoxelConfig)
@@ -158,6 +162,9 @@ class PipelineConfig:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; choose one of {', '.join(MODES)}")
+        if not isinstance(self.concurrent_stages, bool):
+            raise TypeError(f"concurrent_stages must be true or false, got "
+                            f"{self.concurrent_stages!r}")
         check_choice(self.mrf.edge_weights, "mrf.edge_weights", EDGE_WEIGHTS)
         check_choice(self.mrf.unary_scale, "mrf.unary_scale", UNARY_SCALES)
         check_matmul_precision(self.inference.matmul_precision, "inference.matmul_precision")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import logging
 import os
+import threading
 import time
 import warnings
 from collections.abc import Callable, Iterable
@@ -64,7 +65,8 @@ class PreparedCloud:
     grower : segmentation.RegionGrowing
         The fitted region growing (``grower.segmentation_``, ``grower.params_``).
     timings : dict of str to float
-        Seconds of inference and segmentation.
+        Seconds of ``inference`` and ``segmentation``, each measured alone, and
+        ``prepare``, the wall time of both (less than their sum when they overlap).
     """
 
     point_probs: np.ndarray
@@ -198,23 +200,50 @@ class HybridLabeler:
                 on_stage: Callable[[str], None] | None = None) -> PreparedCloud:
         """Run the shared stages on one cloud: inference and region growing.
 
-        ``on_stage`` (optional) is called with ``"inference"`` and then
-        ``"segmentation"`` as each stage starts.
+        The two are independent: with ``config.concurrent_stages`` (the default) region
+        growing runs in a second thread while the model predicts in this one. Its numba
+        kernels and k-NN queries release the GIL, as torch's operators do, so the two
+        share the cores; the results are the same as one after the other. ``on_stage``
+        (optional) is called with ``"inference"`` as the stages start and with
+        ``"segmentation"`` when inference is done (what is then waited for).
         """
         self._check_cloud(cloud)
         on_stage = on_stage or (lambda stage: None)
         timings: dict[str, float] = {}
-        on_stage("inference")
-        clock = time.perf_counter()
-        prediction = self._predict(cloud)
-        timings["inference"] = time.perf_counter() - clock
+        segmented: dict[str, object] = {}
+
+        def segment() -> None:
+            clock = time.perf_counter()
+            try:
+                segmented["grower"] = self._segment(cloud)
+            except BaseException as exc:  # re-raised in the calling thread
+                segmented["error"] = exc
+            timings["segmentation"] = time.perf_counter() - clock
+
+        start = time.perf_counter()
+        # a thread that ends with region growing: an idle thread left waiting (a pool's)
+        # was measured to slow torch's CPU inference by 20-30 %
+        worker = (threading.Thread(target=segment, name="hybrid-segmentation")
+                  if self.config.concurrent_stages else None)
+        if worker is not None:
+            worker.start()
+        try:
+            on_stage("inference")
+            prediction = self._predict(cloud)
+            timings["inference"] = time.perf_counter() - start
+            on_stage("segmentation")
+        finally:
+            if worker is not None:
+                worker.join()  # also when inference raised: no stage is left running
         if prediction.point_probs is None:
             raise CheckpointError("the model's segmentation task is off; the pipeline needs "
                                   "per-point class probabilities")
-        on_stage("segmentation")
-        clock = time.perf_counter()
-        grower = self._segment(cloud)
-        timings["segmentation"] = time.perf_counter() - clock
+        if worker is None:
+            segment()
+        if "error" in segmented:
+            raise segmented["error"]
+        grower = segmented["grower"]
+        timings["prepare"] = time.perf_counter() - start
         timings.update({f"segmentation.{k}": v for k, v in grower.timings_.items()})
         return PreparedCloud(prediction.point_probs, prediction.scene_probs, grower, timings)
 
@@ -246,8 +275,8 @@ class HybridLabeler:
             clock = time.perf_counter()
             correction = self._correct_scene(scene_probs, labels)
             stage_times["rules"] = time.perf_counter() - clock
-            stage_times["total"] = (stage_times["inference"] + stage_times["segmentation"]
-                                    + stage_times["labeling"] + stage_times["rules"])
+            stage_times["total"] = (stage_times["prepare"] + stage_times["labeling"]
+                                    + stage_times["rules"])
             results[mode] = LabelingResult(
                 labels=labels, segment_ids=seg.point_segment,
                 point_probs=point_probs, scene_probs=scene_probs,

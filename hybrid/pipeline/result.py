@@ -63,7 +63,9 @@ class LabelingResult:
     n_segments, n_edges : int
         Size of the segment graph.
     timings : dict of str to float
-        Seconds per stage.
+        Seconds per stage: ``inference`` and ``segmentation`` (each alone; they run
+        side by side, :meth:`HybridLabeler.prepare`), ``prepare`` (both, wall time),
+        ``labeling``, ``rules``, and ``total``, the wall time of all of them.
     config : PipelineConfig
     taxonomy : Taxonomy
     segmentation_params : dict

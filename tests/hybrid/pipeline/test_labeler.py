@@ -130,3 +130,61 @@ def test_unknown_mode_is_rejected():
 def test_missing_checkpoint(tmp_path):
     with pytest.raises(CheckpointError, match="does not exist"):
         HybridLabeler.from_files(tmp_path / "nope.pt")
+
+
+def test_concurrent_stages_give_the_sequential_results(checkpoint, rules_file, room):
+    together = HybridLabeler.from_files(checkpoint, rules_file, config=small_config())
+    apart = HybridLabeler.from_files(checkpoint, rules_file,
+                                     config=small_config(concurrent_stages=False))
+    stages_seen: list[str] = []
+    a = together.prepare(room, on_stage=stages_seen.append)
+    b = apart.prepare(room)
+    assert stages_seen == ["inference", "segmentation"]
+    np.testing.assert_array_equal(a.point_probs, b.point_probs)
+    np.testing.assert_array_equal(a.scene_probs, b.scene_probs)
+    np.testing.assert_array_equal(a.grower.segmentation_.point_segment,
+                                  b.grower.segmentation_.point_segment)
+    np.testing.assert_array_equal(a.grower.segmentation_.edges, b.grower.segmentation_.edges)
+    for prepared in (a, b):
+        t = prepared.timings
+        # prepare is the wall time of both stages: at least the longer, at most their sum
+        assert max(t["inference"], t["segmentation"]) <= t["prepare"] + 1e-6
+        assert t["prepare"] <= t["inference"] + t["segmentation"] + 0.05
+    result = together.label(room)
+    t = result.timings
+    assert t["total"] == pytest.approx(t["prepare"] + t["labeling"] + t["rules"])
+
+
+def test_region_growing_error_reaches_the_caller(labeler, room, monkeypatch):
+    def fail(cloud):
+        raise InputError("region growing failed")
+
+    monkeypatch.setattr(labeler, "_segment", fail)
+    with pytest.raises(InputError, match="region growing failed"):
+        labeler.prepare(room)
+
+
+def test_inference_error_leaves_no_stage_running(labeler, room, monkeypatch):
+    import threading
+    import time
+
+    finished = []
+
+    def slow_segment(cloud):
+        time.sleep(0.3)
+        finished.append(True)
+
+    def fail(cloud):
+        raise CheckpointError("inference failed")
+
+    monkeypatch.setattr(labeler, "_segment", slow_segment)
+    monkeypatch.setattr(labeler, "_predict", fail)
+    with pytest.raises(CheckpointError, match="inference failed"):
+        labeler.prepare(room)
+    assert finished == [True]
+    assert not [t for t in threading.enumerate() if t.name == "hybrid-segmentation"]
+
+
+def test_concurrent_stages_must_be_a_bool():
+    with pytest.raises(TypeError, match="concurrent_stages"):
+        PipelineConfig(concurrent_stages="yes")
