@@ -207,43 +207,30 @@ class HybridLabeler:
         (optional) is called with ``"inference"`` as the stages start and with
         ``"segmentation"`` when inference is done (what is then waited for).
         """
-        self._check_cloud(cloud)
         on_stage = on_stage or (lambda stage: None)
-        timings: dict[str, float] = {}
-        segmented: dict[str, object] = {}
-
-        def segment() -> None:
-            clock = time.perf_counter()
-            try:
-                segmented["grower"] = self._segment(cloud)
-            except BaseException as exc:  # re-raised in the calling thread
-                segmented["error"] = exc
-            timings["segmentation"] = time.perf_counter() - clock
-
-        start = time.perf_counter()
-        # a thread that ends with region growing: an idle thread left waiting (a pool's)
-        # was measured to slow torch's CPU inference by 20-30 %
-        worker = (threading.Thread(target=segment, name="hybrid-segmentation")
-                  if self.config.concurrent_stages else None)
-        if worker is not None:
-            worker.start()
+        self._check_cloud(cloud)
+        pending = (_RegionGrowingThread(cloud, self.config) if self.config.concurrent_stages
+                   else None)
         try:
+            start = time.perf_counter()
             on_stage("inference")
             prediction = self._predict(cloud)
-            timings["inference"] = time.perf_counter() - start
+            timings = {"inference": time.perf_counter() - start}
+            if prediction.point_probs is None:
+                raise CheckpointError("the model's segmentation task is off; the pipeline "
+                                      "needs per-point class probabilities")
             on_stage("segmentation")
+            if pending is None:
+                clock = time.perf_counter()
+                grower = fit_region_growing(cloud, self.config)
+                timings["segmentation"] = time.perf_counter() - clock
+            else:
+                grower = pending.result()
+                timings["segmentation"] = pending.seconds
+            timings["prepare"] = time.perf_counter() - start
         finally:
-            if worker is not None:
-                worker.join()  # also when inference raised: no stage is left running
-        if prediction.point_probs is None:
-            raise CheckpointError("the model's segmentation task is off; the pipeline needs "
-                                  "per-point class probabilities")
-        if worker is None:
-            segment()
-        if "error" in segmented:
-            raise segmented["error"]
-        grower = segmented["grower"]
-        timings["prepare"] = time.perf_counter() - start
+            if pending is not None:
+                pending.join()  # also after an error: no stage is left running
         timings.update({f"segmentation.{k}": v for k, v in grower.timings_.items()})
         return PreparedCloud(prediction.point_probs, prediction.scene_probs, grower, timings)
 
@@ -314,13 +301,6 @@ class HybridLabeler:
                        batch_size=inf.batch_size, device=inf.device, seed=inf.seed,
                        max_points=inf.max_points, matmul_precision=inf.matmul_precision)
 
-    def _segment(self, cloud: LabeledCloud) -> segmentation.RegionGrowing:
-        params = self.config.region_growing_params()
-        params["use_color"] = params["use_color"] and cloud.has_colors
-        grower = segmentation.RegionGrowing(**params)
-        normals = cloud.normals if self.config.segmentation.use_input_normals else None
-        return grower.fit(cloud.xyz, cloud.rgb if params["use_color"] else None, normals)
-
     def _labeling(self, mode: str, cloud: LabeledCloud, probs: np.ndarray,
                   seg: segmentation.Segmentation) -> tuple[np.ndarray, MRFSummary | None]:
         cfg = self.config.mrf
@@ -351,6 +331,53 @@ class HybridLabeler:
         counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
         present = presence_rules(self.rules, self.config).present_elements(counts)
         return self.rules.correct(scene_probs, present, delta=self.config.rules.delta)
+
+
+def fit_region_growing(cloud: LabeledCloud,
+                       config: PipelineConfig) -> segmentation.RegionGrowing:
+    """Region growing of ``cloud`` with ``config``'s segmentation options (colour only
+    when the cloud has colours; the input's normals if ``use_input_normals``)."""
+    params = config.region_growing_params()
+    params["use_color"] = params["use_color"] and cloud.has_colors
+    grower = segmentation.RegionGrowing(**params)
+    normals = cloud.normals if config.segmentation.use_input_normals else None
+    return grower.fit(cloud.xyz, cloud.rgb if params["use_color"] else None, normals)
+
+
+class _RegionGrowingThread:
+    """:func:`fit_region_growing` of one cloud in a thread of its own, started at once.
+
+    The thread ends with the fit: an idle thread left waiting (a pool's) was measured to
+    slow torch's CPU inference by 20-30 %.
+    """
+
+    def __init__(self, cloud: LabeledCloud, config: PipelineConfig) -> None:
+        self.cloud, self.config = cloud, config
+        #: seconds the fit took, once done
+        self.seconds: float | None = None
+        self._grower: segmentation.RegionGrowing | None = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="hybrid-segmentation")
+        self._thread.start()
+
+    def _run(self) -> None:
+        clock = time.perf_counter()
+        try:
+            self._grower = fit_region_growing(self.cloud, self.config)
+        except BaseException as exc:  # raised again by result(), in the caller's thread
+            self._error = exc
+        self.seconds = time.perf_counter() - clock
+
+    def join(self) -> None:
+        """Wait until the fit is done (or failed)."""
+        self._thread.join()
+
+    def result(self) -> segmentation.RegionGrowing:
+        """The fitted region growing; raises the fit's error, if any."""
+        self.join()
+        if self._error is not None:
+            raise self._error
+        return self._grower
 
 
 def _check_modes(modes: Iterable[str]) -> tuple[str, ...]:

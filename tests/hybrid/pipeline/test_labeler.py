@@ -13,7 +13,14 @@ import mrf
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.errors import CheckpointError, InputError
-from hybrid.pipeline import MODES, REPORT_SCHEMA, HybridLabeler, PipelineConfig
+from hybrid.pipeline import (
+    MODES,
+    REPORT_SCHEMA,
+    HybridLabeler,
+    PipelineConfig,
+    fit_region_growing,
+)
+from hybrid.pipeline import labeler as labeler_module
 
 from .conftest import small_config
 
@@ -47,7 +54,7 @@ def test_mrf_energy_not_above_segment_argmax(labeler, room):
     seg = results["segment_mrf"].segment_ids
     n = seg.max() + 1
     unary = mrf.unary_from_point_probs(probs, seg, 1e-6, n_segments=n)
-    rg = labeler._segment(room).segmentation_
+    rg = fit_region_growing(room, labeler.config).segmentation_
     weights = mrf.pairwise_weights(rg.normals, rg.edges, 0.5, 0.8)
     assert mrf.energy(unary.argmin(1), unary, rg.edges, weights) == pytest.approx(
         summary.initial_energy)
@@ -60,7 +67,7 @@ def test_huge_lambda_cuts_no_gated_edge(checkpoint, rules_file, room):
     config.mrf.lam = 1e6
     labeler = HybridLabeler.from_files(checkpoint, rules_file, config=config)
     result = labeler.label(room)
-    rg = labeler._segment(room).segmentation_
+    rg = fit_region_growing(room, labeler.config).segmentation_
     weights = mrf.pairwise_weights(rg.normals, rg.edges, 1e6, 0.8)
     seg_labels = np.full(rg.n_segments, -1)
     seg_labels[result.segment_ids[result.segment_ids >= 0]] = result.labels[result.segment_ids >= 0]
@@ -156,10 +163,10 @@ def test_concurrent_stages_give_the_sequential_results(checkpoint, rules_file, r
 
 
 def test_region_growing_error_reaches_the_caller(labeler, room, monkeypatch):
-    def fail(cloud):
+    def fail(cloud, config):
         raise InputError("region growing failed")
 
-    monkeypatch.setattr(labeler, "_segment", fail)
+    monkeypatch.setattr(labeler_module, "fit_region_growing", fail)
     with pytest.raises(InputError, match="region growing failed"):
         labeler.prepare(room)
 
@@ -170,14 +177,14 @@ def test_inference_error_leaves_no_stage_running(labeler, room, monkeypatch):
 
     finished = []
 
-    def slow_segment(cloud):
+    def slow_segment(cloud, config):
         time.sleep(0.3)
         finished.append(True)
 
     def fail(cloud):
         raise CheckpointError("inference failed")
 
-    monkeypatch.setattr(labeler, "_segment", slow_segment)
+    monkeypatch.setattr(labeler_module, "fit_region_growing", slow_segment)
     monkeypatch.setattr(labeler, "_predict", fail)
     with pytest.raises(CheckpointError, match="inference failed"):
         labeler.prepare(room)
