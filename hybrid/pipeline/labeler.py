@@ -347,8 +347,8 @@ def fit_region_growing(cloud: LabeledCloud,
 class _RegionGrowingThread:
     """:func:`fit_region_growing` of one cloud in a thread of its own, started at once.
 
-    The thread ends with the fit: an idle thread left waiting (a pool's) was measured to
-    slow torch's CPU inference by 20-30 %.
+    The thread ends with the fit: under OpenMP's default wait policy an idle thread left
+    waiting (a pool's) was measured to slow torch's CPU inference by 20-30 %.
     """
 
     def __init__(self, cloud: LabeledCloud, config: PipelineConfig) -> None:
