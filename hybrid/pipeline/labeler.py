@@ -9,7 +9,8 @@ cloud -> inference (dual-task PointNet++, V votes, 3-NN interpolation: P (N,C), 
 The four labelings of [DetSMRF] Table 2 share the inference and segmentation stages, so
 :meth:`HybridLabeler.label_modes` computes all of them from one pass;
 :meth:`HybridLabeler.prepare` and :meth:`HybridLabeler.label_prepared` split that pass so
-a calibration can label one inference under many configurations.
+a calibration can label one inference under many configurations. Region growing needs
+nothing from inference, so :meth:`HybridLabeler.prepare` runs the two side by side.
 """
 
 from __future__ import annotations
