@@ -64,9 +64,8 @@ def _frame(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     keep = (xyz[:, 2] <= z_lo + CUT_FRACTION * (z_hi - z_lo) if z_hi > z_lo
             else np.ones(len(xyz), bool))
     kept = xyz[keep]
-    centre = (kept.min(0) + kept.max(0)) / 2
-    extent = float(np.max(kept.max(0) - kept.min(0))) or 1.0
-    return keep, centre, extent
+    low, high = kept.min(0), kept.max(0)
+    return keep, (low + high) / 2, float(np.max(high - low)) or 1.0
 
 
 def cutaway_mask(xyz: np.ndarray, view: str = "perspective",
