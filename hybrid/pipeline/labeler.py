@@ -353,7 +353,7 @@ class _RegionGrowingThread:
     """
 
     def __init__(self, cloud: LabeledCloud, config: PipelineConfig) -> None:
-        self.cloud, self.config = cloud, config
+        self._cloud, self._config = cloud, config
         #: seconds the fit took, once done
         self.seconds: float | None = None
         self._grower: segmentation.RegionGrowing | None = None
@@ -364,7 +364,7 @@ class _RegionGrowingThread:
     def _run(self) -> None:
         clock = time.perf_counter()
         try:
-            self._grower = fit_region_growing(self.cloud, self.config)
+            self._grower = fit_region_growing(self._cloud, self._config)
         except BaseException as exc:  # raised again by result(), in the caller's thread
             self._error = exc
         self.seconds = time.perf_counter() - clock
