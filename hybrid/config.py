@@ -27,10 +27,9 @@ def check_number(value: object, name: str, target_type: type, *, min_val: float 
                  max_val: float | None = None, include_boundaries: str = "both") -> int | float:
     """A numeric option, checked as the classical packages check their parameters.
 
-    The ``check_param`` of :mod:`segmentation` (same arguments, same errors):
-    :func:`sklearn.utils.check_scalar` with bools and NaN/inf refused, returning an
-    ``int`` or ``float``. It loads on the first call, so that ``hybrid --help`` does not
-    import scikit-learn.
+    :func:`estimator_base.check_param` (same arguments, same errors): scikit-learn's
+    ``check_scalar`` messages, bools and NaN/inf refused, an ``int`` or ``float`` returned.
+    It loads on the first call, so that ``hybrid --help`` does not import numpy.
 
     Examples
     --------
@@ -42,7 +41,7 @@ def check_number(value: object, name: str, target_type: type, *, min_val: float 
     ...
     ValueError: votes == 0, must be >= 1.
     """
-    from segmentation._validation import check_param
+    from estimator_base import check_param
 
     return check_param(value, name, target_type, min_val=min_val, max_val=max_val,
                        include_boundaries=include_boundaries)

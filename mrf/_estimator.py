@@ -1,6 +1,7 @@
-"""What :class:`mrf.SegmentMRF` and :class:`mrf.VoxelMRF` share: scikit-learn's estimator
-machinery (``get_params`` / ``set_params`` / ``repr`` / ``clone``), one parameter check,
-fitted attributes that say when they are missing, and the point labels of node labels."""
+"""What :class:`mrf.SegmentMRF` and :class:`mrf.VoxelMRF` share: the estimator
+machinery of :mod:`estimator_base` (``get_params`` / ``set_params`` / ``repr``, fitted
+attributes that say when they are missing), one parameter check, and the point labels of
+node labels."""
 
 from __future__ import annotations
 
@@ -10,10 +11,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sklearn.base import BaseEstimator
-from sklearn.exceptions import NotFittedError
 
-from mrf._validation import check_param
+from estimator_base import BaseEstimator, check_param
 from mrf.solvers import SOLVERS
 
 #: (type, minimum, maximum, included bounds) of the parameters of both MRFs.
@@ -49,14 +48,6 @@ class PottsEstimator(BaseEstimator):
             raise ValueError(f"unknown MRF method {params['method']!r}; choose one of "
                              f"{sorted(SOLVERS)}")
         return params
-
-    def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit (a
-        # deliberate twin of the estimators' of segmentation and rules, which stand alone)
-        if name.endswith("_") and not name.startswith("_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
-                                 f"no {name}; call fit first")
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit_predict(self, probs: ArrayLike, *args: Any, **kwargs: Any) -> np.ndarray:
         """:meth:`fit` with the same arguments, then return ``point_labels_``."""

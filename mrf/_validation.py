@@ -11,7 +11,8 @@ import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sklearn.utils import check_scalar
+
+from estimator_base import check_param
 
 
 def _as_array(value: ArrayLike, name: str, dtype: type, shape: str, ndim: int,
@@ -136,55 +137,6 @@ def check_labels(labels: ArrayLike, n_nodes: int, n_labels: int, name: str = "la
         raise ValueError(f"{name} must lie in [0, {n_labels - 1}], got values in "
                          f"[{labels.min()}, {labels.max()}]")
     return labels
-
-
-def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
-                max_val: float | None = None, include_boundaries: str = "both") -> int | float:
-    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar`.
-
-    Bools are refused where a number is expected and reals must be finite (``check_scalar``
-    lets both through).
-
-    A deliberate twin of the ``check_param`` of :mod:`segmentation` and :mod:`rules`: the three
-    packages stand alone, so none imports another's.
-
-    Parameters
-    ----------
-    value : object
-        The value given.
-    name : str
-        The parameter's name, for messages.
-    target_type : {numbers.Integral, numbers.Real}
-        Expected type.
-    min_val, max_val : float, optional
-        Bounds.
-    include_boundaries : {"both", "left", "right", "neither"}, default="both"
-        Which bounds are allowed values.
-
-    Returns
-    -------
-    int or float
-        ``value`` as a Python ``int`` (Integral) or ``float`` (Real).
-
-    Raises
-    ------
-    TypeError
-        ``value`` is not of ``target_type`` (or is a bool).
-    ValueError
-        ``value`` is out of bounds, NaN or infinite.
-    """
-    if isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
-    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
-                 include_boundaries=include_boundaries)
-    if target_type is numbers.Integral:
-        return int(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} == {value}, must be a finite number.")
-    return float(value)
-
-
-_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}
 
 
 def check_coords(coords: ArrayLike) -> np.ndarray:

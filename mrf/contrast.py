@@ -26,7 +26,8 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mrf._validation import check_edges, check_param, check_vectors, check_weights
+from estimator_base import check_param
+from mrf._validation import check_edges, check_vectors, check_weights
 
 
 def contrast_beta(colors: ArrayLike, edges: ArrayLike) -> float:

@@ -16,11 +16,11 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike
 
+from estimator_base import check_param
 from mrf._validation import (
     check_edges,
     check_graph,
     check_labels,
-    check_param,
     check_probs,
     check_segment_ids,
     check_vectors,

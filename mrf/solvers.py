@@ -14,8 +14,9 @@ from dataclasses import dataclass
 
 from numpy.typing import ArrayLike
 
+from estimator_base import check_param
 from mrf._graphcut import CycleFn, reordered
-from mrf._validation import check_graph, check_labels, check_param
+from mrf._validation import check_graph, check_labels
 from mrf.energy import _energy
 from mrf.exact import exact_cycles
 from mrf.expansion import expansion_cycles

@@ -15,8 +15,9 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike
 
+from estimator_base import check_param
 from mrf._estimator import PottsEstimator, labels_to_points
-from mrf._validation import check_coords, check_param, check_probs, check_vectors
+from mrf._validation import check_coords, check_probs, check_vectors
 from mrf.energy import unary_from_point_probs
 from mrf.result import MRFLabeling
 from mrf.solvers import solve

@@ -7,12 +7,10 @@ that assume valid data. Messages say what was given, what was expected and how t
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sklearn.utils import check_scalar
 
 #: Prefix of the scene item in a transaction (``scene=office``).
 SCENE_ITEM_PREFIX = "scene="
@@ -89,55 +87,6 @@ def check_scene_labels(scene_labels: ArrayLike, n_samples: int, n_scenes: int) -
                          f"{n_scenes} scene names), got [{labels.min()}, {labels.max()}]; drop "
                          "samples of unknown scene (-1) first")
     return labels
-
-
-def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
-                max_val: float | None = None, include_boundaries: str = "both") -> int | float:
-    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar`.
-
-    Bools are refused where a number is expected and reals must be finite (``check_scalar``
-    lets both through).
-
-    A deliberate twin of the ``check_param`` of :mod:`segmentation` and :mod:`mrf`: the three
-    packages stand alone, so none imports another's.
-
-    Parameters
-    ----------
-    value : object
-        The value given.
-    name : str
-        The parameter's name, for messages.
-    target_type : {numbers.Integral, numbers.Real}
-        Expected type.
-    min_val, max_val : float, optional
-        Bounds.
-    include_boundaries : {"both", "left", "right", "neither"}, default="both"
-        Which bounds are allowed values.
-
-    Returns
-    -------
-    int or float
-        ``value`` as a Python ``int`` (Integral) or ``float`` (Real).
-
-    Raises
-    ------
-    TypeError
-        ``value`` is not of ``target_type`` (or is a bool).
-    ValueError
-        ``value`` is out of bounds, NaN or infinite.
-    """
-    if isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
-    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
-                 include_boundaries=include_boundaries)
-    if target_type is numbers.Integral:
-        return int(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} == {value}, must be a finite number.")
-    return float(value)
-
-
-_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}
 
 
 def check_bool(value: bool, name: str) -> bool:

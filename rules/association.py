@@ -17,6 +17,10 @@ mlxtend 0.23.2 added a ``num_itemsets`` argument to ``association_rules`` (the n
 of transactions, needed only for data with missing values); 0.23.1 and earlier do not
 accept it. :func:`association_rules_kwargs` inspects the installed signature and passes
 it only where it exists (pyproject pins ``mlxtend>=0.23,<0.26``).
+
+mlxtend and pandas load when rules are mined, not with this module: labeling reads
+:class:`Rule` objects from a rules file, and importing mlxtend (with the scikit-learn
+and pandas it brings) would add over a second to every ``hybrid label``.
 """
 
 from __future__ import annotations
@@ -27,18 +31,16 @@ import logging
 import numbers
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-from mlxtend.frequent_patterns import apriori, association_rules, fpgrowth
-from mlxtend.preprocessing import TransactionEncoder
 
+from estimator_base import check_param
 from rules._validation import (
     SCENE_ITEM_PREFIX,
     RuleFileError,
     check_bool,
     check_choice,
-    check_param,
 )
 from rules.defaults import (
     DEFAULT_MAX_LEN,
@@ -48,10 +50,13 @@ from rules.defaults import (
 )
 from rules.relationship import RelationshipSample
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 log = logging.getLogger(__name__)
 
-#: Frequent-itemset algorithms of mlxtend, by name.
-ALGORITHMS: dict[str, Callable[..., pd.DataFrame]] = {"fpgrowth": fpgrowth, "apriori": apriori}
+#: Frequent-itemset algorithms of mlxtend (functions of ``mlxtend.frequent_patterns``).
+ALGORITHMS = ("fpgrowth", "apriori")
 
 _RULE_KEYS = ("antecedent", "scene", "support", "confidence", "lift")
 
@@ -184,6 +189,9 @@ def mine_rules(transactions: Iterable[Iterable[str]], *,
     transactions = [_check_transaction(t, i) for i, t in enumerate(transactions)]
     if not transactions:
         raise ValueError("transactions is empty; pass at least one labeled scene")
+    import pandas as pd
+    from mlxtend.preprocessing import TransactionEncoder
+
     encoder = TransactionEncoder().fit(transactions)
     onehot = pd.DataFrame(encoder.transform(transactions), columns=encoder.columns_)
     params = _check_mining_params(min_support, min_confidence, min_lift, max_len, algorithm,
@@ -216,7 +224,7 @@ def _check_mining_params(min_support: float, min_confidence: float, min_lift: fl
             check_param(min_confidence, "min_confidence", numbers.Real, min_val=0, max_val=1),
             check_param(min_lift, "min_lift", numbers.Real, min_val=0),
             check_param(max_len, "max_len", numbers.Integral, min_val=1),
-            check_choice(algorithm, "algorithm", tuple(ALGORITHMS)),
+            check_choice(algorithm, "algorithm", ALGORITHMS),
             check_bool(prune_redundant, "prune_redundant"))
 
 
@@ -224,6 +232,8 @@ def _onehot_frame(present: np.ndarray, labels: np.ndarray, element_names: Sequen
                   scene_names: Sequence[str]) -> pd.DataFrame:
     # present: bool (n, E); labels: int64 (n,) in [0, S); names validated.
     # Same columns as TransactionEncoder on the transactions these rows describe.
+    import pandas as pd
+
     scenes = np.zeros((len(labels), len(scene_names)), dtype=bool)
     scenes[np.arange(len(labels)), labels] = True
     frame = pd.DataFrame(np.hstack([present, scenes]),
@@ -235,8 +245,12 @@ def _mine_onehot(onehot: pd.DataFrame, min_support: float, min_confidence: float
                  min_lift: float, max_len: int, algorithm: str, prune_redundant: bool,
                  relationship: RelationshipSample | None) -> list[Rule]:
     # onehot: bool DataFrame (n_transactions, n_items), one scene item set per row.
-    itemsets = ALGORITHMS[algorithm](onehot, min_support=min_support, use_colnames=True,
-                                     max_len=max_len + 1)
+    from mlxtend import frequent_patterns
+    from mlxtend.frequent_patterns import association_rules
+
+    find_itemsets = getattr(frequent_patterns, algorithm)
+    itemsets = find_itemsets(onehot, min_support=min_support, use_colnames=True,
+                             max_len=max_len + 1)
     if itemsets.empty:
         log.warning("no itemset reaches min_support=%g in %d transactions: no rule mined",
                     min_support, len(onehot))

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from estimator_base import check_param
 from rules._validation import (
     check_names,
-    check_param,
     check_present,
     check_rule_names,
     check_scene_probs,

@@ -12,15 +12,12 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from sklearn.base import BaseEstimator
-from sklearn.exceptions import NotFittedError
-from sklearn.utils.validation import check_is_fitted
 
+from estimator_base import BaseEstimator, check_param
 from rules._validation import (
     RuleFileError,
     check_counts,
     check_names,
-    check_param,
     check_scene_labels,
 )
 from rules.association import Rule, _check_mining_params, _mine_onehot, _onehot_frame
@@ -118,7 +115,7 @@ class RuleMiner(BaseEstimator):
         Returns
         -------
         dict
-            :func:`~sklearn.base.BaseEstimator.get_params`'s keys, values as Python
+            :meth:`get_params`'s keys, values as Python
             int/float/str/bool.
 
         Raises
@@ -140,14 +137,6 @@ class RuleMiner(BaseEstimator):
                 "occurrence_threshold": check_param(self.occurrence_threshold,
                                                     "occurrence_threshold", numbers.Real,
                                                     min_val=0, max_val=1)}
-
-    def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit (a
-        # deliberate twin of the estimators' of segmentation and mrf, which stand alone)
-        if name.endswith("_") and not name.startswith("_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
-                                 f"no {name}; call fit first")
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit(self, element_counts: ArrayLike, scene_labels: ArrayLike,
             element_names: Sequence[str], scene_names: Sequence[str],
@@ -204,7 +193,6 @@ class RuleMiner(BaseEstimator):
         element_counts : array-like of shape (n_elements,), non-negative int
             Points per element class (``np.bincount(labels, minlength=n_elements)``).
         """
-        check_is_fitted(self, "rules_")
         counts = np.asarray(element_counts)
         if counts.ndim != 1:
             raise ValueError(f"element_counts must have shape ({len(self.element_names_)},) "
@@ -216,13 +204,11 @@ class RuleMiner(BaseEstimator):
     def correct(self, scene_probs: ArrayLike, elements_present: Iterable[str] | np.ndarray, *,
                 delta: float = DEFAULT_DELTA) -> Correction:
         """:func:`rules.correct` with the fitted rules and vocabularies."""
-        check_is_fitted(self, "rules_")
         return correct(scene_probs, elements_present, self.rules_, delta,
                        scene_names=self.scene_names_, element_names=self.element_names_)
 
     def occurrence_by_scene(self) -> dict[str, dict[str, float]]:
         """``occurrence_`` as scene → element → probability (scenes with samples only)."""
-        check_is_fitted(self, "rules_")
         return {s: dict(zip(self.element_names_, row.tolist(), strict=True))
                 for s, row in zip(self.scene_names_, self.occurrence_, strict=True)
                 if np.isfinite(row).all()}
@@ -233,7 +219,6 @@ class RuleMiner(BaseEstimator):
 
     def to_file(self, path: str | os.PathLike) -> Path:
         """Write the fitted miner as a versioned rules file (atomically)."""
-        check_is_fitted(self, "rules_")
         return RuleFile(self.get_params(), self.element_names_, self.scene_names_,
                         self.n_samples_, self.occurrence_, self.relationship_,
                         tuple(self.rules_)).save(path)

@@ -13,7 +13,8 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rules._validation import check_counts, check_param, check_scene_labels
+from estimator_base import check_param
+from rules._validation import check_counts, check_scene_labels
 from rules.defaults import DEFAULT_MIN_FRACTION, DEFAULT_MIN_POINTS
 
 log = logging.getLogger(__name__)

@@ -34,8 +34,9 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike
 
+from estimator_base import check_param
 from rules._io import write_text_atomic
-from rules._validation import RuleFileError, check_names, check_param
+from rules._validation import RuleFileError, check_names
 from rules.defaults import DEFAULT_OCCURRENCE_THRESHOLD
 
 log = logging.getLogger(__name__)

@@ -1,7 +1,8 @@
 """Oversegmentation of point clouds by normal- and colour-based region growing
 ([DetSMRF], Algorithm 1), with the segment adjacency graph and quality metrics.
 
-Stands alone: numpy, scipy, numba, pykdtree and scikit-learn (no torch, no ``hybrid``).
+Stands alone: numpy, scipy, numba, pykdtree and :mod:`estimator_base` (no torch, no
+``hybrid``).
 Names load on first use, so that reading :mod:`segmentation.presets` (e.g. for a
 command line's help) does not compile or load numba.
 

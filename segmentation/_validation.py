@@ -8,11 +8,9 @@ given, what was expected and how to fix it.
 
 from __future__ import annotations
 
-import numbers
 import warnings
 
 import numpy as np
-from sklearn.utils import check_scalar
 
 __all__ = [
     "check_points",
@@ -20,7 +18,6 @@ __all__ = [
     "check_normals",
     "check_labels",
     "check_neighbors",
-    "check_param",
 ]
 
 
@@ -222,60 +219,3 @@ def check_neighbors(neighbors: object, n_points: int) -> np.ndarray:
             f"neighbors holds indices in [{arr.min()}, {arr.max()}], expected [-1, {n_points - 1}]"
         )
     return np.ascontiguousarray(arr, dtype=np.int32)
-
-
-def check_param(value: object, name: str, target_type: type, *, min_val: float | None = None,
-                max_val: float | None = None, include_boundaries: str = "both") -> int | float:
-    """A scalar parameter, checked by :func:`sklearn.utils.check_scalar`.
-
-    Bools are refused where a number is expected and reals must be finite (``check_scalar``
-    lets both through).
-
-    A deliberate twin of the ``check_param`` of :mod:`mrf` and :mod:`rules`: the three
-    packages stand alone, so none imports another's.
-
-    Parameters
-    ----------
-    value : object
-        The value given.
-    name : str
-        The parameter's name, for messages.
-    target_type : {numbers.Integral, numbers.Real}
-        Expected type.
-    min_val, max_val : float, optional
-        Bounds.
-    include_boundaries : {"both", "left", "right", "neither"}, default="both"
-        Which bounds are allowed values.
-
-    Returns
-    -------
-    int or float
-        ``value`` as a Python ``int`` (Integral) or ``float`` (Real).
-
-    Raises
-    ------
-    TypeError
-        ``value`` is not of ``target_type`` (or is a bool).
-    ValueError
-        ``value`` is out of bounds, NaN or infinite.
-    Examples
-    --------
-    >>> check_param(7, "theta_deg", numbers.Real, min_val=0, max_val=90)
-    7.0
-    >>> check_param(120, "theta_deg", numbers.Real, min_val=0, max_val=90)
-    Traceback (most recent call last):
-    ...
-    ValueError: theta_deg == 120, must be <= 90.
-    """
-    if isinstance(value, bool | np.bool_):
-        raise TypeError(f"{name} must be an instance of {_TYPE_NAMES[target_type]}, not bool.")
-    check_scalar(value, name, target_type, min_val=min_val, max_val=max_val,
-                 include_boundaries=include_boundaries)
-    if target_type is numbers.Integral:
-        return int(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} == {value}, must be a finite number.")
-    return float(value)
-
-
-_TYPE_NAMES = {numbers.Integral: "int", numbers.Real: "float"}

@@ -21,13 +21,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from pykdtree.kdtree import KDTree  # for annotations
-from sklearn.base import BaseEstimator
-from sklearn.exceptions import NotFittedError
 
+from estimator_base import BaseEstimator, check_param
 from segmentation._validation import (
     check_colors,
     check_normals,
-    check_param,
     check_points,
 )
 from segmentation.filtering import AUTO_RADIUS_FACTOR, _auto_radius, _within
@@ -182,14 +180,6 @@ class RegionGrowing(BaseEstimator):
             if p[name] is not None:  # None: off (merge_theta_deg) or derived from the cloud
                 p[name] = check_param(p[name], name, kind, min_val=low, max_val=high)
         return p
-
-    def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit (a
-        # deliberate twin of the estimators' of mrf and rules, which stand alone)
-        if name.endswith("_") and not name.startswith("_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
-                                 f"no {name}; call fit first")
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit(self, xyz: np.ndarray, rgb: np.ndarray | None = None,
             normals: np.ndarray | None = None) -> RegionGrowing:

@@ -15,7 +15,8 @@ import numbers
 
 import numpy as np
 
-from segmentation._validation import check_param, check_points
+from estimator_base import check_param
+from segmentation._validation import check_points
 from segmentation.neighbors import _INCLUSIVE, _build_tree, _knn_table
 
 __all__ = ["sparse_filter", "auto_sparse_radius", "AUTO_RADIUS_FACTOR"]

@@ -25,7 +25,8 @@ import numbers
 import numpy as np
 from scipy.sparse import coo_matrix
 
-from segmentation._validation import check_labels, check_param, check_points
+from estimator_base import check_param
+from segmentation._validation import check_labels, check_points
 from segmentation.graph import _unique_sorted
 from segmentation.neighbors import knn
 

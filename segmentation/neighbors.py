@@ -20,7 +20,8 @@ import numbers
 import numpy as np
 from pykdtree.kdtree import KDTree
 
-from segmentation._validation import check_param, check_points
+from estimator_base import check_param
+from segmentation._validation import check_points
 
 __all__ = ["knn", "spatial_order"]
 

@@ -1,5 +1,5 @@
-"""Every docstring example of the four packages runs and holds: one
-``pytest --doctest-modules`` over hybrid, segmentation, mrf and rules."""
+"""Every docstring example of the five packages runs and holds: one
+``pytest --doctest-modules`` over hybrid, segmentation, mrf, rules and estimator_base."""
 
 from __future__ import annotations
 
@@ -8,14 +8,15 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("hybrid", "segmentation", "mrf", "rules")
+PACKAGES = ("hybrid", "segmentation", "mrf", "rules", "estimator_base")
 
 #: Examples that must exist (and pass), one per package at least.
 REQUIRED = ("hybrid/metrics.py::hybrid.metrics.confusion_matrix",
             "hybrid/data/io.py::hybrid.data.io", "hybrid/engine/config.py::hybrid.engine.config",
             "hybrid/engine/trainer.py::hybrid.engine.trainer.Trainer",
             "segmentation/estimator.py::segmentation.estimator.RegionGrowing",
-            "mrf/voxel.py::mrf.voxel.VoxelMRF", "rules/miner.py::rules.miner.RuleMiner")
+            "mrf/voxel.py::mrf.voxel.VoxelMRF", "rules/miner.py::rules.miner.RuleMiner",
+            "estimator_base/__init__.py::estimator_base.check_param")
 
 
 def test_doctest_modules():

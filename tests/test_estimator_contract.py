@@ -1,5 +1,6 @@
 """One contract for the four estimators of the classical packages and the pipeline's
-Calibrator: scikit-learn's parameter machinery, keyword-only construction, ``fit``
+Calibrator: scikit-learn's parameter machinery (through :mod:`estimator_base`, which
+scikit-learn's own ``clone`` and ``check_is_fitted`` accept), keyword-only construction, ``fit``
 returning ``self``, fitted attributes ending in ``_`` and a ``_validate_params`` that
 checks before any work."""
 
@@ -10,12 +11,13 @@ import functools
 import numpy as np
 import pytest
 from sklearn.base import clone
-from sklearn.exceptions import NotFittedError
+from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.utils.validation import check_is_fitted
 
 import mrf
 import rules
 import segmentation
+from estimator_base import NotFittedError
 from hybrid.calibration import Calibrator
 
 
@@ -112,7 +114,7 @@ def test_fitted_attribute_before_fit_is_not_fitted_error(case):
     with pytest.raises(NotFittedError, match=f"not fitted yet, so it has no {attribute}; call fit"):
         getattr(estimator, attribute)
     assert not hasattr(estimator, attribute)  # NotFittedError is an AttributeError
-    with pytest.raises(NotFittedError):
+    with pytest.raises(SklearnNotFittedError):
         check_is_fitted(estimator)
     with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
         estimator.nothing  # noqa: B018

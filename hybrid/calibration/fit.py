@@ -41,11 +41,10 @@ from datetime import datetime, timezone
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator
-from sklearn.exceptions import NotFittedError
 from tqdm import tqdm
 
 import mrf
+from estimator_base import BaseEstimator
 from hybrid import __version__
 from hybrid.calibration.bias import apply_class_bias, check_class_bias, shrink_class_bias
 from hybrid.calibration.file import Calibration
@@ -181,7 +180,7 @@ class Calibrator(BaseEstimator):
         Returns
         -------
         dict
-            :func:`~sklearn.base.BaseEstimator.get_params`'s keys; grids as tuples of
+            :meth:`get_params`'s keys; grids as tuples of
             Python float/int/str, ``nll_points`` and ``seed`` as int.
 
         Raises
@@ -235,15 +234,6 @@ class Calibrator(BaseEstimator):
         params["min_gain"] = float(check_number(params["min_gain"], "min_gain", numbers.Real,
                                                 min_val=0.0, max_val=1.0))
         return params
-
-    def __getattr__(self, name: str) -> Any:
-        # reached only when normal lookup fails: a fitted attribute read before fit (a
-        # deliberate twin of the estimators' of segmentation, mrf and rules, whose base
-        # classes are private to their packages)
-        if name.endswith("_") and not name.startswith("_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet, so it has "
-                                 f"no {name}; call fit first")
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def fit(self, labeler: HybridLabeler, rooms: Sequence[LabeledCloud], *,
             progress: bool = True, fitted_on: dict | None = None,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize_scalar
 from scipy.special import logsumexp
 
 #: Smallest probability taken to the log in the NLL (a zero probability of the true class
@@ -97,6 +96,9 @@ def fit_temperature(probs: ArrayLike, labels: ArrayLike,
     if not labels.size:
         return 1.0
     lo, hi = bounds
+    # loaded here: labeling applies temperatures and never needs scipy's optimisers
+    from scipy.optimize import minimize_scalar
+
     found = minimize_scalar(lambda t: _nll(log_p, labels, float(np.exp(t))), method="bounded",
                             bounds=(np.log(lo), np.log(hi)), options={"xatol": 1e-4})
     return float(np.exp(found.x))

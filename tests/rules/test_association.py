@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mlxtend import frequent_patterns
 from mlxtend.frequent_patterns import association_rules as real_association_rules
 
-import rules.association as mining
 from rules import RelationshipSample, Rule, association_rules_kwargs, mine_rules, scene_item
 
 # Eight hand-built transactions. Item counts: chair 6, table 5, board 3, bed 2, sofa 1;
@@ -191,7 +191,7 @@ def test_mining_with_old_signature(monkeypatch):
         return real_association_rules(df, metric=metric, min_threshold=min_threshold,
                                       support_only=support_only)
 
-    monkeypatch.setattr(mining, "association_rules", old_association_rules)
+    monkeypatch.setattr(frequent_patterns, "association_rules", old_association_rules)
     mined = mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5, max_len=2,
                        prune_redundant=False)
     assert calls == ["old"]
@@ -207,7 +207,7 @@ def test_mining_with_new_signature_passes_num_itemsets(monkeypatch):
         seen["num_itemsets"] = num_itemsets
         return real_association_rules(df, metric=metric, min_threshold=min_threshold)
 
-    monkeypatch.setattr(mining, "association_rules", new_association_rules)
+    monkeypatch.setattr(frequent_patterns, "association_rules", new_association_rules)
     mine_rules(TRANSACTIONS, min_support=0.25, min_confidence=0.5)
     assert seen == {"num_itemsets": len(TRANSACTIONS)}
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from sklearn.exceptions import NotFittedError
 
+from estimator_base import NotFittedError
 from rules import (
     RelationshipSample,
     RuleMiner,

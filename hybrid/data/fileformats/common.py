@@ -14,7 +14,6 @@ from typing import BinaryIO
 
 import numba
 import numpy as np
-import pandas as pd
 
 from hybrid.errors import InputError
 
@@ -139,6 +138,8 @@ def read_text_table(data: bytes | Path, ncols: int | None, path: Path) -> np.nda
         A row with another number of values than the first (with its line number), or
         rows of ``ncols`` values expected and another count found.
     """
+    import pandas as pd  # here: only text clouds need its parser
+
     raw = data if isinstance(data, bytes) else data.read_bytes()
     try:
         table = pd.read_csv(io.BytesIO(raw), sep=r"\s+", header=None, dtype=np.float64,

@@ -247,3 +247,21 @@ def test_label_help_and_the_pipeline_package_load_no_heavy_library():
     assert done.returncode == 0, done.stderr
     assert "--jobs" in done.stdout
     assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_labeling_loads_neither_scikit_learn_nor_the_rule_miner(tmp_path, room_file, checkpoint,
+                                                               rules_file):
+    # scikit-learn (with scipy.stats and pandas), mlxtend and scipy's optimisers cost over a
+    # second of every `hybrid label`; labeling needs none of them
+    code = ("import sys\nfrom hybrid.cli.main import main\n"
+            f"code = main(['--quiet', 'label', {str(room_file)!r}, '--out', "
+            f"{str(tmp_path / 'out')!r}, '--model', {str(checkpoint)!r}, '--rules', "
+            f"{str(rules_file)!r}, '--set', 'inference.votes=1', '--set', "
+            "'inference.n_points=1024'])\n"
+            "print(code, sorted(m for m in ('sklearn', 'pandas', 'mlxtend', 'scipy.stats', "
+            "'scipy.optimize') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "0 []"
+    assert (tmp_path / "out" / "office_3.labeled.ply").is_file()
