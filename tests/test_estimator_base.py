@@ -147,3 +147,15 @@ def test_scikit_learn_check_is_fitted_reads_the_tags():
     with pytest.raises(SklearnNotFittedError):
         check_is_fitted(outer)
     check_is_fitted(outer.fit([1.0]))
+
+
+def test_the_estimators_load_no_scikit_learn_torch_or_hybrid():
+    import subprocess
+    import sys
+
+    code = ("import sys, estimator_base, segmentation.estimator, mrf, rules.miner; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & "
+            "{'sklearn', 'torch', 'hybrid', 'pandas', 'mlxtend'}))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120)
+    assert done.stdout.strip() == "[]"
