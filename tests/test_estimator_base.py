@@ -149,13 +149,6 @@ def test_scikit_learn_check_is_fitted_reads_the_tags():
     check_is_fitted(outer.fit([1.0]))
 
 
-def test_the_estimators_load_no_scikit_learn_torch_or_hybrid():
-    import subprocess
-    import sys
-
-    code = ("import sys, estimator_base, segmentation.estimator, mrf, rules.miner; "
-            "print(sorted({m.split('.')[0] for m in sys.modules} & "
-            "{'sklearn', 'torch', 'hybrid', 'pandas', 'mlxtend'}))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, timeout=120)
-    assert done.stdout.strip() == "[]"
+def test_the_estimators_load_no_scikit_learn_torch_or_hybrid(modules_loaded_by):
+    code = "import estimator_base, segmentation.estimator, mrf, rules.miner"
+    assert modules_loaded_by(code, ("sklearn", "torch", "hybrid", "pandas", "mlxtend")) == []

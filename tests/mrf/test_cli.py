@@ -116,17 +116,12 @@ def test_console_script_in_a_subprocess(weights_file):
     assert "swap: final energy" in done.stdout
 
 
-def test_help_lists_every_solver_without_importing_them():
+def test_help_lists_every_solver_without_importing_them(modules_loaded_by):
     from hybrid.cli.mrf import METHODS
 
     assert METHODS == {name: solver.description for name, solver in mrf.SOLVERS.items()}
     # `hybrid --help` builds every sub-parser: none may load the heavy libraries
-    code = ("import sys\nfrom hybrid.cli.main import main\ntry:\n    main(['--help'])\n"
-            "except SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('numba', 'torch', 'pandas', 'maxflow', 'scipy', 'mrf',"
-            " 'sklearn', 'mlxtend', 'segmentation.estimator', 'rules.miner', 'laspy')"
-            " if m in sys.modules))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip().splitlines()[-1] == "[]"
+    code = "from hybrid.cli.main import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+    assert modules_loaded_by(code, ("numba", "torch", "pandas", "maxflow", "scipy", "mrf",
+                                    "sklearn", "mlxtend", "segmentation.estimator",
+                                    "rules.miner", "laspy")) == []

@@ -4,8 +4,6 @@ and of `hybrid`, the documented example file and the shipped default file are va
 import json
 import pkgutil
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import rules
@@ -16,13 +14,8 @@ from rules import RuleFile, RuleMiner
 MODULES = sorted(m.name for m in pkgutil.iter_modules(rules.__path__, "rules."))
 
 
-def test_no_torch_no_hybrid():
-    code = ("import sys, rules, rules.miner; "
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'hybrid')); "
-            "print(','.join(bad))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True)
-    assert result.stdout.strip() == ""
+def test_no_torch_no_hybrid(modules_loaded_by):
+    assert modules_loaded_by("import rules, rules.miner", ("torch", "hybrid")) == []
 
 
 def test_public_names_exist():

@@ -234,34 +234,25 @@ def test_label_help_runs_as_a_program():
     assert "--jobs" in done.stdout and "--html" in done.stdout and "segment_mrf" in done.stdout
 
 
-def test_label_help_and_the_pipeline_package_load_no_heavy_library():
+def test_label_help_and_the_pipeline_package_load_no_heavy_library(modules_loaded_by):
     # `hybrid label --help` answers at once, and `import hybrid.pipeline` (whose labeler
     # loads torch on first use) loads none of the numerical or plotting stacks
-    code = ("import sys\nfrom hybrid.cli.main import main\nimport hybrid.pipeline\n"
+    code = ("from hybrid.cli.main import main\nimport hybrid.pipeline\n"
             "import hybrid.report.outputs\ntry:\n    main(['label', '--help'])\n"
-            "except SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('torch', 'numba', 'scipy', 'sklearn', 'pandas', 'mlxtend',"
-            " 'cv2', 'open3d', 'matplotlib', 'laspy') if m in sys.modules))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert "--jobs" in done.stdout
-    assert done.stdout.strip().splitlines()[-1] == "[]"
+            "except SystemExit:\n    pass\n")
+    assert modules_loaded_by(code, ("torch", "numba", "scipy", "sklearn", "pandas", "mlxtend",
+                                    "cv2", "open3d", "matplotlib", "laspy")) == []
 
 
-def test_labeling_loads_neither_scikit_learn_nor_the_rule_miner(tmp_path, room_file, checkpoint,
-                                                               rules_file):
+def test_labeling_loads_neither_scikit_learn_nor_the_rule_miner(modules_loaded_by, tmp_path,
+                                                               room_file, checkpoint, rules_file):
     # scikit-learn (with scipy.stats and pandas), mlxtend and scipy's optimisers cost over a
     # second of every `hybrid label`; labeling needs none of them
-    code = ("import sys\nfrom hybrid.cli.main import main\n"
-            f"code = main(['--quiet', 'label', {str(room_file)!r}, '--out', "
+    code = ("from hybrid.cli.main import main\n"
+            f"assert main(['--quiet', 'label', {str(room_file)!r}, '--out', "
             f"{str(tmp_path / 'out')!r}, '--model', {str(checkpoint)!r}, '--rules', "
             f"{str(rules_file)!r}, '--set', 'inference.votes=1', '--set', "
-            "'inference.n_points=1024'])\n"
-            "print(code, sorted(m for m in ('sklearn', 'pandas', 'mlxtend', 'scipy.stats', "
-            "'scipy.optimize') if m in sys.modules))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip().splitlines()[-1] == "0 []"
+            "'inference.n_points=1024']) == 0\n")
+    assert modules_loaded_by(code, ("sklearn", "pandas", "mlxtend", "scipy.stats",
+                                    "scipy.optimize")) == []
     assert (tmp_path / "out" / "office_3.labeled.ply").is_file()
