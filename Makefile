@@ -14,11 +14,11 @@ demo: install
 
 test: install
 	bash scripts/install_chromium.sh
-	$(BIN)/ruff check hybrid segmentation mrf rules tests benchmarks
+	$(BIN)/ruff check hybrid segmentation mrf rules estimator_base tests benchmarks
 	$(BIN)/python -m pytest -n 2 --durations=15 tests
 
 lint: install
-	$(BIN)/ruff check hybrid segmentation mrf rules tests benchmarks
+	$(BIN)/ruff check hybrid segmentation mrf rules estimator_base tests benchmarks
 
 bench: install
 	for script in benchmarks/bench_*.py; do $(BIN)/python $$script || exit 1; done
