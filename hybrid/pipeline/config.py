@@ -181,7 +181,7 @@ class PipelineConfig:
         ValueError, TypeError
             The first bad value, its message prefixed with the config section.
         """
-        # imported here: building a config for `--help` must not load numba or sklearn
+        # imported here: building a config for `--help` must not load numba
         import mrf
         import segmentation
 
