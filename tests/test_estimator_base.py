@@ -33,12 +33,16 @@ VALUES = [0, 1, 5, 7.5, 90, 90.0, 120, -1, -0.5, 1e-9, 2**40]
 BOUNDS = [(0, 90), (0, None), (None, 90), (0, 1), (1, 5)]
 
 
-@pytest.mark.parametrize("include", ["both", "left", "right", "neither"])
-@pytest.mark.parametrize("low, high", BOUNDS)
+#: (low, high, include_boundaries), without the one-sided rules check_scalar refuses when
+#: that bound is missing
+CASES = [(low, high, include) for low, high in BOUNDS
+         for include in ("both", "left", "right", "neither")
+         if (include, low) != ("left", None) and (include, high) != ("right", None)]
+
+
+@pytest.mark.parametrize("low, high, include", CASES)
 @pytest.mark.parametrize("kind", [numbers.Real, numbers.Integral])
 def test_check_param_agrees_with_check_scalar(kind, low, high, include):
-    if (include, low) == ("left", None) or (include, high) == ("right", None):
-        pytest.skip("check_scalar refuses a one-sided rule without that bound")
     for value in VALUES:
         try:
             expected = check_scalar(value, "x", kind, min_val=low, max_val=high,
