@@ -9,6 +9,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -29,7 +30,8 @@ from hybrid.report.outputs import (  # light: the writers load on use
 )
 
 if TYPE_CHECKING:  # the labeler loads torch; `hybrid --help` should not
-    from hybrid.pipeline import HybridLabeler
+    from hybrid.data.cloud import LabeledCloud
+    from hybrid.pipeline import HybridLabeler, RegionGrowingJob
 
 logger = logging.getLogger(__name__)
 
@@ -85,23 +87,60 @@ def expand_inputs(patterns: list[str]) -> list[Path]:
 FILE_STAGES = ("reading", "inference", "segmentation", "labeling", "writing")
 
 
+@dataclass
+class HeadStart:
+    """An input read, and its region growing started, before the model loads.
+
+    ``error`` holds what reading raised, to be reported when the file's turn comes.
+    """
+
+    path: Path
+    cloud: LabeledCloud | None = None
+    read_seconds: float = 0.0
+    region_growing: RegionGrowingJob | None = None
+    error: Exception | None = None
+
+    @classmethod
+    def start(cls, path: Path, config: PipelineConfig) -> HeadStart:
+        """Read ``path`` and start its region growing (a thread) under ``config``."""
+        from hybrid.data.io import read_cloud
+        from hybrid.pipeline import RegionGrowingJob
+
+        clock = time.perf_counter()
+        try:
+            cloud = read_cloud(path)
+        except (HybridError, ValueError, OSError) as exc:
+            return cls(path, error=exc)
+        seconds = time.perf_counter() - clock
+        return cls(path, cloud, seconds, RegionGrowingJob(cloud, config))
+
+
 def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
-               png: bool, html: bool, stem: str | None = None) -> dict:
+               png: bool, html: bool, stem: str | None = None,
+               head_start: HeadStart | None = None) -> dict:
     """Read, label and write one input (outputs named ``stem.*``); returns its report,
     whose timings add ``read`` and ``write`` seconds to the pipeline's stages. A
-    progress bar (on a terminal) names the stage under way."""
+    progress bar (on a terminal) names the stage under way. ``head_start``: the input
+    already read (and its regions being grown) by :meth:`HeadStart.start`."""
     from hybrid.data.io import read_cloud
     from hybrid.report.outputs import write_outputs
 
     with StageBar(path.name, FILE_STAGES) as stage:
         stage("reading")
-        clock = time.perf_counter()
-        cloud = read_cloud(path)
-        read_seconds = time.perf_counter() - clock
+        region_growing = None
+        if head_start is not None:
+            if head_start.error is not None:
+                raise head_start.error
+            cloud, read_seconds = head_start.cloud, head_start.read_seconds
+            region_growing = head_start.region_growing
+        else:
+            clock = time.perf_counter()
+            cloud = read_cloud(path)
+            read_seconds = time.perf_counter() - clock
         reason = cloud.degeneracy()
         if reason:
             logger.warning("%s: %s; the labels will be meaningless", path, reason)
-        result = labeler.label(cloud, on_stage=stage)
+        result = labeler.label(cloud, on_stage=stage, region_growing=region_growing)
         report = result.to_report(cloud, os.fspath(path))
         report["timings"]["read"] = read_seconds
         stage("writing")
@@ -184,10 +223,14 @@ def run(args: argparse.Namespace) -> int:
 
     bar = tqdm(total=len(inputs), desc="labeling", unit="file", disable=None)
     if args.jobs == 1 or len(inputs) == 1:
+        # the first input's region growing runs while torch and the model load
+        head_start = HeadStart.start(inputs[0], config) if config.concurrent_stages else None
         labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
-        for path, stem in zip(inputs, stems, strict=True):
+        for i, (path, stem) in enumerate(zip(inputs, stems, strict=True)):
             try:
-                tqdm.write(summary_line(path, label_file(labeler, path, *options, stem)))
+                report = label_file(labeler, path, *options, stem,
+                                    head_start=head_start if i == 0 else None)
+                tqdm.write(summary_line(path, report))
             except (HybridError, ValueError, OSError) as exc:
                 report_failure(path, exc)
             bar.update()

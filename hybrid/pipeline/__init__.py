@@ -20,7 +20,7 @@ from hybrid.pipeline.config import (
 )
 
 _LAZY = {"HybridLabeler": "labeler", "PreparedCloud": "labeler",
-         "fit_region_growing": "labeler",
+         "fit_region_growing": "labeler", "RegionGrowingJob": "labeler",
          "LabelingResult": "result", "MRFSummary": "result", "REPORT_SCHEMA": "result"}
 
 __all__ = ["EDGE_WEIGHTS", "MODES", "CalibrationConfig", "InferenceConfig", "MRFConfig",

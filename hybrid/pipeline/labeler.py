@@ -10,7 +10,9 @@ The four labelings of [DetSMRF] Table 2 share the inference and segmentation sta
 :meth:`HybridLabeler.label_modes` computes all of them from one pass;
 :meth:`HybridLabeler.prepare` and :meth:`HybridLabeler.label_prepared` split that pass so
 a calibration can label one inference under many configurations. Region growing needs
-nothing from inference, so :meth:`HybridLabeler.prepare` runs the two side by side.
+nothing from inference, so :meth:`HybridLabeler.prepare` runs the two side by side; a
+:class:`RegionGrowingJob` started earlier (e.g. while the model loads) can stand in for
+its own.
 """
 
 from __future__ import annotations
@@ -36,7 +38,12 @@ from hybrid.calibration.temperature import apply_temperature
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.errors import CheckpointError, InputError
-from hybrid.pipeline.config import MODES, PipelineConfig, load_pipeline_config
+from hybrid.pipeline.config import (
+    MODES,
+    PipelineConfig,
+    SegmentationConfig,
+    load_pipeline_config,
+)
 from hybrid.pipeline.result import LabelingResult, MRFSummary
 
 logger = logging.getLogger(__name__)
@@ -179,26 +186,31 @@ class HybridLabeler:
 
     # --- stages -------------------------------------------------------------------------
 
-    def label(self, cloud: LabeledCloud,
-              on_stage: Callable[[str], None] | None = None) -> LabelingResult:
-        """Label one cloud with the configured mode; ``on_stage`` as in :meth:`label_modes`."""
-        return self.label_modes(cloud, (self.config.mode,), on_stage)[self.config.mode]
+    def label(self, cloud: LabeledCloud, on_stage: Callable[[str], None] | None = None, *,
+              region_growing: RegionGrowingJob | None = None) -> LabelingResult:
+        """Label one cloud with the configured mode; ``on_stage`` and ``region_growing``
+        as in :meth:`label_modes`."""
+        return self.label_modes(cloud, (self.config.mode,), on_stage,
+                                region_growing=region_growing)[self.config.mode]
 
     def label_modes(self, cloud: LabeledCloud, modes: Iterable[str],
-                    on_stage: Callable[[str], None] | None = None) -> dict[str, LabelingResult]:
+                    on_stage: Callable[[str], None] | None = None, *,
+                    region_growing: RegionGrowingJob | None = None
+                    ) -> dict[str, LabelingResult]:
         """Label one cloud with several modes, sharing inference and segmentation.
 
         ``on_stage`` (optional) is called with ``"inference"``, ``"segmentation"`` and
-        ``"labeling"`` as each stage starts, e.g. to show progress.
+        ``"labeling"`` as each stage starts, e.g. to show progress. ``region_growing``
+        as in :meth:`prepare`.
         """
         modes = _check_modes(modes)
-        prepared = self.prepare(cloud, on_stage)
+        prepared = self.prepare(cloud, on_stage, region_growing=region_growing)
         if on_stage is not None:
             on_stage("labeling")
         return self.label_prepared(cloud, prepared, modes)
 
-    def prepare(self, cloud: LabeledCloud,
-                on_stage: Callable[[str], None] | None = None) -> PreparedCloud:
+    def prepare(self, cloud: LabeledCloud, on_stage: Callable[[str], None] | None = None, *,
+                region_growing: RegionGrowingJob | None = None) -> PreparedCloud:
         """Run the shared stages on one cloud: inference and region growing.
 
         The two are independent: with ``config.concurrent_stages`` (the default) region
@@ -207,11 +219,29 @@ class HybridLabeler:
         share the cores; the results are the same as one after the other. ``on_stage``
         (optional) is called with ``"inference"`` as the stages start and with
         ``"segmentation"`` when inference is done (what is then waited for).
+
+        ``region_growing`` (optional): a :class:`RegionGrowingJob` of this very cloud
+        under this config's segmentation options, started earlier, whose result is used
+        instead of growing the regions again. ``hybrid label`` starts one for its first
+        input before the model loads, so that the two overlap.
+
+        Raises
+        ------
+        InputError
+            ``region_growing`` was started on another cloud or with other segmentation
+            options.
         """
         on_stage = on_stage or (lambda stage: None)
         self._check_cloud(cloud)
-        pending = (_RegionGrowingThread(cloud, self.config) if self.config.concurrent_stages
-                   else None)
+        if region_growing is not None:
+            if region_growing.cloud is not cloud:
+                raise InputError("region_growing was started on another cloud than the one "
+                                 "to prepare")
+            if region_growing.segmentation != self.config.segmentation:
+                raise InputError("region_growing was started with other segmentation "
+                                 "options than this labeler's config")
+        pending = region_growing or (RegionGrowingJob(cloud, self.config)
+                                     if self.config.concurrent_stages else None)
         try:
             start = time.perf_counter()
             on_stage("inference")
@@ -345,21 +375,47 @@ def fit_region_growing(cloud: LabeledCloud,
     return grower.fit(cloud.xyz, cloud.rgb if params["use_color"] else None, normals)
 
 
-class _RegionGrowingThread:
+class RegionGrowingJob:
     """:func:`fit_region_growing` of one cloud in a thread of its own, started at once.
 
-    The thread ends with the fit: under OpenMP's default wait policy an idle thread left
-    waiting (a pool's) was measured to slow torch's CPU inference by 20-30 %.
+    :meth:`HybridLabeler.prepare` starts one beside inference, and takes one started
+    earlier (``region_growing=``). The thread ends with the fit: under OpenMP's default
+    wait policy an idle thread left waiting (a pool's) was measured to slow torch's CPU
+    inference by 20-30 %.
+
+    Parameters
+    ----------
+    cloud : LabeledCloud
+    config : PipelineConfig
+        Its ``segmentation`` section is what is used (copied at the start).
+
+    Examples
+    --------
+    >>> from hybrid.data.synthetic import generate_room
+    >>> room = generate_room("office", 0, points=3000)
+    >>> job = RegionGrowingJob(room, PipelineConfig())
+    >>> job.result().segmentation_.n_points
+    3000
     """
 
     def __init__(self, cloud: LabeledCloud, config: PipelineConfig) -> None:
-        self._cloud, self._config = cloud, config
+        self._cloud, self._config = cloud, copy.deepcopy(config)
         #: seconds the fit took, once done
         self.seconds: float | None = None
         self._grower: segmentation.RegionGrowing | None = None
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="hybrid-segmentation")
         self._thread.start()
+
+    @property
+    def cloud(self) -> LabeledCloud:
+        """The cloud whose regions are grown."""
+        return self._cloud
+
+    @property
+    def segmentation(self) -> SegmentationConfig:
+        """The segmentation options used."""
+        return self._config.segmentation
 
     def _run(self) -> None:
         clock = time.perf_counter()

@@ -256,3 +256,30 @@ def test_labeling_loads_neither_scikit_learn_nor_the_rule_miner(modules_loaded_b
     assert modules_loaded_by(code, ("sklearn", "pandas", "mlxtend", "scipy.stats",
                                     "scipy.optimize")) == []
     assert (tmp_path / "out" / "office_3.labeled.ply").is_file()
+
+
+@pytest.mark.parametrize("concurrent", [True, False])
+def test_first_input_regions_grow_while_the_model_loads(capsys, monkeypatch, tmp_path,
+                                                        room_file, checkpoint, rules_file,
+                                                        concurrent):
+    from hybrid.pipeline import HybridLabeler, labeler
+
+    events = []
+    start_job, load = labeler.RegionGrowingJob.__init__, HybridLabeler.from_files.__func__
+
+    def recording_job(self, *args):
+        events.append("job")
+        start_job(self, *args)
+
+    def recording_load(cls, *args, **kwargs):
+        events.append("model")
+        return load(cls, *args, **kwargs)
+
+    monkeypatch.setattr(labeler.RegionGrowingJob, "__init__", recording_job)
+    monkeypatch.setattr(HybridLabeler, "from_files", classmethod(recording_load))
+    code, cap = run_label(capsys, room_file, "--out", tmp_path / "out", "--model", checkpoint,
+                          "--rules", rules_file, "--no-png", "--set",
+                          f"concurrent_stages={str(concurrent).lower()}")
+    assert code == 0, cap.err
+    # one region growing, started before the model loads; none when the stages run in turn
+    assert events == (["job", "model"] if concurrent else ["model"])

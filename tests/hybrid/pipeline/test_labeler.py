@@ -18,6 +18,7 @@ from hybrid.pipeline import (
     REPORT_SCHEMA,
     HybridLabeler,
     PipelineConfig,
+    RegionGrowingJob,
     fit_region_growing,
 )
 from hybrid.pipeline import labeler as labeler_module
@@ -190,6 +191,47 @@ def test_inference_error_leaves_no_stage_running(labeler, room, monkeypatch):
         labeler.prepare(room)
     assert finished == [True]
     assert not [t for t in threading.enumerate() if t.name == "hybrid-segmentation"]
+
+
+def test_a_job_started_earlier_gives_the_same_results(checkpoint, rules_file, room):
+    labeler = HybridLabeler.from_files(checkpoint, rules_file, config=small_config())
+    job = RegionGrowingJob(room, labeler.config)
+    early = labeler.label(room, region_growing=job)
+    plain = labeler.label(room)
+    np.testing.assert_array_equal(early.labels, plain.labels)
+    np.testing.assert_array_equal(early.segment_ids, plain.segment_ids)
+    np.testing.assert_array_equal(early.point_probs, plain.point_probs)
+    assert early.timings["segmentation"] == job.seconds and job.cloud is room
+
+
+def test_a_job_of_another_cloud_or_other_options_is_refused(checkpoint, rules_file, room):
+    labeler = HybridLabeler.from_files(checkpoint, rules_file, config=small_config())
+    copy = replace(room)  # equal points, another cloud
+    with pytest.raises(InputError, match="started on another cloud"):
+        labeler.prepare(room, region_growing=RegionGrowingJob(copy, labeler.config))
+    other = small_config()
+    other.segmentation.theta_deg = 12.0
+    with pytest.raises(InputError, match="other segmentation options"):
+        labeler.prepare(room, region_growing=RegionGrowingJob(room, other))
+
+
+def test_a_job_copies_the_options_it_starts_with(room):
+    config = PipelineConfig()
+    config.segmentation.theta_deg = 10.0
+    job = RegionGrowingJob(room, config)
+    config.segmentation.theta_deg = 3.0  # changed after the start: not what the job uses
+    assert job.segmentation.theta_deg == 10.0
+    assert job.result().params_["theta_deg"] == 10.0
+
+
+def test_an_earlier_jobs_error_reaches_the_caller(labeler, room, monkeypatch):
+    def fail(cloud, config):
+        raise InputError("region growing failed")
+
+    monkeypatch.setattr(labeler_module, "fit_region_growing", fail)
+    job = RegionGrowingJob(room, labeler.config)
+    with pytest.raises(InputError, match="region growing failed"):
+        labeler.prepare(room, region_growing=job)
 
 
 def test_concurrent_stages_must_be_a_bool():
