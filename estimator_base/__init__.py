@@ -103,7 +103,12 @@ class BaseEstimator:
             else:
                 setattr(self, name, value)
         for name, inner_params in nested.items():
-            getattr(self, name).set_params(**inner_params)
+            inner = getattr(self, name)
+            if not hasattr(inner, "set_params"):
+                raise ValueError(f"Invalid parameter {name}__{next(iter(inner_params))!r} for "
+                                 f"estimator {type(self).__name__}: {name} is not an "
+                                 "estimator")
+            inner.set_params(**inner_params)
         return self
 
     def __repr__(self) -> str:

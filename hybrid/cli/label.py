@@ -88,21 +88,21 @@ FILE_STAGES = ("reading", "inference", "segmentation", "labeling", "writing")
 
 
 @dataclass
-class HeadStart:
-    """An input read, and its region growing started, before the model loads.
+class ReadInput:
+    """One input read, and with a config its region growing started (a thread).
 
-    ``error`` holds what reading raised, to be reported when the file's turn comes.
+    ``error`` holds what reading raised, so that an input read before the model loads
+    is reported when its turn comes.
     """
 
-    path: Path
     cloud: LabeledCloud | None = None
     read_seconds: float = 0.0
     region_growing: RegionGrowingJob | None = None
     error: Exception | None = None
 
     @classmethod
-    def start(cls, path: Path, config: PipelineConfig) -> HeadStart:
-        """Read ``path`` and start its region growing (a thread) under ``config``."""
+    def read(cls, path: Path, config: PipelineConfig | None = None) -> ReadInput:
+        """Read ``path``; with ``config``, also start its region growing under it."""
         from hybrid.data.io import read_cloud
         from hybrid.pipeline import RegionGrowingJob
 
@@ -110,39 +110,32 @@ class HeadStart:
         try:
             cloud = read_cloud(path)
         except (HybridError, ValueError, OSError) as exc:
-            return cls(path, error=exc)
+            return cls(error=exc)
         seconds = time.perf_counter() - clock
-        return cls(path, cloud, seconds, RegionGrowingJob(cloud, config))
+        return cls(cloud, seconds, None if config is None else RegionGrowingJob(cloud, config))
 
 
 def label_file(labeler: HybridLabeler, path: Path, out_dir: Path, cloud_format: str,
                png: bool, html: bool, stem: str | None = None,
-               head_start: HeadStart | None = None) -> dict:
+               head_start: ReadInput | None = None) -> dict:
     """Read, label and write one input (outputs named ``stem.*``); returns its report,
     whose timings add ``read`` and ``write`` seconds to the pipeline's stages. A
     progress bar (on a terminal) names the stage under way. ``head_start``: the input
-    already read (and its regions being grown) by :meth:`HeadStart.start`."""
-    from hybrid.data.io import read_cloud
+    read earlier, its regions perhaps being grown (:meth:`ReadInput.read`)."""
     from hybrid.report.outputs import write_outputs
 
     with StageBar(path.name, FILE_STAGES) as stage:
         stage("reading")
-        region_growing = None
-        if head_start is not None:
-            if head_start.error is not None:
-                raise head_start.error
-            cloud, read_seconds = head_start.cloud, head_start.read_seconds
-            region_growing = head_start.region_growing
-        else:
-            clock = time.perf_counter()
-            cloud = read_cloud(path)
-            read_seconds = time.perf_counter() - clock
+        read = head_start or ReadInput.read(path)
+        if read.error is not None:
+            raise read.error
+        cloud = read.cloud
         reason = cloud.degeneracy()
         if reason:
             logger.warning("%s: %s; the labels will be meaningless", path, reason)
-        result = labeler.label(cloud, on_stage=stage, region_growing=region_growing)
+        result = labeler.label(cloud, on_stage=stage, region_growing=read.region_growing)
         report = result.to_report(cloud, os.fspath(path))
-        report["timings"]["read"] = read_seconds
+        report["timings"]["read"] = read.read_seconds
         stage("writing")
         write_outputs(out_dir, cloud, result, source=path, cloud_format=cloud_format, png=png,
                       html=html, report=report, stem=stem)
@@ -224,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
     bar = tqdm(total=len(inputs), desc="labeling", unit="file", disable=None)
     if args.jobs == 1 or len(inputs) == 1:
         # the first input's region growing runs while torch and the model load
-        head_start = HeadStart.start(inputs[0], config) if config.concurrent_stages else None
+        head_start = ReadInput.read(inputs[0], config) if config.concurrent_stages else None
         labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
         for i, (path, stem) in enumerate(zip(inputs, stems, strict=True)):
             try:

@@ -240,8 +240,9 @@ class HybridLabeler:
             if region_growing.segmentation != self.config.segmentation:
                 raise InputError("region_growing was started with other segmentation "
                                  "options than this labeler's config")
-        pending = region_growing or (RegionGrowingJob(cloud, self.config)
-                                     if self.config.concurrent_stages else None)
+        pending = region_growing
+        if pending is None and self.config.concurrent_stages:
+            pending = RegionGrowingJob(cloud, self.config)
         try:
             start = time.perf_counter()
             on_stage("inference")
