@@ -105,9 +105,9 @@ class BaseEstimator:
         for name, inner_params in nested.items():
             inner = getattr(self, name)
             if not hasattr(inner, "set_params"):
-                raise ValueError(f"Invalid parameter {name}__{next(iter(inner_params))!r} for "
-                                 f"estimator {type(self).__name__}: {name} is not an "
-                                 "estimator")
+                key = f"{name}__{next(iter(inner_params))}"
+                raise ValueError(f"Invalid parameter {key!r} for estimator "
+                                 f"{type(self).__name__}: {name} is not an estimator")
             inner.set_params(**inner_params)
         return self
 

@@ -100,7 +100,7 @@ def test_set_params_sets_nested_and_refuses_unknown():
     with pytest.raises(ValueError, match="Invalid parameter 'depth' for estimator Inner"):
         outer.set_params(inner__depth=2)
     assert outer.set_params() is outer
-    with pytest.raises(ValueError, match="lam is not an estimator"):
+    with pytest.raises(ValueError, match="Invalid parameter 'lam__depth' .*lam is not an estimator"):
         outer.set_params(lam__depth=2)
 
 
