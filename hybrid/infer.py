@@ -179,14 +179,13 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
     if device is None:
         device = next(model.parameters()).device
     model = model.to(device)
-    feats = room_features(cloud, spec)
-    inputs, uv = feats.inputs, feats.uv
-    n_total = len(inputs)
+    n_total = len(cloud)
     anchors = None  # every point
     if max_points is not None and n_total > max_points:
         pick = np.random.default_rng([seed, 0]).choice(n_total, size=max_points, replace=False)
         anchors = np.sort(pick)
-        inputs, uv = inputs[anchors], uv[anchors]
+    feats = room_features(cloud, spec, rows=anchors)  # the anchors' inputs, the room's frame
+    inputs, uv = feats.inputs, feats.uv
     tasks = set(getattr(model, "tasks", ("seg", "scene")))
     if spec.sampling == "room":
         chunks = np.concatenate([partition(len(inputs), n_points, np.random.default_rng([seed, v]))

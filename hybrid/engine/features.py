@@ -360,8 +360,10 @@ class RoomFeatures:
 
 
 def room_features(cloud: LabeledCloud, spec: InputSpec,
-                  cache_dir: str | os.PathLike | None = None) -> RoomFeatures:
-    """The network input of every point of ``cloud`` and its frame coordinates.
+                  cache_dir: str | os.PathLike | None = None,
+                  rows: np.ndarray | None = None) -> RoomFeatures:
+    """The network input of every point of ``cloud`` (or of ``rows``) and its frame
+    coordinates.
 
     Parameters
     ----------
@@ -370,6 +372,9 @@ def room_features(cloud: LabeledCloud, spec: InputSpec,
     cache_dir : path-like, optional
         Where estimated normals are cached (``normals_<hash of xyz>.npy``), so a room's
         normals are computed once.
+    rows : ndarray of int, optional
+        Only these points' inputs and ``uv`` (in this order); the frame is still the
+        whole room's, so they equal the same rows of the whole result.
 
     Returns
     -------
@@ -382,21 +387,25 @@ def room_features(cloud: LabeledCloud, spec: InputSpec,
     """
     xyz = np.asarray(cloud.xyz, dtype=np.float64)
     frame, uv = frame_and_uv(xyz, spec)
+    rgb = cloud.rgb
+    if rows is not None:  # the frame needs every point; the features only these
+        xyz, uv, rgb = xyz[rows], uv[rows], None if rgb is None else rgb[rows]
     parts = [_normalized(xyz, frame)]
     for feature in spec.features:
         if feature == "rgb":
-            if cloud.rgb is None:
+            if rgb is None:
                 raise InputError(
                     f"cloud {cloud.name!r} has no colours but the model expects 'rgb' "
                     f"features; give rgb, or use a model trained with features="
                     f"{[f for f in spec.features if f != 'rgb']}"
                 )
-            parts.append(cloud.rgb.astype(np.float32) / 255.0)
+            parts.append(rgb.astype(np.float32) / 255.0)
         elif feature == "room_xyz":
             z = (xyz[:, 2:] - frame.z_lo) / max(frame.z_hi - frame.z_lo, 1e-9)
             parts.append(np.c_[(uv - frame.lo) / np.maximum(frame.hi - frame.lo, 1e-9), z])
         elif feature == "normals":
-            parts.append(_facing_centre(_estimated_normals(cloud.xyz, cache_dir), xyz, frame))
+            normals = _estimated_normals(cloud.xyz, cache_dir)  # from the whole cloud
+            parts.append(_facing_centre(normals if rows is None else normals[rows], xyz, frame))
         else:  # height
             parts.append(xyz[:, 2:] - frame.floor)
     inputs = np.concatenate([p.astype(np.float32, copy=False) for p in parts], axis=1)

@@ -198,3 +198,18 @@ def test_hull_candidates_keep_the_hull(seed, n, rounded):
     # a room-like footprint: a filled rectangle leaves only points near its outline
     room = rng.uniform([0, 0], [6, 4], size=(20_000, 2))
     assert len(_hull_candidates(room)) < 2_000
+
+
+@pytest.mark.parametrize("frame", ["box", "oriented"])
+def test_rows_are_those_rows_of_the_whole_room(frame, tmp_path):
+    from hybrid.data.synthetic import generate_room
+
+    room = generate_room("office", 2, points=3000)
+    spec = InputSpec(features=("rgb", "room_xyz", "normals", "height"), frame=frame)
+    rows = np.sort(np.random.default_rng(0).choice(len(room), 700, replace=False))
+    whole = room_features(room, spec, cache_dir=tmp_path)
+    part = room_features(room, spec, cache_dir=tmp_path, rows=rows)
+    np.testing.assert_array_equal(part.inputs, whole.inputs[rows])
+    np.testing.assert_array_equal(part.uv, whole.uv[rows])
+    for name in ("center", "axes", "lo", "hi", "z_lo", "z_hi", "floor", "radius"):
+        np.testing.assert_array_equal(getattr(part.frame, name), getattr(whole.frame, name))
