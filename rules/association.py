@@ -246,7 +246,6 @@ def _mine_onehot(onehot: pd.DataFrame, min_support: float, min_confidence: float
                  relationship: RelationshipSample | None) -> list[Rule]:
     # onehot: bool DataFrame (n_transactions, n_items), one scene item set per row.
     from mlxtend import frequent_patterns
-    from mlxtend.frequent_patterns import association_rules
 
     find_itemsets = getattr(frequent_patterns, algorithm)
     itemsets = find_itemsets(onehot, min_support=min_support, use_colnames=True,
@@ -256,8 +255,9 @@ def _mine_onehot(onehot: pd.DataFrame, min_support: float, min_confidence: float
                     min_support, len(onehot))
         return []
     with np.errstate(divide="ignore", invalid="ignore"):  # metrics we drop divide by 0
-        table = association_rules(itemsets, metric="confidence", min_threshold=min_confidence,
-                                  **association_rules_kwargs(association_rules, len(onehot)))
+        table = frequent_patterns.association_rules(
+            itemsets, metric="confidence", min_threshold=min_confidence,
+            **association_rules_kwargs(frequent_patterns.association_rules, len(onehot)))
     mined = []
     for antecedent, consequent, support, confidence, lift in zip(
             table["antecedents"], table["consequents"], table["support"],
