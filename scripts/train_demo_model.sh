@@ -7,9 +7,11 @@
 #   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2d bash scripts/train_demo_model.sh
 #                                               # stages 2e-2f only, from a model of stage 2d
 #   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2e bash scripts/train_demo_model.sh
-#                                               # stage 2f only, from a model of stage 2e
+#                                               # stages 2f-2g only, from a model of stage 2e
+#   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2f bash scripts/train_demo_model.sh
+#                                               # stage 2g only, from a model of stage 2f
 #   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_FULL_EPOCHS=1 DEMO_COSINE_EPOCHS=1 DEMO_MIX_EPOCHS=1 \
-#     DEMO_MIX2_EPOCHS=1 \
+#     DEMO_MIX2_EPOCHS=1 DEMO_MIX3_EPOCHS=1 \
 #     DEMO_ROOMS=5 \
 #     DEMO_POINTS=3000 DEMO_FULL_POINTS=6000 DEMO_N_POINTS=256 DEMO_BATCH=4 \
 #     DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets bash scripts/train_demo_model.sh
@@ -39,9 +41,12 @@
 # along the footprint's own axes, so a turned scan looks like an axis-aligned one), lr 3e-4
 # down a cosine to 1e-5 over DEMO_MIX_EPOCHS. Stage 2f restarts that cosine from 2e's
 # best.pt on the same mixed set for DEMO_MIX2_EPOCHS (a warm restart: the bundled model's
-# 2e had seen generator-version-3 rooms, its 2f the fuller version-4 ones). DEMO_INIT_INFO
+# 2e had seen generator-version-3 rooms, its 2f the fuller version-4 ones). Stage 2g restarts
+# once more from 2f's best.pt, at a lower peak (DEMO_MIX3_LR, 1.5e-4) for DEMO_MIX3_EPOCHS: 2f's
+# restart at 3e-4 had first lost 0.04 validation mIoU and was still climbing when its cosine
+# ended; DEMO_MIX3_EPOCHS=0 ends the chain at 2f. DEMO_INIT_INFO
 # (the JSON that came with DEMO_INIT) is kept in demo_model.json as the history of the
-# earlier stages; DEMO_INIT_AFTER=2d or 2e says DEMO_INIT is a model of that stage and
+# earlier stages; DEMO_INIT_AFTER=2d, 2e or 2f says DEMO_INIT is a model of that stage and
 # runs only the stages after it.
 # The paper's storage strategy (single-task optimum) picks best.pt of the last stage.
 # Every knob is an environment variable; DEMO_EXTRA / DEMO_FT_EXTRA add `hybrid train`
@@ -67,12 +72,19 @@ FULL_EPOCHS=${DEMO_FULL_EPOCHS:-11}
 COSINE_EPOCHS=${DEMO_COSINE_EPOCHS:-30}
 MIX_EPOCHS=${DEMO_MIX_EPOCHS:-12}
 MIX2_EPOCHS=${DEMO_MIX2_EPOCHS:-12}
+MIX3_EPOCHS=${DEMO_MIX3_EPOCHS:-10}
+MIX3_LR=${DEMO_MIX3_LR:-1.5e-4}
 FULL_EXTRA=${DEMO_FULL_EXTRA:-}
 INIT=${DEMO_INIT:-}
 INIT_INFO=${DEMO_INIT_INFO:-}
 INIT_AFTER=${DEMO_INIT_AFTER:-2b}
-case "$INIT_AFTER" in 2b|2d|2e) ;; *) echo "DEMO_INIT_AFTER must be 2b, 2d or 2e" >&2; exit 2;; esac
+case "$INIT_AFTER" in 2b|2d|2e|2f) ;; *) echo "DEMO_INIT_AFTER must be 2b, 2d, 2e or 2f" >&2; exit 2;; esac
 if [ -z "$INIT" ]; then INIT_AFTER=""; fi
+if [ "$INIT_AFTER" = 2f ] && [ "$MIX3_EPOCHS" -le 0 ]; then
+    echo "DEMO_INIT_AFTER=2f trains stage 2g only: DEMO_MIX3_EPOCHS must be positive" >&2; exit 2
+fi
+# true when this run trains stage $1: every stage without DEMO_INIT, else those after its stage
+trains() { [ -z "$INIT_AFTER" ] || [[ "$1" > "$INIT_AFTER" ]]; }
 OUT=${DEMO_OUT:-out/demo_model}
 ASSETS=${DEMO_ASSETS:-hybrid/assets}
 if [ -x .venv/bin/hybrid ]; then BIN=.venv/bin/; else BIN=""; fi
@@ -86,9 +98,13 @@ FT_RUN="$OUT/finetune"
 FULL_RUN="$OUT/full"
 COSINE_RUN="$OUT/full_cosine"
 MIX_RUN="$OUT/mixed"
-RUN="$OUT/mixed2"
+MIX2_RUN="$OUT/mixed2"
+MIX3_RUN="$OUT/mixed3"
+# the run whose best.pt ships: the last stage trained
+if [ "$MIX3_EPOCHS" -gt 0 ]; then RUN="$MIX3_RUN"; else RUN="$MIX2_RUN"; fi
 if [ "$INIT_AFTER" = 2d ]; then MIX_START="$INIT"; else MIX_START="$COSINE_RUN/best.pt"; fi
 if [ "$INIT_AFTER" = 2e ]; then MIX2_START="$INIT"; else MIX2_START="$MIX_RUN/best.pt"; fi
+if [ "$INIT_AFTER" = 2f ]; then MIX3_START="$INIT"; else MIX3_START="$MIX2_RUN/best.pt"; fi
 if [ -n "$INIT" ]; then START="$INIT"
 elif [ "$FT_EPOCHS" -gt 0 ]; then START="$FT_RUN/best.pt"
 else START="$BASE_RUN/best.pt"; fi
@@ -127,7 +143,7 @@ COSINE_CMD=("${BIN}hybrid" train --data "$FULL_DATA" --out "$COSINE_RUN" --overw
             "${FULL_COMMON[@]}" --set "init_weights=$FULL_RUN/last.pt"
             --set "epochs=$COSINE_EPOCHS" --set "lr_schedule=cosine" --set "lr_min=1e-5"
             --set "matmul_precision=medium" $FULL_EXTRA)
-# options of both mixed-set stages (2e, and 2f its warm restart)
+# options of the mixed-set stages (2e, and 2f and 2g its warm restarts)
 MIX_COMMON=("${FULL_COMMON[@]}" --set "cache_dir=$OUT/cache_mixed" --set "frame=oriented"
             --set "lr=3e-4" --set "lr_schedule=cosine" --set "lr_min=1e-5"
             --set "matmul_precision=medium")
@@ -136,9 +152,13 @@ MIX_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$MIX_RUN" --overwrite
          "${MIX_COMMON[@]}" --set "init_weights=$MIX_START" --set "epochs=$MIX_EPOCHS"
          $FULL_EXTRA)
 # shellcheck disable=SC2206
-MIX2_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$RUN" --overwrite
+MIX2_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$MIX2_RUN" --overwrite
           "${MIX_COMMON[@]}" --set "init_weights=$MIX2_START" --set "epochs=$MIX2_EPOCHS"
           $FULL_EXTRA)
+# shellcheck disable=SC2206
+MIX3_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$MIX3_RUN" --overwrite
+          "${MIX_COMMON[@]}" --set "init_weights=$MIX3_START" --set "epochs=$MIX3_EPOCHS"
+          --set "lr=$MIX3_LR" $FULL_EXTRA)
 # the headline scores stay those of the scanner test rooms; the RGB-D ones go beside them
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$FULL_DATA"
           --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_full"
@@ -147,23 +167,29 @@ RGBD_EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$RGBD
                --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_mixed"
                --out "$RUN/test_rgbd_report.json")
 
-# The mixed set: both data sets' rooms as two areas of one S3DIS-layout folder (links),
-# with the union of their splits
+# A mixed set: the given data sets' rooms as areas 1, 2, ... of one S3DIS-layout folder
+# (links), with the union of their splits. mix_data OUT SET...
 mix_data() {
-    rm -rf "$MIXED_DATA" && mkdir -p "$MIXED_DATA"
-    ln -s "$(cd "$FULL_DATA" && pwd)/Area_1" "$MIXED_DATA/Area_1"
-    ln -s "$(cd "$RGBD_DATA" && pwd)/Area_1" "$MIXED_DATA/Area_2"
-    "${BIN}python" - "$FULL_DATA" "$RGBD_DATA" "$MIXED_DATA" <<'MIX'
+    local out="$1"; shift
+    rm -rf "$out" && mkdir -p "$out"
+    local area=0 set
+    for set in "$@"; do
+        area=$((area + 1))
+        ln -s "$(cd "$set" && pwd)/Area_1" "$out/Area_$area"
+    done
+    "${BIN}python" - "$out" "$@" <<'MIX'
 import json, sys
 from pathlib import Path
 
-scanner, rgbd, mixed = (Path(p) for p in sys.argv[1:])
-first, second = (json.loads((d / "splits.json").read_text()) for d in (scanner, rgbd))
-splits = {k: first[k] + [r.replace("Area_1/", "Area_2/", 1) for r in second[k]] for k in first}
+mixed, *sets = (Path(p) for p in sys.argv[1:])
+splits, sources = {}, {}
+for area, data in enumerate(sets, start=1):
+    for split, rooms in json.loads((data / "splits.json").read_text()).items():
+        splits.setdefault(split, []).extend(
+            r.replace("Area_1/", f"Area_{area}/", 1) for r in rooms)
+    sources[f"Area_{area}"] = json.loads((data / "synth_config.json").read_text())
 (mixed / "splits.json").write_text(json.dumps(splits, indent=2) + "\n")
-(mixed / "sources.json").write_text(json.dumps(
-    {"Area_1": json.loads((scanner / "synth_config.json").read_text()),
-     "Area_2": json.loads((rgbd / "synth_config.json").read_text())}, indent=2) + "\n")
+(mixed / "sources.json").write_text(json.dumps(sources, indent=2) + "\n")
 MIX
 }
 
@@ -177,7 +203,7 @@ if [ -z "$INIT" ]; then
 fi
 if [ -n "$REUSE" ] && [ -f "$FULL_DATA/splits.json" ]; then echo "(reusing $FULL_DATA)"; else "${FULL_SYNTH_CMD[@]}"; fi
 if [ -n "$REUSE" ] && [ -f "$RGBD_DATA/splits.json" ]; then echo "(reusing $RGBD_DATA)"; else "${RGBD_SYNTH_CMD[@]}"; fi
-mix_data
+mix_data "$MIXED_DATA" "$FULL_DATA" "$RGBD_DATA"
 t1=$(date +%s)
 if [ -z "$INIT" ]; then
     echo "== 2/4 training ($EPOCHS epochs, $N_POINTS points, batch $BATCH; then $FT_EPOCHS fine-tuning)"
@@ -186,17 +212,23 @@ if [ -z "$INIT" ]; then
         if [ -n "$REUSE" ] && [ -f "$FT_RUN/best.pt" ]; then echo "(reusing $FT_RUN)"; else "${FT_CMD[@]}"; fi
     fi
 fi
-if [ "$INIT_AFTER" != 2d ] && [ "$INIT_AFTER" != 2e ]; then
+if trains 2c; then
     echo "== 2c-2d/4 fine-tuning on $FULL_POINTS-point rooms ($FULL_EPOCHS + $COSINE_EPOCHS epochs) from $START"
     if [ -n "$REUSE" ] && [ -f "$FULL_RUN/last.pt" ]; then echo "(reusing $FULL_RUN)"; else "${FULL_CMD[@]}"; fi
     if [ -n "$REUSE" ] && [ -f "$COSINE_RUN/best.pt" ]; then echo "(reusing $COSINE_RUN)"; else "${COSINE_CMD[@]}"; fi
 fi
-if [ "$INIT_AFTER" != 2e ]; then
+if trains 2e; then
     echo "== 2e/4 fine-tuning on scanner + turned RGB-D rooms ($MIX_EPOCHS epochs) from $MIX_START"
     if [ -n "$REUSE" ] && [ -f "$MIX_RUN/best.pt" ]; then echo "(reusing $MIX_RUN)"; else "${MIX_CMD[@]}"; fi
 fi
-echo "== 2f/4 warm restart on the same rooms ($MIX2_EPOCHS epochs) from $MIX2_START"
-if [ -n "$REUSE" ] && [ -f "$RUN/best.pt" ]; then echo "(reusing $RUN)"; else "${MIX2_CMD[@]}"; fi
+if trains 2f; then
+    echo "== 2f/4 warm restart on the same rooms ($MIX2_EPOCHS epochs) from $MIX2_START"
+    if [ -n "$REUSE" ] && [ -f "$MIX2_RUN/best.pt" ]; then echo "(reusing $MIX2_RUN)"; else "${MIX2_CMD[@]}"; fi
+fi
+if [ "$MIX3_EPOCHS" -gt 0 ]; then
+    echo "== 2g/4 second warm restart, peak lr $MIX3_LR ($MIX3_EPOCHS epochs) from $MIX3_START"
+    if [ -n "$REUSE" ] && [ -f "$MIX3_RUN/best.pt" ]; then echo "(reusing $MIX3_RUN)"; else "${MIX3_CMD[@]}"; fi
+fi
 t2=$(date +%s)
 echo "== 3/4 evaluation on the test split, scanner and RGB-D rooms ($VOTES votes)"
 "${EVAL_CMD[@]}"
@@ -205,9 +237,11 @@ t3=$(date +%s)
 echo "== 4/4 packaging into $ASSETS"
 
 # the stages this run trained, as "name=run_dir" words
-stages="2f=$RUN"
-if [ "$INIT_AFTER" != 2e ]; then stages="2e=$MIX_RUN $stages"; fi
-if [ "$INIT_AFTER" != 2d ] && [ "$INIT_AFTER" != 2e ]; then
+stages=""
+if [ "$MIX3_EPOCHS" -gt 0 ]; then stages="2g=$MIX3_RUN"; fi
+if trains 2f; then stages="2f=$MIX2_RUN $stages"; fi
+if trains 2e; then stages="2e=$MIX_RUN $stages"; fi
+if trains 2c; then
     stages="2c=$FULL_RUN 2d=$COSINE_RUN $stages"
 fi
 if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then stages="2a=$BASE_RUN 2b=$FT_RUN $stages"
@@ -221,11 +255,14 @@ DEMO_CMDS=$(if [ -z "$INIT" ]; then printf '%q ' "${SYNTH_CMD[@]}"; printf '\n';
             printf '%q ' "${RGBD_SYNTH_CMD[@]}"; printf '\n'
             if [ -z "$INIT" ]; then printf '%q ' "${TRAIN_CMD[@]}"; printf '\n'; fi
             if [ -z "$INIT" ] && [ "$FT_EPOCHS" -gt 0 ]; then printf '%q ' "${FT_CMD[@]}"; printf '\n'; fi
-            if [ "$INIT_AFTER" != 2d ] && [ "$INIT_AFTER" != 2e ]; then
+            if trains 2c; then
                 printf '%q ' "${FULL_CMD[@]}"; printf '\n'; printf '%q ' "${COSINE_CMD[@]}"; printf '\n'
             fi
-            if [ "$INIT_AFTER" != 2e ]; then printf '%q ' "${MIX_CMD[@]}"; printf '\n'; fi
-            printf '%q ' "${MIX2_CMD[@]}"; printf '\n'
+            if trains 2e; then
+                printf '%q ' "${MIX_CMD[@]}"; printf '\n'
+            fi
+            if trains 2f; then printf '%q ' "${MIX2_CMD[@]}"; printf '\n'; fi
+            if [ "$MIX3_EPOCHS" -gt 0 ]; then printf '%q ' "${MIX3_CMD[@]}"; printf '\n'; fi
             printf '%q ' "${EVAL_CMD[@]}"; printf '\n'; printf '%q ' "${RGBD_EVAL_CMD[@]}")
 "${BIN}python" - <<'EOF'
 import hashlib, json, os, platform, shutil
