@@ -3,7 +3,8 @@
 One inference and one segmentation per validation room are cached; from them
 :class:`Calibrator` fits the temperatures of the class and scene probabilities (NLL),
 per-class decision biases (mIoU of the segment argmax, :mod:`.bias`), the segment MRF's lambda, eta and edge weighting and the voxel MRF's lambda (mIoU), and
-the rules' delta and presence thresholds (scene accuracy with rules). The result is a
+the rules' delta and presence thresholds (scene accuracy with rules, kept when it
+gains under cross-validation). The result is a
 versioned :class:`Calibration` file that :func:`hybrid.pipeline.load_pipeline_config`
 applies as a configuration layer (``hybrid calibrate``; docs/pipeline.md).
 

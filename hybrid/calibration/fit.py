@@ -23,7 +23,10 @@ expensive stages) is cached; every candidate is scored from that cache:
    same ``min_gain`` over ``lam = 0``).
 5. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
    MRF and the calibrated scene probabilities; the best scene accuracy with rules wins,
-   ties going to the one that changes fewest scenes, then to the smaller delta.
+   ties going to the one that changes fewest scenes, then to the smaller delta. The rules
+   stay on only when the same choice, cross-validated over ``rules_folds`` folds of rooms
+   (each fold decided by the candidate that wins on the others), gains ``min_gain`` of
+   scene accuracy over the model alone; otherwise ``delta`` is 0 and they change nothing.
 
 Finally the rooms are labeled by the pipeline itself with the starting config and with
 the fitted one (:func:`hybrid.pipeline.ablation.evaluate_modes`): the ``before`` and
@@ -106,9 +109,13 @@ class Calibrator(BaseEstimator):
     presence_min_points : sequence of int >= 1
     presence_min_fractions : sequence of float in [0, 1]
         Presence-threshold grids of the rules.
+    rules_folds : int >= 2, default=2
+        Folds of rooms (room ``i`` in fold ``i % rules_folds``) that cross-validate the
+        rules' choice.
     min_gain : float, default=0.005
         Validation mIoU a lambda > 0 (segment or voxel MRF), or a set of class biases,
-        must gain over lambda = 0 (no biases) to be chosen
+        must gain over lambda = 0 (no biases) to be chosen, and cross-validated scene
+        accuracy the rules must gain over the model alone to stay on
         (:data:`~hybrid.calibration.grids.DEFAULT_MIN_GAIN`); 0 takes the best.
     nll_points : int, default=200000
         Most labeled points the class temperature is fitted on.
@@ -128,7 +135,7 @@ class Calibrator(BaseEstimator):
     voxel_lam_ : float or None
     rules_ : dict
         ``delta``, ``presence_min_points``, ``presence_min_fraction`` chosen (empty
-        without rules).
+        without rules; ``delta`` 0 when cross-validation switched them off).
     search_ : dict
         Every candidate's score.
     validation_ : dict
@@ -155,7 +162,7 @@ class Calibrator(BaseEstimator):
                  deltas: Sequence[float] = DEFAULT_DELTAS,
                  presence_min_points: Sequence[int] = DEFAULT_PRESENCE_POINTS,
                  presence_min_fractions: Sequence[float] = DEFAULT_PRESENCE_FRACTIONS,
-                 min_gain: float = DEFAULT_MIN_GAIN, nll_points: int = 200_000,
+                 rules_folds: int = 2, min_gain: float = DEFAULT_MIN_GAIN, nll_points: int = 200_000,
                  seed: int = 0) -> None:
         self.temperatures = temperatures
         self.class_bias = class_bias
@@ -170,6 +177,7 @@ class Calibrator(BaseEstimator):
         self.deltas = deltas
         self.presence_min_points = presence_min_points
         self.presence_min_fractions = presence_min_fractions
+        self.rules_folds = rules_folds
         self.min_gain = min_gain
         self.nll_points = nll_points
         self.seed = seed
@@ -228,6 +236,8 @@ class Calibrator(BaseEstimator):
         params["presence_min_points"] = tuple(int(p) for p in points)
         params["bias_folds"] = check_number(params["bias_folds"], "bias_folds",
                                             numbers.Integral, min_val=2)
+        params["rules_folds"] = check_number(params["rules_folds"], "rules_folds",
+                                             numbers.Integral, min_val=2)
         params["nll_points"] = check_number(params["nll_points"], "nll_points",
                                             numbers.Integral, min_val=1)
         params["seed"] = check_number(params["seed"], "seed", numbers.Integral, min_val=0)
@@ -339,6 +349,7 @@ class Calibrator(BaseEstimator):
                 "unary_scales": list(self.unary_scales), "voxel_lams": list(self.voxel_lams),
                 "deltas": list(self.deltas), "presence_min_points": list(self.presence_min_points),
                 "presence_min_fractions": list(self.presence_min_fractions),
+                "rules_folds": self.rules_folds,
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
 
     def _class_samples(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray] | None = None
@@ -487,27 +498,85 @@ class Calibrator(BaseEstimator):
                             abs(np.log((mf[1] + 1e-9) / (own_fraction + 1e-9)))))
         if not presence:
             presence = [(own_points, own_fraction)]
-        candidates = []
+        truth_scenes = [names[room.scene] for room in rooms]
+        candidates, right, changed = [], [], []
         for m, f in presence:
             rules_config = replace(config, rules=replace(
                 config.rules, presence_min_points=m, presence_min_fraction=f))
             present = [presence_rules(miner, rules_config).present_elements(c) for c in counts]
             for delta in sorted(self.deltas):
-                right = changed = 0
-                for room, probs, elements in zip(rooms, scene_probs, present, strict=True):
-                    correction = miner.correct(probs, elements, delta=float(delta))
-                    right += correction.scene == names[room.scene]
-                    changed += correction.changed
+                corrections = [miner.correct(probs, elements, delta=float(delta))
+                               for probs, elements in zip(scene_probs, present, strict=True)]
+                right.append([c.scene == t for c, t in zip(corrections, truth_scenes,
+                                                            strict=True)])
+                changed.append([c.changed for c in corrections])
                 candidates.append({"delta": float(delta), "presence_min_points": m,
                                    "presence_min_fraction": f,
-                                   "scene_oacc": right / len(rooms), "changed": changed})
-        best = max(range(len(candidates)), key=lambda i: (
-            round(candidates[i]["scene_oacc"], 12), -candidates[i]["changed"], -i))
+                                   "scene_oacc": float(np.mean(right[-1])),
+                                   "changed": int(np.sum(changed[-1]))})
+        right_rules, changed_rules = np.array(right, bool), np.array(changed, bool)
+        right_model = np.array([names[int(np.argmax(p))] == t
+                                for p, t in zip(scene_probs, truth_scenes, strict=True)])
+        best = best_rules(right_rules, changed_rules, np.ones(len(rooms), bool))
+        right_cv = cross_validated_rules(right_rules, changed_rules, self.rules_folds)
+        cv_gain = float(right_cv.mean() - right_model.mean())
+        kept = bool(changed_rules[best].any() and cv_gain >= self.min_gain)
         chosen = candidates[best]
         self.rules_ = {k: chosen[k] for k in ("delta", "presence_min_points",
                                                "presence_min_fraction")}
+        if not kept:
+            self.rules_["delta"] = 0.0  # no scene is close enough to change: rules off
         self.search_["rules"] = candidates
-        logger.info("rules: %s (val scene oAcc %.4f)", self.rules_, chosen["scene_oacc"])
+        self.search_["rules_cv"] = {"chosen": dict(chosen), "folds": self.rules_folds,
+                                    "scene_oacc_model": float(right_model.mean()),
+                                    "scene_oacc_rules": float(right_cv.mean()),
+                                    "gain": cv_gain, "kept": kept}
+        logger.info("rules: %s (val scene oAcc %.4f; %d-fold cross-validated %.4f vs the "
+                    "model's %.4f: %s)", chosen, chosen["scene_oacc"], self.rules_folds,
+                    right_cv.mean(), right_model.mean(), "kept" if kept else "off")
+
+
+def best_rules(right: np.ndarray, changed: np.ndarray, rooms: np.ndarray) -> int:
+    """Index of the rules candidate with the best scene accuracy on some rooms.
+
+    Parameters
+    ----------
+    right, changed : (candidates, rooms) bool
+        Whether each candidate decides each room's scene right, and whether it changed
+        the model's scene there.
+    rooms : (rooms,) bool
+        The rooms scored.
+
+    Returns
+    -------
+    int
+        The winner; ties go to the fewest changed scenes, then to the earlier candidate.
+    """
+    score = right[:, rooms].sum(axis=1) * (right.shape[1] + 1) - changed[:, rooms].sum(axis=1)
+    return int(np.argmax(score))  # argmax takes the first of equal scores
+
+
+def cross_validated_rules(right: np.ndarray, changed: np.ndarray, folds: int) -> np.ndarray:
+    """Held-out correctness of the rules' choice: room ``i`` lies in fold ``i % folds``,
+    and each fold's rooms are decided by the :func:`best_rules` of the other folds.
+
+    Parameters
+    ----------
+    right, changed : (candidates, rooms) bool
+        As in :func:`best_rules`.
+    folds : int >= 2
+
+    Returns
+    -------
+    (rooms,) bool
+        Whether each room's scene is right under the candidate chosen without it.
+    """
+    fold_of_room = np.arange(right.shape[1]) % folds
+    right_cv = np.zeros(right.shape[1], bool)
+    for fold in range(folds):
+        held = fold_of_room == fold
+        right_cv[held] = right[best_rules(right, changed, ~held), held]
+    return right_cv
 
 
 class _RoomTruth:

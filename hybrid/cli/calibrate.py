@@ -57,7 +57,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "biases of the segment and of the point labelings (coordinate ascent on their "
         "argmax mIoU, shrunk by cross-validation over rooms), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
-        "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best scene accuracy with rules). "
+        "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best scene accuracy with rules, kept when it gains under cross-validation). "
         "Writes a versioned calibration file with the fitted values and the validation "
         "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
         "`hybrid label --calibration FILE` applies it.",
@@ -101,10 +101,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       default=list(fit.DEFAULT_PRESENCE_FRACTIONS),
                       help=f"rules presence_min_fraction (default "
                            f"{show(fit.DEFAULT_PRESENCE_FRACTIONS)})")
+    grid.add_argument("--rules-folds", type=int, default=2,
+                      help="folds of rooms that cross-validate the rules' choice (default 2)")
     grid.add_argument("--min-gain", type=float, default=fit.DEFAULT_MIN_GAIN,
                       help=f"validation mIoU an MRF lambda > 0 must gain over lambda 0, or class "
-                           f"biases over none, to be kept (default {fit.DEFAULT_MIN_GAIN}; 0 "
-                           "takes the best)")
+                           f"biases over none, and cross-validated scene accuracy the rules "
+                           f"must gain over the model, to be kept (default "
+                           f"{fit.DEFAULT_MIN_GAIN}; 0 takes the best)")
     grid.add_argument("--no-temperatures", action="store_true",
                       help="keep the temperatures of the starting config")
     grid.add_argument("--no-class-bias", action="store_true",
@@ -139,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
         bias_folds=args.bias_folds, lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
-        presence_min_fractions=args.presence_fractions, min_gain=args.min_gain,
+        presence_min_fractions=args.presence_fractions, rules_folds=args.rules_folds,
+        min_gain=args.min_gain,
         nll_points=args.nll_points)
     calibrator._validate_params()  # before the model and the rooms load
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)

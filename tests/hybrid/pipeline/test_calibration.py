@@ -3,6 +3,7 @@ model: the assertions are about the fit's contracts, checked against the pipelin
 
 from __future__ import annotations
 
+import copy
 import json
 from dataclasses import replace
 
@@ -17,6 +18,7 @@ from hybrid.calibration import (
     apply_temperature,
     fit_temperature,
 )
+from hybrid.calibration.fit import best_rules, cross_validated_rules
 from hybrid.cli.main import main
 from hybrid.data.synthetic import generate_room, write_benchmark
 from hybrid.errors import InputError
@@ -80,12 +82,76 @@ def test_chosen_rules_and_voxel_lambda_are_the_best(fitted):
     candidates = fitted.search_["rules"]
     assert len(candidates) == 3 * 2
     best = max(c["scene_oacc"] for c in candidates)
-    assert fitted.validation_["after"]["scene"]["oacc_rules"] == pytest.approx(best)
-    chosen = [c for c in candidates if all(c[k] == v for k, v in fitted.rules_.items())]
-    assert chosen[0]["scene_oacc"] == best
+    chosen = fitted.search_["rules_cv"]["chosen"]
+    assert chosen in candidates and chosen["scene_oacc"] == best
     # ties go to the fewest changed scenes
-    assert chosen[0]["changed"] == min(c["changed"] for c in candidates
-                                       if c["scene_oacc"] == best)
+    assert chosen["changed"] == min(c["changed"] for c in candidates if c["scene_oacc"] == best)
+    after = fitted.validation_["after"]["scene"]
+    if fitted.search_["rules_cv"]["kept"]:
+        assert fitted.rules_ == {k: chosen[k] for k in fitted.rules_}
+        assert after["oacc_rules"] == pytest.approx(best)
+    else:
+        assert fitted.rules_ == {**{k: chosen[k] for k in fitted.rules_}, "delta": 0.0}
+        assert after["oacc_rules"] == pytest.approx(after["oacc_model"])
+
+
+def test_rules_choice_and_its_cross_validation_by_hand():
+    # 3 candidates x 4 rooms; candidate 0 changes nothing (the model's own scenes)
+    right = np.array([[1, 1, 0, 0], [1, 1, 1, 0], [0, 1, 0, 1]], bool)
+    changed = np.array([[0, 0, 0, 0], [0, 0, 1, 0], [1, 0, 0, 1]], bool)
+    every = np.ones(4, bool)
+    assert best_rules(right, changed, every) == 1                       # 3 right of 4
+    # rooms 1, 3: candidate 2 has both right; rooms 0, 2: candidate 1 has both
+    assert best_rules(right, changed, np.array([0, 1, 0, 1], bool)) == 2
+    assert best_rules(right, changed, np.array([1, 0, 1, 0], bool)) == 1
+    # fold 0 (rooms 0, 2) decided by candidate 2 -> wrong, wrong; fold 1 (rooms 1, 3) by
+    # candidate 1 -> right, wrong: 1 of 4 held out against the model's 2 of 4
+    np.testing.assert_array_equal(cross_validated_rules(right, changed, 2), [0, 1, 0, 0])
+    # ties: equal accuracy goes to fewer changes, then to the earlier candidate
+    tied_right = np.array([[1, 0], [1, 0], [1, 0]], bool)
+    tied_changed = np.array([[1, 1], [0, 1], [0, 1]], bool)
+    assert best_rules(tied_right, tied_changed, np.ones(2, bool)) == 1
+
+
+def test_rules_stay_on_only_when_they_gain_under_cross_validation(fitted):
+    cv = fitted.search_["rules_cv"]
+    assert cv["folds"] == 2
+    after = fitted.validation_["after"]["scene"]
+    assert cv["scene_oacc_model"] == pytest.approx(after["oacc_model"])
+    assert cv["gain"] == pytest.approx(cv["scene_oacc_rules"] - cv["scene_oacc_model"])
+    assert cv["kept"] == (cv["gain"] >= fitted.min_gain and cv["chosen"]["changed"] > 0)
+    if not cv["kept"]:
+        assert fitted.rules_["delta"] == 0.0
+        assert after["changed"] == 0
+
+
+def test_rules_that_gain_under_cross_validation_stay_on(labeler, rooms):
+    # a rules stand-in that decides every room right at delta >= 0.2 (the rooms are told
+    # apart by their scene probabilities)
+    miner = copy.copy(labeler.rules)
+    real_correct = labeler.rules.correct
+    prepared = [labeler.prepare(room) for room in rooms]
+
+    def correct(probs, present, delta=0.1):
+        correction = real_correct(probs, present, delta=0.0)
+        if delta < 0.2:
+            return correction
+        # a temperature scales the log-probabilities: the own room's correlate exactly
+        room = max(range(len(rooms)), key=lambda i: np.corrcoef(
+            np.log(prepared[i].scene_probs), np.log(probs))[0, 1])
+        truth = labeler.taxonomy.scenes[rooms[room].scene]
+        return replace(correction, scene=truth, changed=truth != correction.model_scene)
+
+    miner.correct = correct
+    faked = HybridLabeler(labeler.model, miner, config=labeler.config)
+    fitted = Calibrator(**GRID, min_gain=0.0).fit(faked, rooms, progress=False,
+                                                 prepared=prepared)
+    after = fitted.validation_["after"]["scene"]
+    assert after["oacc_model"] < 1  # the untrained model misses some scene
+    cv = fitted.search_["rules_cv"]
+    assert cv["kept"] and cv["gain"] >= 0
+    assert fitted.rules_["delta"] == 0.2  # the smallest delta that fixes every room
+    assert after["oacc_rules"] == 1.0 and after["changed"] == after["fixed"] > 0
 
 
 def test_file_holds_values_scores_and_provenance(fitted, tmp_path):
@@ -259,6 +325,7 @@ def test_bad_grids_are_refused(params, match):
     ({"nll_points": 2.5}, TypeError, "nll_points must be an instance of int, not float"),
     ({"seed": -1}, ValueError, "seed == -1, must be >= 0"),
     ({"bias_folds": 1}, ValueError, "bias_folds == 1, must be >= 2"),
+    ({"rules_folds": 1}, ValueError, "rules_folds == 1, must be >= 2"),
 ])
 def test_bad_counts_are_refused(params, error, match):
     with pytest.raises(error, match=match):
@@ -345,6 +412,11 @@ def test_calibrate_command_errors_are_one_line(capsys, tmp_path, checkpoint):
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1
     assert "etas must hold numbers in [0.0, 1.0]" in err
+    assert not (tmp_path / "c.json").exists()
+    code = main(["calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "c.json"),
+                 "--model", str(checkpoint), "--rules-folds", "1"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "rules_folds == 1, must be >= 2" in err
     assert not (tmp_path / "c.json").exists()
     code = main(["calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "c.json"),
                  "--model", str(tmp_path / "missing.pt")])
