@@ -10,7 +10,7 @@ DEFAULT_BIAS_SHRINKAGES = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Default grids (λ = 0 is the segment argmax; η = 0 opens the gate on almost every edge).
 DEFAULT_LAMS = (0.0, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0)
 DEFAULT_ETAS = (0.0, 0.5, 0.7, 0.8, 0.9)
-DEFAULT_VOXEL_LAMS = (0.0, 0.05, 0.1, 0.25, 0.5, 1.0)
+DEFAULT_VOXEL_LAMS = (0.0, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0)
 DEFAULT_DELTAS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5)
 DEFAULT_PRESENCE_POINTS = (10, 25, 50, 100, 200)
 DEFAULT_PRESENCE_FRACTIONS = (0.001, 0.0025, 0.005, 0.01, 0.02)

@@ -66,7 +66,7 @@ def test_parameters_reach_the_config(capsys, tmp_path, room_file, checkpoint, ru
 
 
 def test_lam_flag_outranks_a_calibrated_voxel_lambda():
-    """The shipped calibration fits voxel.lam = 1.0; --lam must still set the lambda the
+    """The shipped calibration fits a voxel.lam (2.0); --lam must still set the lambda the
     voxel MRF uses, not only the segment MRF's."""
     import argparse
 
