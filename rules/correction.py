@@ -200,8 +200,10 @@ def _correct(probs: np.ndarray, present: frozenset[str], rules: list[Rule], delt
     candidates = tuple(scene_names[i] for i in order[close])
     if len(candidates) == 1:
         second = f" to {scene_names[order[1]]}" if len(order) > 1 else ""
-        return Correction(top, top, False, candidates, (), (), (
-            f"{top} kept: margin {margin:.3f}{second} is not below δ={delta:g}"), delta, margin)
+        reason = ("the rules are off (δ=0)" if delta == 0
+                  else f"margin {margin:.3f}{second} is not below δ={delta:g}")
+        return Correction(top, top, False, candidates, (), (), f"{top} kept: {reason}",
+                          delta, margin)
 
     by_scene = {c: [r for r in rules if r.scene == c] for c in candidates}
     mentioned = {c: frozenset().union(*(r.antecedent for r in by_scene[c])) for c in candidates}

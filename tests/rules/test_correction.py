@@ -95,6 +95,7 @@ def test_decimal_inputs_exactly_delta_apart(hand_rules, scenes):
 def test_zero_delta_never_corrects(hand_rules, scenes):
     c = correct([0.0, 0.0, 0.5, 0.5], {"board"}, hand_rules, 0.0, scene_names=scenes)
     assert (c.scene, c.candidates) == ("office", ("office",))
+    assert c.explanation == "office kept: the rules are off (δ=0)"
 
 
 def test_three_candidates(hand_rules, scenes):
