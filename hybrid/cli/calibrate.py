@@ -57,7 +57,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "biases of the segment and of the point labelings (coordinate ascent on their "
         "argmax mIoU, shrunk by cross-validation over rooms), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
-        "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best scene accuracy with rules, kept when it gains under cross-validation). "
+        "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best "
+        "scene accuracy with rules, kept when it gains under cross-validation). "
         "Writes a versioned calibration file with the fitted values and the validation "
         "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
         "`hybrid label --calibration FILE` applies it.",
