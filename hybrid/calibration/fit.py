@@ -515,8 +515,9 @@ class Calibrator(BaseEstimator):
                                    "scene_oacc": float(np.mean(right[-1])),
                                    "changed": int(np.sum(changed[-1]))})
         right_rules, changed_rules = np.array(right, bool), np.array(changed, bool)
-        right_model = np.array([names[int(np.argmax(p))] == t
-                                for p, t in zip(scene_probs, truth_scenes, strict=True)])
+        # the model's own scene is the same for every candidate: take the last one's
+        right_model = np.array([c.model_scene == t for c, t in zip(corrections, truth_scenes,
+                                                                    strict=True)])
         best = best_rules(right_rules, changed_rules, np.ones(len(rooms), bool))
         right_cv = cross_validated_rules(right_rules, changed_rules, self.rules_folds)
         cv_gain = float(right_cv.mean() - right_model.mean())
