@@ -1,6 +1,7 @@
 """Scene-element association rules ([Dual-task] §3.3): occurrence statistics, the
 human-reviewable relationship sample, rule mining with mlxtend, scene correction with
-explanations, and versioned rules files.
+explanations (by the rules, or by the likelihood of the detected elements), and versioned
+rules files.
 
 Knows nothing of torch or of :mod:`hybrid`; works on plain arrays and names. Names load
 on first use, so that reading :mod:`rules.defaults` (e.g. for a command line's help)
@@ -31,6 +32,7 @@ _LAZY = {
     "RuleFile": "rulefile",
     "RuleFileError": "_validation",
     "RuleMiner": "miner",
+    "SceneLikelihood": "likelihood",
     "association_rules_kwargs": "association",
     "correct": "correction",
     "load_rule_file": "rulefile",

@@ -114,6 +114,11 @@ class Correction:
         The similarity threshold used.
     margin : float
         Probability gap between the top scene and the second one (inf with one scene).
+    scoring : str, default="rules"
+        ``"rules"`` (this module's scoring) or ``"likelihood"``
+        (:class:`rules.SceneLikelihood`, where ``delta`` is 0 and nothing fires).
+    posterior : tuple of float
+        Likelihood scoring: the corrected probability of every scene; empty otherwise.
     """
 
     scene: str
@@ -125,13 +130,16 @@ class Correction:
     explanation: str
     delta: float
     margin: float
+    scoring: str = "rules"
+    posterior: tuple[float, ...] = ()
 
     def to_dict(self) -> dict:
         """Plain data for a JSON report."""
         return {"scene": self.scene, "model_scene": self.model_scene, "changed": self.changed,
                 "candidates": list(self.candidates), "delta": self.delta,
                 "margin": self.margin if np.isfinite(self.margin) else None,
-                "explanation": self.explanation,
+                "explanation": self.explanation, "scoring": self.scoring,
+                "posterior": list(self.posterior),
                 "scores": [s.to_dict() for s in self.scores],
                 "fired": [r.to_dict() for r in self.fired]}
 

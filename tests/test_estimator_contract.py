@@ -1,4 +1,4 @@
-"""One contract for the four estimators of the classical packages and the pipeline's
+"""One contract for the five estimators of the classical packages and the pipeline's
 Calibrator: scikit-learn's parameter machinery (through :mod:`estimator_base`, which
 scikit-learn's own ``clone`` and ``check_is_fitted`` accept), keyword-only construction, ``fit``
 returning ``self``, fitted attributes ending in ``_`` and a ``_validate_params`` that
@@ -65,6 +65,11 @@ CASES = {
                    ["bedroom", "office"]),
                   ("max_len", 2), ("min_confidence", 2.0, "min_confidence == 2.0, must be <= 1"),
                   "rules_"),
+    "SceneLikelihood": (rules.SceneLikelihood(),
+                        ([[1, 0], [1, 0], [0, 1], [1, 1]], [0, 0, 1, 1], ["bed", "board"],
+                         ["bedroom", "office"]),
+                        ("weight", 0.25), ("smoothing", 0.0, "smoothing == 0.0, must be > 0"),
+                        "detection_rates_"),
     "Calibrator": (Calibrator(lams=(0.0, 1.0), etas=(0.0,), edge_weights=("uniform",),
                               unary_scales=("mean",), voxel_lams=(), deltas=()),
                    _calibration_data, ("deltas", (0.1,)),

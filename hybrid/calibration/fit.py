@@ -57,6 +57,7 @@ from hybrid.calibration.grids import (
     DEFAULT_DELTAS,
     DEFAULT_ETAS,
     DEFAULT_LAMS,
+    DEFAULT_LIKELIHOOD_WEIGHTS,
     DEFAULT_MIN_GAIN,
     DEFAULT_PRESENCE_FRACTIONS,
     DEFAULT_PRESENCE_POINTS,
@@ -76,6 +77,7 @@ from hybrid.pipeline.labeler import (
     segment_unary,
     segment_weights,
 )
+from rules.likelihood import SceneLikelihood
 
 logger = logging.getLogger(__name__)
 
@@ -105,13 +107,17 @@ class Calibrator(BaseEstimator):
     voxel_lams : sequence of float, optional
         Voxel-MRF lambda grid; empty: keep ``voxel.lam``.
     deltas : sequence of float in [0, 1]
-        Rules delta grid; empty: keep the rules values.
+        Rules delta grid; empty: keep the rules values (and no likelihood scoring).
     presence_min_points : sequence of int >= 1
     presence_min_fractions : sequence of float in [0, 1]
         Presence-threshold grids of the rules.
+    likelihood_weights : sequence of float in [0, 1]
+        Weights of the likelihood scoring (:class:`rules.SceneLikelihood`) tried beside
+        the rules, each with every presence setting; empty: the rules' scoring only.
+        Each room is scored with detection rates fitted on the other folds' rooms.
     rules_folds : int >= 2, default=2
         Folds of rooms (room ``i`` in fold ``i % rules_folds``) that cross-validate the
-        rules' choice.
+        choice among the rules and likelihood candidates.
     min_gain : float, default=0.005
         Validation mIoU a lambda > 0 (segment or voxel MRF), or a set of class biases,
         must gain over lambda = 0 (no biases) to be chosen, and cross-validated scene
@@ -134,8 +140,10 @@ class Calibrator(BaseEstimator):
         ``lam``, ``eta``, ``edge_weights``, ``unary_scale`` chosen.
     voxel_lam_ : float or None
     rules_ : dict
-        ``delta``, ``presence_min_points``, ``presence_min_fraction`` chosen (empty
-        without rules; ``delta`` 0 when cross-validation switched them off).
+        ``scoring``, ``delta``, ``presence_min_points``, ``presence_min_fraction`` chosen,
+        and under likelihood scoring ``likelihood_weight`` and ``detection_rates``
+        (fitted on every room); empty without rules; ``delta`` 0 and ``scoring`` "rules"
+        when cross-validation switched the correction off.
     search_ : dict
         Every candidate's score.
     validation_ : dict
@@ -162,6 +170,7 @@ class Calibrator(BaseEstimator):
                  deltas: Sequence[float] = DEFAULT_DELTAS,
                  presence_min_points: Sequence[int] = DEFAULT_PRESENCE_POINTS,
                  presence_min_fractions: Sequence[float] = DEFAULT_PRESENCE_FRACTIONS,
+                 likelihood_weights: Sequence[float] = DEFAULT_LIKELIHOOD_WEIGHTS,
                  rules_folds: int = 2, min_gain: float = DEFAULT_MIN_GAIN, nll_points: int = 200_000,
                  seed: int = 0) -> None:
         self.temperatures = temperatures
@@ -177,6 +186,7 @@ class Calibrator(BaseEstimator):
         self.deltas = deltas
         self.presence_min_points = presence_min_points
         self.presence_min_fractions = presence_min_fractions
+        self.likelihood_weights = likelihood_weights
         self.rules_folds = rules_folds
         self.min_gain = min_gain
         self.nll_points = nll_points
@@ -227,6 +237,7 @@ class Calibrator(BaseEstimator):
         floats("voxel_lams", 0.0, float("inf"), True)
         floats("deltas", 0.0, 1.0, True)
         floats("presence_min_fractions", 0.0, 1.0, True)
+        floats("likelihood_weights", 0.0, 1.0, True)
         choices("edge_weights", EDGE_WEIGHTS)
         choices("unary_scales", UNARY_SCALES)
         points = tuple(params["presence_min_points"])
@@ -349,6 +360,7 @@ class Calibrator(BaseEstimator):
                 "unary_scales": list(self.unary_scales), "voxel_lams": list(self.voxel_lams),
                 "deltas": list(self.deltas), "presence_min_points": list(self.presence_min_points),
                 "presence_min_fractions": list(self.presence_min_fractions),
+                "likelihood_weights": list(self.likelihood_weights),
                 "rules_folds": self.rules_folds,
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
 
@@ -499,42 +511,96 @@ class Calibrator(BaseEstimator):
         if not presence:
             presence = [(own_points, own_fraction)]
         truth_scenes = [names[room.scene] for room in rooms]
-        candidates, right, changed = [], [], []
+        truth_index = np.array([room.scene for room in rooms])
+        probs_matrix = np.stack(scene_probs)
+        model_scene = probs_matrix.argmax(axis=1)
+        candidates, right, changed, present_of = [], [], [], {}
         for m, f in presence:
             rules_config = replace(config, rules=replace(
                 config.rules, presence_min_points=m, presence_min_fraction=f))
             present = [presence_rules(miner, rules_config).present_elements(c) for c in counts]
+            present_of[m, f] = np.array([[e in p for e in miner.element_names_]
+                                         for p in present])
             for delta in sorted(self.deltas):
                 corrections = [miner.correct(probs, elements, delta=float(delta))
                                for probs, elements in zip(scene_probs, present, strict=True)]
                 right.append([c.scene == t for c, t in zip(corrections, truth_scenes,
                                                             strict=True)])
                 changed.append([c.changed for c in corrections])
-                candidates.append({"delta": float(delta), "presence_min_points": m,
-                                   "presence_min_fraction": f,
-                                   "scene_oacc": float(np.mean(right[-1])),
-                                   "changed": int(np.sum(changed[-1]))})
+                candidates.append({"scoring": "rules", "delta": float(delta),
+                                   "presence_min_points": m, "presence_min_fraction": f})
+        for (m, f), present in present_of.items():
+            for weight in self.likelihood_weights:
+                scenes = out_of_fold_likelihood(present, truth_index, probs_matrix, weight,
+                                                self.rules_folds, miner.element_names_, names)
+                right.append(scenes == truth_index)
+                changed.append(scenes != model_scene)
+                candidates.append({"scoring": "likelihood", "likelihood_weight": weight,
+                                   "presence_min_points": m, "presence_min_fraction": f})
         right_rules, changed_rules = np.array(right, bool), np.array(changed, bool)
-        # the model's own scene is the same for every candidate: take the last one's
-        right_model = np.array([c.model_scene == t for c, t in zip(corrections, truth_scenes,
-                                                                    strict=True)])
+        for candidate, r, c in zip(candidates, right_rules, changed_rules, strict=True):
+            candidate.update(scene_oacc=float(r.mean()), changed=int(c.sum()))
+        right_model = model_scene == truth_index
         best = best_rules(right_rules, changed_rules, np.ones(len(rooms), bool))
         right_cv = cross_validated_rules(right_rules, changed_rules, self.rules_folds)
         cv_gain = float(right_cv.mean() - right_model.mean())
         kept = bool(changed_rules[best].any() and cv_gain >= self.min_gain)
         chosen = candidates[best]
-        self.rules_ = {k: chosen[k] for k in ("delta", "presence_min_points",
+        self.rules_ = {k: chosen[k] for k in ("scoring", "presence_min_points",
                                                "presence_min_fraction")}
-        if not kept:
-            self.rules_["delta"] = 0.0  # no scene is close enough to change: rules off
+        self.rules_["delta"] = chosen.get("delta", config.rules.delta)
+        if chosen["scoring"] == "likelihood":
+            m, f = chosen["presence_min_points"], chosen["presence_min_fraction"]
+            fitted = SceneLikelihood().fit(present_of[m, f], truth_index,
+                                           miner.element_names_, names)
+            self.rules_.update(likelihood_weight=chosen["likelihood_weight"],
+                               detection_rates=fitted.detection_rates_.tolist())
+        if not kept:  # no scene changes: the correction is off
+            self.rules_ = {**{k: v for k, v in self.rules_.items()
+                              if k not in ("likelihood_weight", "detection_rates")},
+                           "scoring": "rules", "delta": 0.0}
         self.search_["rules"] = candidates
         self.search_["rules_cv"] = {"chosen": dict(chosen), "folds": self.rules_folds,
                                     "scene_oacc_model": float(right_model.mean()),
                                     "scene_oacc_rules": float(right_cv.mean()),
                                     "gain": cv_gain, "kept": kept}
-        logger.info("rules: %s (val scene oAcc %.4f; %d-fold cross-validated %.4f vs the "
-                    "model's %.4f: %s)", chosen, chosen["scene_oacc"], self.rules_folds,
-                    right_cv.mean(), right_model.mean(), "kept" if kept else "off")
+        logger.info("scene correction: %s (val scene oAcc %.4f; %d-fold cross-validated "
+                    "%.4f vs the model's %.4f: %s)", chosen, chosen["scene_oacc"],
+                    self.rules_folds, right_cv.mean(), right_model.mean(),
+                    "kept" if kept else "off")
+
+
+def out_of_fold_likelihood(present: np.ndarray, scenes: np.ndarray, scene_probs: np.ndarray,
+                           weight: float, folds: int, element_names: Sequence[str],
+                           scene_names: Sequence[str]) -> np.ndarray:
+    """The likelihood scoring's scene for every room, from detection rates fitted on the
+    rooms of the other folds (room ``i`` in fold ``i % folds``).
+
+    Parameters
+    ----------
+    present : (rooms, elements) bool
+        Detected elements of each room.
+    scenes : (rooms,) int
+        True scenes.
+    scene_probs : (rooms, scenes) float
+        The model's (calibrated) scene probabilities.
+    weight : float in [0, 1]
+    folds : int >= 2
+    element_names, scene_names : sequence of str
+
+    Returns
+    -------
+    (rooms,) int64
+        Corrected scene indices.
+    """
+    fold_of_room = np.arange(len(scenes)) % folds
+    chosen = np.empty(len(scenes), np.int64)
+    for fold in range(folds):
+        held = fold_of_room == fold
+        model = SceneLikelihood(weight=weight).fit(present[~held], scenes[~held],
+                                                   element_names, scene_names)
+        chosen[held] = model.predict(scene_probs[held], present[held])
+    return chosen
 
 
 def best_rules(right: np.ndarray, changed: np.ndarray, rooms: np.ndarray) -> int:

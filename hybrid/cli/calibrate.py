@@ -57,8 +57,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "biases of the segment and of the point labelings (coordinate ascent on their "
         "argmax mIoU, shrunk by cross-validation over rooms), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
-        "mIoU; also its data-term scaling), the rules' delta and presence thresholds (best "
-        "scene accuracy with rules, kept when it gains under cross-validation). "
+        "mIoU; also its data-term scaling), and the scene correction: the rules' delta or "
+        "the likelihood scoring's weight, with presence thresholds (best scene accuracy, "
+        "kept when it gains under cross-validation). "
         "Writes a versioned calibration file with the fitted values and the validation "
         "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
         "`hybrid label --calibration FILE` applies it.",
@@ -102,8 +103,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       default=list(fit.DEFAULT_PRESENCE_FRACTIONS),
                       help=f"rules presence_min_fraction (default "
                            f"{show(fit.DEFAULT_PRESENCE_FRACTIONS)})")
+    grid.add_argument("--likelihood-weights", type=_floats,
+                      default=list(fit.DEFAULT_LIKELIHOOD_WEIGHTS),
+                      help=f"weights w of the likelihood scene scoring, tried beside the rules' "
+                           f"deltas; empty: the rules only (default "
+                           f"{show(fit.DEFAULT_LIKELIHOOD_WEIGHTS)})")
     grid.add_argument("--rules-folds", type=int, default=2,
-                      help="folds of rooms that cross-validate the rules' choice (default 2)")
+                      help="folds of rooms that cross-validate the scene correction's choice "
+                           "(default 2)")
     grid.add_argument("--min-gain", type=float, default=fit.DEFAULT_MIN_GAIN,
                       help=f"validation mIoU an MRF lambda > 0 must gain over lambda 0, or class "
                            f"biases over none, and cross-validated scene accuracy the rules "
@@ -143,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
         bias_folds=args.bias_folds, lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
-        presence_min_fractions=args.presence_fractions, rules_folds=args.rules_folds,
+        presence_min_fractions=args.presence_fractions,
+        likelihood_weights=args.likelihood_weights, rules_folds=args.rules_folds,
         min_gain=args.min_gain,
         nll_points=args.nll_points)
     calibrator._validate_params()  # before the model and the rooms load

@@ -16,7 +16,10 @@ _SHORTCUTS = (
     ("--eta", ("mrf.eta",), float, "normal gate |<n_i,n_j>| > eta (default 0.8)"),
     ("--votes", ("inference.votes",), int, "model votes per point (default 3)"),
     ("--delta", ("rules.delta",), float, "rules decide when the top-2 scenes differ by < "
-                                         "delta (default 0.1)"),
+                                         "delta (default 0.1; rules scoring)"),
+    ("--scene-scoring", ("rules.scoring",), str,
+     "scene correction: 'rules' ([Dual-task]) or 'likelihood' of the detected elements "
+     "(needs a calibration that fitted it)"),
     ("--preset", ("segmentation.preset",), str, "region-growing preset: auto or paper"),
     ("--device", ("inference.device",), str, "torch device for the model (default: cpu)"),
     ("--calibration", ("calibration.file",), str, "calibration file from `hybrid "

@@ -43,6 +43,13 @@ UNARY_SCALES: dict[str, str] = {
     "size": "the same times |segment| / mean |segment| (the point-level data term)",
 }
 
+#: How the scene is corrected (``rules.scoring``).
+SCORINGS: dict[str, str] = {
+    "rules": "[Dual-task]'s rules decide between the scenes within delta of the top",
+    "likelihood": "model probabilities x likelihood of the detected elements, every scene "
+                  "(rules.SceneLikelihood)",
+}
+
 
 @dataclass
 class SegmentationConfig:
@@ -118,6 +125,15 @@ class RulesConfig:
     presence_min_points: int | None = None
     #: ... or at least this fraction of the cloud's points; None: the rules file's value
     presence_min_fraction: float | None = None
+    #: "rules" ([Dual-task]'s rules decide between the scenes within delta) or
+    #: "likelihood" (every scene, weighed by the likelihood of the detected elements,
+    #: rules.SceneLikelihood: needs detection_rates, which `hybrid calibrate` fits)
+    scoring: str = "rules"
+    #: likelihood scoring: the weight w of the element likelihood, in [0, 1]
+    likelihood_weight: float = 0.5
+    #: likelihood scoring: per scene, the rate at which each class is detected in its
+    #: rooms, (n_scenes, n_classes) in the taxonomy's order; None: not fitted
+    detection_rates: list[list[float]] | None = None
 
 
 @dataclass
@@ -258,6 +274,13 @@ def _check_calibrated_values(config: PipelineConfig) -> None:
                                  or not 0 <= fraction <= 1):
         raise ValueError(f"rules.presence_min_fraction must lie in [0, 1] or be null (= the "
                          f"rules file's), got {fraction!r}")
+    check_choice(config.rules.scoring, "rules.scoring", SCORINGS)
+    weight = config.rules.likelihood_weight
+    if isinstance(weight, bool) or not isinstance(weight, int | float) or not 0 <= weight <= 1:
+        raise ValueError(f"rules.likelihood_weight must lie in [0, 1], got {weight!r}")
+    if config.rules.scoring == "likelihood" and config.rules.detection_rates is None:
+        raise ValueError("rules.scoring 'likelihood' needs rules.detection_rates: fit them "
+                         "with `hybrid calibrate`, or use a calibration file that has them")
 
 
 def load_pipeline_config(path: str | os.PathLike | None = None, overrides: Iterable[str] = (),

@@ -155,6 +155,7 @@ class HybridLabeler:
             for key in dict.fromkeys(BIAS_OF_MODE.values()):
                 check_class_bias(getattr(self.config.calibration, key), self.taxonomy.n_classes,
                                  f"calibration.{key}")
+            self.scene_likelihood = scene_likelihood(self.config, self.taxonomy)
         except ValueError as exc:
             raise InputError(str(exc)) from None
 
@@ -362,6 +363,8 @@ class HybridLabeler:
             return None
         counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
         present = presence_rules(self.rules, self.config).present_elements(counts)
+        if self.scene_likelihood is not None:
+            return self.scene_likelihood.correct(scene_probs, present)
         return self.rules.correct(scene_probs, present, delta=self.config.rules.delta)
 
 
@@ -451,6 +454,25 @@ def presence_rules(miner: rules.RuleMiner, config: PipelineConfig) -> rules.Rule
     params = {key: value for key in ("presence_min_points", "presence_min_fraction")
               if (value := getattr(config.rules, key)) is not None}
     return copy.copy(miner).set_params(**params) if params else miner
+
+
+def scene_likelihood(config: PipelineConfig, taxonomy: Taxonomy) -> rules.SceneLikelihood | None:
+    """The likelihood scoring of ``config.rules`` over ``taxonomy``, or None under the
+    rules' own scoring.
+
+    Raises
+    ------
+    ValueError
+        ``rules.detection_rates`` of another shape than (scenes, classes).
+    """
+    if config.rules.scoring != "likelihood":
+        return None
+    try:
+        return rules.SceneLikelihood.from_rates(config.rules.detection_rates, taxonomy.classes,
+                                                taxonomy.scenes,
+                                                weight=config.rules.likelihood_weight)
+    except ValueError as exc:
+        raise ValueError(f"rules.{exc}") from None
 
 
 def check_rules_taxonomy(miner: rules.RuleMiner, taxonomy: Taxonomy) -> None:

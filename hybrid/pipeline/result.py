@@ -159,7 +159,10 @@ class LabelingResult:
                 "rules_enabled": c is not None,
                 "candidates": list(c.candidates) if c else [self.model_scene],
                 "margin": (float(c.margin) if c and np.isfinite(c.margin) else None),
-                "delta": c.delta if c else None,
+                "delta": c.delta if c and c.scoring == "rules" else None,
+                "scoring": c.scoring if c else None,
+                "posterior": (dict(zip(self.taxonomy.scenes, c.posterior, strict=True))
+                              if c and c.posterior else None),
                 "explanation": c.explanation if c else "rules are off: the model's answer stands",
                 "rules_fired": [_rule_dict(r) for r in c.fired] if c else []}
 

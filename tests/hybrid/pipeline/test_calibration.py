@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import mrf
+import rules
 from hybrid.calibration import (
     Calibration,
     Calibrator,
@@ -18,7 +19,7 @@ from hybrid.calibration import (
     apply_temperature,
     fit_temperature,
 )
-from hybrid.calibration.fit import best_rules, cross_validated_rules
+from hybrid.calibration.fit import best_rules, cross_validated_rules, out_of_fold_likelihood
 from hybrid.cli.main import main
 from hybrid.data.synthetic import generate_room, write_benchmark
 from hybrid.errors import InputError
@@ -27,6 +28,8 @@ from hybrid.pipeline import HybridLabeler
 from hybrid.pipeline.ablation import evaluate_modes
 from hybrid.pipeline.labeler import edge_factors, presence_rules, segment_unary
 
+# bedroom rooms: {bed}, {bed}; office rooms: {bed, board}, {board}
+LIKELIHOOD_PRESENT = np.array([[1, 0], [1, 0], [1, 1], [0, 1]], bool)
 GRID = {"lams": (0.0, 0.5, 3.0), "etas": (0.0, 0.8), "voxel_lams": (0.0, 0.5),
         "deltas": (0.0, 0.2, 1.0), "presence_min_points": (20, 200),
         "presence_min_fractions": (0.005,)}
@@ -80,18 +83,26 @@ def test_chosen_rules_and_voxel_lambda_are_the_best(fitted):
     best_voxel = max(e["miou"] for e in fitted.search_["voxel_mrf"])
     assert fitted.validation_["after"]["modes"]["voxel_mrf"]["miou"] == pytest.approx(best_voxel)
     candidates = fitted.search_["rules"]
-    assert len(candidates) == 3 * 2
+    # 3 deltas x 2 presence settings, then 4 likelihood weights x the same 2
+    assert [c["scoring"] for c in candidates] == ["rules"] * 6 + ["likelihood"] * 8
     best = max(c["scene_oacc"] for c in candidates)
     chosen = fitted.search_["rules_cv"]["chosen"]
     assert chosen in candidates and chosen["scene_oacc"] == best
     # ties go to the fewest changed scenes
     assert chosen["changed"] == min(c["changed"] for c in candidates if c["scene_oacc"] == best)
     after = fitted.validation_["after"]["scene"]
+    shared = ("presence_min_points", "presence_min_fraction")
+    assert {k: fitted.rules_[k] for k in shared} == {k: chosen[k] for k in shared}
     if fitted.search_["rules_cv"]["kept"]:
-        assert fitted.rules_ == {k: chosen[k] for k in fitted.rules_}
-        assert after["oacc_rules"] == pytest.approx(best)
+        assert fitted.rules_["scoring"] == chosen["scoring"]
+        if chosen["scoring"] == "rules":
+            assert fitted.rules_["delta"] == chosen["delta"]
+            assert after["oacc_rules"] == pytest.approx(best)
+        else:
+            assert fitted.rules_["likelihood_weight"] == chosen["likelihood_weight"]
     else:
-        assert fitted.rules_ == {**{k: chosen[k] for k in fitted.rules_}, "delta": 0.0}
+        assert (fitted.rules_["scoring"], fitted.rules_["delta"]) == ("rules", 0.0)
+        assert "detection_rates" not in fitted.rules_
         assert after["oacc_rules"] == pytest.approx(after["oacc_model"])
 
 
@@ -152,6 +163,64 @@ def test_rules_that_gain_under_cross_validation_stay_on(labeler, rooms):
     assert cv["kept"] and cv["gain"] >= 0
     assert fitted.rules_["delta"] == 0.2  # the smallest delta that fixes every room
     assert after["oacc_rules"] == 1.0 and after["changed"] == after["fixed"] > 0
+
+
+
+def test_likelihood_scoring_that_gains_under_cross_validation_is_chosen(labeler):
+    # six rooms, each fold one bedroom, office and parlor; the labels are told the truth
+    # (near one-hot class probabilities) and the scene head is wrong on every room, with a
+    # margin that the elements the labels show can overturn
+    scenes = ("bedroom", "office", "parlor", "bedroom", "office", "parlor")
+    rooms = [generate_room(scene, 10 + i, points=2500) for i, scene in enumerate(scenes)]
+    names = labeler.taxonomy.scenes
+    prepared = []
+    for room in rooms:
+        prep = labeler.prepare(room)
+        truth, wrong = room.scene, names.index(scenes[(scenes.index(names[room.scene]) + 1) % 3])
+        probs = np.full(len(names), 0.05 / (len(names) - 2))
+        probs[truth], probs[wrong] = 0.40, 0.55
+        point_probs = np.full((len(room.labels), 15), 0.01 / 14, np.float32)
+        point_probs[np.arange(len(room.labels)), room.labels] = 0.99
+        prepared.append(replace(prep, point_probs=point_probs, scene_probs=probs))
+    fitted = Calibrator(**{**GRID, "deltas": (0.0,)}, temperatures=False, class_bias=False,
+                        likelihood_weights=(0.5,)).fit(labeler, rooms, progress=False,
+                                                       prepared=prepared)
+    cv = fitted.search_["rules_cv"]
+    assert cv["scene_oacc_model"] == 0.0
+    assert cv["kept"] and cv["chosen"]["scoring"] == "likelihood" and cv["gain"] > 0
+    assert fitted.rules_["scoring"] == "likelihood" and fitted.rules_["likelihood_weight"] == 0.5
+    # the written rates are the detection rates of every room under the chosen thresholds
+    miner = presence_rules(labeler.rules, fitted.config_)
+    present = []
+    for room, prep in zip(rooms, prepared, strict=True):
+        labels = fitted_labeler(labeler, fitted).label_prepared(
+            room, prep, ("segment_mrf",))["segment_mrf"].labels
+        present.append([e in miner.present_elements(np.bincount(labels, minlength=15))
+                        for e in labeler.taxonomy.classes])
+    expected = rules.SceneLikelihood().fit(present, [r.scene for r in rooms],
+                                           labeler.taxonomy.classes, names)
+    np.testing.assert_allclose(fitted.rules_["detection_rates"], expected.detection_rates_)
+    after = fitted.validation_["after"]["scene"]
+    assert after["oacc_rules"] == 1.0 and after["fixed"] == 6
+
+
+def fitted_labeler(labeler: HybridLabeler, fitted: Calibrator) -> HybridLabeler:
+    return HybridLabeler(labeler.model, labeler.rules, config=fitted.config_)
+
+def test_out_of_fold_scenes_come_from_the_other_folds_rates():
+    probs = np.array([[0.3, 0.7], [0.8, 0.2], [0.6, 0.4], [0.45, 0.55]])
+    labels = np.array([0, 0, 1, 1])
+    elements, scenes = ["bed", "board"], ["bedroom", "office"]
+    chosen = out_of_fold_likelihood(LIKELIHOOD_PRESENT, labels, probs, 1.0, 2, elements, scenes)
+    # room 0 (fold 0) from rooms 1 and 3: bedroom bed 2/3 board 1/3, office bed 1/3 board 2/3;
+    # bed seen, board not: bedroom 0.3 * 2/3 * 2/3 = 0.133 > office 0.7 * 1/3 * 1/3 = 0.078
+    assert chosen[0] == 0
+    for fold in (0, 1):
+        held = np.arange(4) % 2 == fold
+        model = rules.SceneLikelihood(weight=1.0).fit(LIKELIHOOD_PRESENT[~held], labels[~held],
+                                                      elements, scenes)
+        np.testing.assert_array_equal(chosen[held],
+                                      model.predict(probs[held], LIKELIHOOD_PRESENT[held]))
 
 
 def test_file_holds_values_scores_and_provenance(fitted, tmp_path):

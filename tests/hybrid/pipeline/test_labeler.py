@@ -84,7 +84,7 @@ def test_report_schema_is_stable(labeler, room):
     assert report["schema"] == REPORT_SCHEMA
     assert set(report["scene"]) == {"predicted", "corrected", "changed", "probabilities",
                                     "rules_enabled", "candidates", "margin", "delta",
-                                    "explanation", "rules_fired"}
+                                    "explanation", "rules_fired", "scoring", "posterior"}
     assert set(report["mrf"]) == {"method", "initial_energy", "final_energy", "cycles",
                                   "nodes", "edges", "time", "history"}
     assert set(report["metrics"]) >= {"oacc", "macc", "miou", "iou", "confusion", "class_names"}
@@ -237,3 +237,42 @@ def test_an_earlier_jobs_error_reaches_the_caller(labeler, room, monkeypatch):
 def test_concurrent_stages_must_be_a_bool():
     with pytest.raises(TypeError, match="concurrent_stages"):
         PipelineConfig(concurrent_stages="yes")
+
+
+def test_likelihood_scoring_weighs_every_scene_by_the_detected_elements(checkpoint, rules_file,
+                                                                        labeler, room):
+    import rules
+
+    plain = labeler.label(room)
+    present = labeler_module.presence_rules(labeler.rules, labeler.config).present_elements(
+        np.bincount(plain.labels, minlength=15))
+    scenes, classes = labeler.taxonomy.scenes, labeler.taxonomy.classes
+    # the detected elements are near-certain in parlors and near-impossible elsewhere
+    target = scenes.index("parlor")
+    rates = np.where(np.isin(classes, sorted(present)), 0.001, 0.999)[None].repeat(6, 0)
+    rates[target] = 1 - rates[target]
+    config = small_config()
+    config.rules = replace(config.rules, scoring="likelihood", likelihood_weight=0.5,
+                           detection_rates=rates.tolist())
+    result = HybridLabeler.from_files(checkpoint, rules_file, config=config).label(room)
+    np.testing.assert_array_equal(result.labels, plain.labels)  # the labels do not change
+    expected = rules.SceneLikelihood.from_rates(rates, classes, scenes, weight=0.5).correct(
+        result.scene_probs, present)
+    assert result.correction == expected and result.scene == "parlor"
+    report = json.loads(json.dumps(result.to_report(room)))["scene"]
+    assert report["scoring"] == "likelihood" and report["delta"] is None
+    assert report["corrected"] == "parlor" and report["explanation"] == expected.explanation
+    assert sum(report["posterior"].values()) == pytest.approx(1.0)
+    assert plain.to_report(room)["scene"]["scoring"] == "rules"
+
+
+def test_likelihood_scoring_needs_rates_of_the_taxonomy_shape(checkpoint, rules_file):
+    config = small_config()
+    with pytest.raises(ValueError, match="needs rules.detection_rates"):
+        replace(config, rules=replace(config.rules, scoring="likelihood"))
+    with pytest.raises(ValueError, match="rules.scoring must be one of"):
+        replace(config, rules=replace(config.rules, scoring="bayes"))
+    config.rules = replace(config.rules, scoring="likelihood",
+                           detection_rates=[[0.5] * 15] * 5)
+    with pytest.raises(InputError, match=r"rules.detection_rates must have shape \(6, 15\)"):
+        HybridLabeler.from_files(checkpoint, rules_file, config=config)
