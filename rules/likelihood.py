@@ -202,9 +202,10 @@ class SceneLikelihood(BaseEstimator):
         posterior /= posterior.sum()
         names = self.scene_names_
         margin = float(probs[order[0]] - probs[order[1]]) if len(order) > 1 else float("inf")
-        # the scene the decision was against: the model's when it changed, else the
-        # runner-up of the posterior
-        loser = top if chosen != top else int(np.argsort(-scores, kind="stable")[min(1, len(names) - 1)])
+        # the scene the decision was against: the model's when it changed, else the best
+        # of the others
+        others = np.where(np.arange(len(names)) == top, -np.inf, scores)
+        loser = top if chosen != top or len(names) == 1 else int(np.argmax(others))
         explanation = _explain(names, top, chosen, loser, probs, posterior,
                                per_element[chosen] - per_element[loser], mask,
                                self.element_names_, weight)
@@ -243,8 +244,10 @@ def _explain(names: tuple[str, ...], top: int, chosen: int, loser: int, probs: n
 
     ``log_ratio``: per element, the log-likelihood of the chosen scene minus the loser's.
     """
-    if weight == 0 or chosen == loser:
+    if weight == 0:
         return f"{names[top]} kept: the element likelihood is off (w=0)"
+    if chosen == loser:
+        return f"{names[top]} kept: the only scene"
     strongest = [i for i in np.argsort(-log_ratio, kind="stable")[:_EXPLAINED] if log_ratio[i] > 0]
     evidence = ", ".join(f"{element_names[i]} {'seen' if mask[i] else 'not seen'} "
                          f"(×{np.exp(log_ratio[i]):.1f})" for i in strongest)

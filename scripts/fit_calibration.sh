@@ -5,7 +5,7 @@
 #     60 hand-held RGB-D captures turned by a random yaw (seed 1);
 #   - 174 scanner rooms (seed 9003) and 84 RGB-D rooms (seed 9004) made for it, at the
 #     same knobs, so the rules' and the class biases' choices rest on enough rooms.
-# About 12 min and 4.6 GB on 2 cores (docs/pipeline.md).
+# About 12-15 min and 3-5 GB on 2 cores (docs/pipeline.md).
 # Usage: scripts/fit_calibration.sh [WORK_DIR]   (default: out/calibration)
 #   OUT=FILE writes another file; extra arguments of hybrid calibrate go in CALIBRATE_ARGS.
 set -euo pipefail

@@ -56,6 +56,10 @@ def test_predict_matches_correct_and_keeps_the_model_on_ties():
     np.testing.assert_array_equal(model.predict(probs, present), expected)
     flat = SceneLikelihood.from_rates([[0.5, 0.5], [0.5, 0.5]], ELEMENTS, SCENES, weight=1.0)
     np.testing.assert_array_equal(flat.predict([[0.5, 0.5], [0.4, 0.6]], [[1, 0], [0, 1]]), [0, 1])
+    tie = flat.correct([0.5, 0.5], {"bed"})
+    assert (tie.scene, tie.changed) == ("bedroom", False)
+    assert tie.explanation == ("bedroom kept over office (posterior 0.50 against office's 0.50; "
+                               "model 0.50 / 0.50, w=1)")
 
 
 def test_from_rates_checks_shape_and_range():
