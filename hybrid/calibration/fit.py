@@ -546,19 +546,17 @@ class Calibrator(BaseEstimator):
         cv_gain = float(right_cv.mean() - right_model.mean())
         kept = bool(changed_rules[best].any() and cv_gain >= self.min_gain)
         chosen = candidates[best]
-        self.rules_ = {k: chosen[k] for k in ("scoring", "presence_min_points",
-                                               "presence_min_fraction")}
-        self.rules_["delta"] = chosen.get("delta", config.rules.delta)
-        if chosen["scoring"] == "likelihood":
-            m, f = chosen["presence_min_points"], chosen["presence_min_fraction"]
+        m, f = chosen["presence_min_points"], chosen["presence_min_fraction"]
+        self.rules_ = {"scoring": "rules", "presence_min_points": m, "presence_min_fraction": f,
+                       "delta": chosen.get("delta", config.rules.delta)}
+        if not kept:  # no scene changes: the correction is off
+            self.rules_["delta"] = 0.0
+        elif chosen["scoring"] == "likelihood":
             fitted = SceneLikelihood().fit(present_of[m, f], truth_index,
                                            miner.element_names_, names)
-            self.rules_.update(likelihood_weight=chosen["likelihood_weight"],
+            self.rules_.update(scoring="likelihood",
+                               likelihood_weight=chosen["likelihood_weight"],
                                detection_rates=fitted.detection_rates_.tolist())
-        if not kept:  # no scene changes: the correction is off
-            self.rules_ = {**{k: v for k, v in self.rules_.items()
-                              if k not in ("likelihood_weight", "detection_rates")},
-                           "scoring": "rules", "delta": 0.0}
         self.search_["rules"] = candidates
         self.search_["rules_cv"] = {"chosen": dict(chosen), "folds": self.rules_folds,
                                     "scene_oacc_model": float(right_model.mean()),
