@@ -142,11 +142,16 @@ def label_options(tmp_path, good_cloud, checkpoint, rules_file):
         "out-under-file": ([good_cloud, "--out", tmp_path / "afile" / "sub", *base], "afile",
                            r"lies under the file .*; choose another --out"),
         "jobs": ([good_cloud, "--jobs", "0", *base], "--jobs", r"must be >= 1"),
+        "scene-scoring-unfitted": ([good_cloud, "--scene-scoring", "likelihood",
+                                    "--calibration", "none", *base], "likelihood",
+                                   r"needs rules\.detection_rates: fit them with `hybrid "
+                                   r"calibrate`"),
     }
 
 
 LABEL_OPTIONS = ["missing", "out-is-input", "device-bogus", "set-section", "config-text",
-                 "config-missing", "model-folder", "rules-missing", "out-under-file", "jobs"]
+                 "config-missing", "model-folder", "rules-missing", "out-under-file", "jobs",
+                 "scene-scoring-unfitted"]
 
 
 @pytest.mark.parametrize("case", LABEL_OPTIONS)

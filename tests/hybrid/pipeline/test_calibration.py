@@ -488,6 +488,12 @@ def test_calibrate_command_errors_are_one_line(capsys, tmp_path, checkpoint):
     assert code == 1 and err.count("\n") == 1 and "rules_folds == 1, must be >= 2" in err
     assert not (tmp_path / "c.json").exists()
     code = main(["calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "c.json"),
+                 "--model", str(checkpoint), "--likelihood-weights", "0.5,2"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1
+    assert "likelihood_weights must hold numbers in [0.0, 1.0], got [2.0]" in err
+    assert not (tmp_path / "c.json").exists()
+    code = main(["calibrate", "--data", str(tmp_path), "--out", str(tmp_path / "c.json"),
                  "--model", str(tmp_path / "missing.pt")])
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and "missing.pt" in err
