@@ -5,9 +5,9 @@ top of the budget, and which element classes its rooms keep. A *row* of a study'
 table reads one prediction array of one cell: the model's own predictions on the test
 rooms (``evaluation="model"``: ``scene_model``, ``seg_model``) or those of the hybrid
 pipeline built on it (``evaluation="pipeline"``: the four labelings ``seg_<mode>`` of
-:data:`hybrid.pipeline.MODES`, the model's scene ``scene_model`` and the scene after
-the rules ``scene_rules``). Cells with the same content are trained once and shared
-by every study that uses them ([Dual-task]'s "Ours" row is the same model in Tables
+:data:`hybrid.pipeline.MODES`, the model's scene ``scene_model``, the scene after the
+rules ``scene_rules`` and after the element likelihood ``scene_likelihood``). Cells with
+the same content are trained once and shared by every study that uses them ([Dual-task]'s "Ours" row is the same model in Tables
 2, 4, 6, 8, 10, 11 and 13).
 
 The paper's figures are percentages as printed; ``acc`` holds the per-scene accuracy
@@ -65,7 +65,8 @@ class Row:
     cell : Cell
     key : str
         Prediction array of the cell: ``scene_model``, ``seg_model`` (model evaluation)
-        or ``scene_model``, ``scene_rules``, ``seg_<mode>`` (pipeline evaluation).
+        or ``scene_model``, ``scene_rules``, ``scene_likelihood``, ``seg_<mode>`` (pipeline
+        evaluation).
     evaluation : {"model", "pipeline"}, default="model"
     paper : mapping, optional
         The paper's figures (percent): summary metrics by name (``oacc``, ``macc``,
@@ -199,8 +200,11 @@ STUDIES: dict[str, Study] = {s.name: s for s in (
               Row("Model only", DUAL, "scene_model", "pipeline", paper=OURS),
               Row("Model and association rule", DUAL, "scene_rules", "pipeline",
                   paper=_paper(82.4, 84.7, 77.8, 100, 66.7, 100, 75.0, 100, 66.7)),
+              Row("Model and element likelihood", DUAL, "scene_likelihood", "pipeline"),
           ), "Rules mined from the cell's training rooms (rules.RuleMiner defaults); they "
-             "see the elements of the default labeling (segment MRF)."),
+             "see the elements of the default labeling (segment MRF). The likelihood row "
+             "(rules.SceneLikelihood, w = 0.5; not in [Dual-task]) counts its detection "
+             "rates in the same labeling of the val rooms."),
     Study("loss", "Loss variants", "[Dual-task] Tables 13-14", "scene", _SCENE_METRICS, True, (
         Row("Ours (cross-entropy)", DUAL, "scene_model", paper=OURS),
         Row("Nll Loss", NLL, "scene_model",

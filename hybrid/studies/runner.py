@@ -59,6 +59,9 @@ logger = logging.getLogger(__name__)
 _NOT_HASHED = ("data_root", "cache_dir", "device", "num_workers")
 #: Occurrence a class needs in every scene to count as common ([Dual-task] §3.3's 85 %).
 COMMON_OCCURRENCE = 0.85
+#: Weight of the likelihood scoring in the rules study (rules.SceneLikelihood's default; a
+#: study's few val rooms, which give the rates, are too few to choose it as well).
+STUDY_LIKELIHOOD_WEIGHT = 0.5
 
 
 def run_studies(names: Sequence[str], out_dir: str | os.PathLike, *, budget: Budget | None = None,
@@ -213,6 +216,7 @@ class StudyRunner:
                     "n_points": self.budget.n_points, "batch_size": self.budget.batch_size}
         if evaluation == "pipeline":
             settings["pipeline"] = config_to_dict(self._pipeline_config())
+            settings["likelihood_weight"] = STUDY_LIKELIHOOD_WEIGHT
         else:
             settings["max_points"] = self._pipeline_config().inference.max_points
         return json.loads(json.dumps(settings))
@@ -269,9 +273,18 @@ class StudyRunner:
                                           taxonomy.classes, taxonomy.scenes)
             miner.to_file(folder / "rules.json")
         labeler = HybridLabeler(model, miner, config=config)
+        likelihood = None
+        if miner is not None and rooms["val"]:
+            # detection rates measured through this model on the val rooms
+            val = [labeler.label(room) for room in tqdm(
+                rooms["val"], desc="likelihood rates", unit="room", leave=False,
+                disable=not self.progress or None)]
+            likelihood = rules.SceneLikelihood(weight=STUDY_LIKELIHOOD_WEIGHT).fit(
+                [_detected(miner, r.labels) for r in val], [r.scene for r in rooms["val"]],
+                taxonomy.classes, taxonomy.scenes)
         test = rooms["test"]
         seg = {mode: [] for mode in MODES}
-        scene_model, scene_rules = [], []
+        scenes = {"scene_model": [], "scene_rules": [], "scene_likelihood": []}
         for room in tqdm(test, desc="pipeline", unit="room", leave=False,
                          disable=not self.progress or None):
             results = labeler.label_modes(room, MODES)
@@ -279,13 +292,14 @@ class StudyRunner:
                 seg[mode].append(result.labels)
             final = results[config.mode]
             if final.model_scene is not None:
-                scene_model.append(taxonomy.scenes.index(final.model_scene))
-                scene_rules.append(taxonomy.scenes.index(final.scene))
+                scenes["scene_model"].append(taxonomy.scenes.index(final.model_scene))
+                scenes["scene_rules"].append(taxonomy.scenes.index(final.scene))
+            if likelihood is not None:
+                scenes["scene_likelihood"].append(int(likelihood.predict(
+                    final.scene_probs[None], [_detected(miner, final.labels)])[0]))
         arrays = _truth(test)
         arrays.update({f"seg_{mode}": np.concatenate(v).astype(np.int16) for mode, v in seg.items()})
-        if scene_model:
-            arrays["scene_model"] = np.asarray(scene_model, np.int64)
-            arrays["scene_rules"] = np.asarray(scene_rules, np.int64)
+        arrays.update({key: np.asarray(v, np.int64) for key, v in scenes.items() if v})
         return arrays
 
     def _data(self) -> tuple[Path, dict]:
@@ -396,6 +410,13 @@ def _truth(rooms: Sequence[LabeledCloud]) -> dict:
     return {"rooms": np.array([r.name for r in rooms]),
             "scene_true": np.array([r.scene for r in rooms], np.int64),
             "seg_true": np.concatenate([r.labels for r in rooms]).astype(np.int16)}
+
+
+def _detected(miner, labels: np.ndarray) -> np.ndarray:
+    """(n_classes,) bool: the classes present in ``labels`` by ``miner``'s thresholds."""
+    present = miner.present_elements(np.bincount(labels[labels >= 0],
+                                                 minlength=len(miner.element_names_)))
+    return np.isin(miner.element_names_, sorted(present))
 
 
 def _element_counts(rooms: Sequence[LabeledCloud]) -> np.ndarray:

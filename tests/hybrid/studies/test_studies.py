@@ -103,6 +103,7 @@ def test_rows_of_one_cell_share_its_predictions(studied):
     with np.load(out / "cells" / cell / "predictions_pipeline.npz") as data:
         assert data["seg_point_argmax"].shape == data["seg_true"].shape
         assert data["scene_rules"].shape == data["scene_true"].shape == (6,)
+        assert data["scene_likelihood"].shape == (6,)
     assert (out / "cells" / cell / "rules.json").is_file()
     assert tables["scene_only"]["rows"][0]["cell"] == cell
 
@@ -200,7 +201,8 @@ def test_catalog_rows_are_valid():
     for study in STUDIES.values():
         for row in study.rows:
             if row.evaluation == "pipeline":
-                assert row.key in {"scene_model", "scene_rules"} | {f"seg_{m}" for m in MODES}
+                assert row.key in ({"scene_model", "scene_rules", "scene_likelihood"}
+                                   | {f"seg_{m}" for m in MODES})
             else:
                 assert row.key == f"{study.task}_model"
             assert row.key.startswith(study.task)
