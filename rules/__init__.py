@@ -35,6 +35,7 @@ _LAZY = {
     "SceneLikelihood": "likelihood",
     "association_rules_kwargs": "association",
     "correct": "correction",
+    "detected": "likelihood",
     "load_rule_file": "rulefile",
     "mine_rules": "association",
     "mine_scene_rules": "miner",

@@ -4,8 +4,8 @@
 The rules take an element as present or absent for certain, so one stray label (a few
 hundred points of ``bed`` in an office) can fire a rule of the wrong scene, and an
 element the labels miss never counts. Here each scene ``s`` has, per element ``e``, the
-rate ``r[s, e]`` at which ``e`` is *detected* (present in the pipeline's own labels by
-the presence thresholds) in rooms of scene ``s``, measured on labeled rooms through the
+rate ``r[s, e]`` at which ``e`` is *detected* (at least a fraction of the points of the
+pipeline's own labels, :func:`detected`) in rooms of scene ``s``, measured on labeled rooms through the
 same model and pipeline, so the rates hold the detection's misses and stray labels. With
 ``x_e`` = 1 for a detected element, the corrected scene maximises
 
@@ -32,6 +32,36 @@ from rules.correction import Correction
 
 #: Elements named in an explanation, at most.
 _EXPLAINED = 3
+
+
+def detected(element_counts: ArrayLike, min_fraction: float) -> np.ndarray:
+    """Which elements the likelihood scoring counts as detected: those with at least
+    ``min_fraction`` of the cloud's points (and at least one point).
+
+    A fraction, unlike the rules' point count, means the same at every density, so rates
+    measured on 20k-point rooms hold for a 1M-point scan.
+
+    Parameters
+    ----------
+    element_counts : array-like of shape (n_elements,) or (n_rooms, n_elements)
+        Points per element class.
+    min_fraction : float in [0, 1]
+
+    Returns
+    -------
+    ndarray of bool, the shape of ``element_counts``
+
+    Examples
+    --------
+    >>> detected([100, 3, 0, 897], 0.01).tolist()
+    [True, False, False, True]
+    """
+    counts = np.asarray(element_counts)
+    if counts.ndim not in (1, 2) or (counts.size and counts.min() < 0):
+        raise ValueError(f"element_counts must be non-negative counts of shape (n_elements,) "
+                         f"or (n_rooms, n_elements), got shape {counts.shape}")
+    fraction = check_param(min_fraction, "min_fraction", numbers.Real, min_val=0, max_val=1)
+    return (counts > 0) & (counts >= fraction * counts.sum(axis=-1, keepdims=True))
 
 
 class SceneLikelihood(BaseEstimator):

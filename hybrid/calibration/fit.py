@@ -47,6 +47,7 @@ import numpy as np
 from tqdm import tqdm
 
 import mrf
+import rules
 from estimator_base import BaseEstimator
 from hybrid import __version__
 from hybrid.calibration.bias import apply_class_bias, check_class_bias, shrink_class_bias
@@ -77,7 +78,6 @@ from hybrid.pipeline.labeler import (
     segment_unary,
     segment_weights,
 )
-from rules.likelihood import SceneLikelihood
 
 logger = logging.getLogger(__name__)
 
@@ -514,13 +514,11 @@ class Calibrator(BaseEstimator):
         truth_index = np.array([room.scene for room in rooms])
         probs_matrix = np.stack(scene_probs)
         model_scene = probs_matrix.argmax(axis=1)
-        candidates, right, changed, present_of = [], [], [], {}
+        candidates, right, changed = [], [], []
         for m, f in presence:
             rules_config = replace(config, rules=replace(
                 config.rules, presence_min_points=m, presence_min_fraction=f))
             present = [presence_rules(miner, rules_config).present_elements(c) for c in counts]
-            present_of[m, f] = np.array([[e in p for e in miner.element_names_]
-                                         for p in present])
             for delta in sorted(self.deltas):
                 corrections = [miner.correct(probs, elements, delta=float(delta))
                                for probs, elements in zip(scene_probs, present, strict=True)]
@@ -529,14 +527,17 @@ class Calibrator(BaseEstimator):
                 changed.append([c.changed for c in corrections])
                 candidates.append({"scoring": "rules", "delta": float(delta),
                                    "presence_min_points": m, "presence_min_fraction": f})
-        for (m, f), present in present_of.items():
+        # the likelihood's presence is a fraction of the points alone (rules.detected)
+        detected_of = {f: rules.detected(np.stack(counts), f)
+                       for f in dict.fromkeys(f for _, f in presence)}
+        for f, present in detected_of.items():
             for weight in self.likelihood_weights:
                 scenes = out_of_fold_likelihood(present, truth_index, probs_matrix, weight,
                                                 self.rules_folds, miner.element_names_, names)
                 right.append(scenes == truth_index)
                 changed.append(scenes != model_scene)
                 candidates.append({"scoring": "likelihood", "likelihood_weight": weight,
-                                   "presence_min_points": m, "presence_min_fraction": f})
+                                   "presence_min_points": None, "presence_min_fraction": f})
         right_rules, changed_rules = np.array(right, bool), np.array(changed, bool)
         for candidate, r, c in zip(candidates, right_rules, changed_rules, strict=True):
             candidate.update(scene_oacc=float(r.mean()), changed=int(c.sum()))
@@ -552,8 +553,8 @@ class Calibrator(BaseEstimator):
         if not kept:  # no scene changes: the correction is off
             self.rules_["delta"] = 0.0
         elif chosen["scoring"] == "likelihood":
-            fitted = SceneLikelihood().fit(present_of[m, f], truth_index,
-                                           miner.element_names_, names)
+            fitted = rules.SceneLikelihood().fit(detected_of[f], truth_index,
+                                                 miner.element_names_, names)
             self.rules_.update(scoring="likelihood",
                                likelihood_weight=chosen["likelihood_weight"],
                                detection_rates=fitted.detection_rates_.tolist())
@@ -595,7 +596,7 @@ def out_of_fold_likelihood(present: np.ndarray, scenes: np.ndarray, scene_probs:
     chosen = np.empty(len(scenes), np.int64)
     for fold in range(folds):
         held = fold_of_room == fold
-        model = SceneLikelihood(weight=weight).fit(present[~held], scenes[~held],
+        model = rules.SceneLikelihood(weight=weight).fit(present[~held], scenes[~held],
                                                    element_names, scene_names)
         chosen[held] = model.predict(scene_probs[held], present[held])
     return chosen

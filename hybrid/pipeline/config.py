@@ -122,8 +122,10 @@ class RulesConfig:
     #: rules decide only when the top-2 scene probabilities differ by less than delta
     delta: float = 0.1
     #: an element is present with at least this many points; None: the rules file's value
+    #: (rules scoring only)
     presence_min_points: int | None = None
-    #: ... or at least this fraction of the cloud's points; None: the rules file's value
+    #: ... or at least this fraction of the cloud's points; None: the rules file's value.
+    #: The likelihood scoring detects an element by this fraction alone (rules.detected)
     presence_min_fraction: float | None = None
     #: "rules" ([Dual-task]'s rules decide between the scenes within delta) or
     #: "likelihood" (every scene, weighed by the likelihood of the detected elements,

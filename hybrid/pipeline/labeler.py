@@ -362,10 +362,12 @@ class HybridLabeler:
         if scene_probs is None or self.rules is None or not self.config.rules.enabled:
             return None
         counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
-        present = presence_rules(self.rules, self.config).present_elements(counts)
+        miner = presence_rules(self.rules, self.config)
         if self.scene_likelihood is not None:
-            return self.scene_likelihood.correct(scene_probs, present)
-        return self.rules.correct(scene_probs, present, delta=self.config.rules.delta)
+            return self.scene_likelihood.correct(
+                scene_probs, rules.detected(counts, miner.presence_min_fraction))
+        return self.rules.correct(scene_probs, miner.present_elements(counts),
+                                  delta=self.config.rules.delta)
 
 
 def fit_region_growing(cloud: LabeledCloud,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rules import SceneLikelihood
+from rules import SceneLikelihood, detected
 
 ELEMENTS, SCENES = ["bed", "board"], ["bedroom", "office"]
 # bedroom rooms: {bed}, {bed}; office rooms: {bed, board}, {board}
@@ -73,3 +73,14 @@ def test_from_rates_checks_shape_and_range():
     with pytest.raises(ValueError, match=r"present must have shape \(n_rooms, 2\)"):
         model.log_likelihood([[1, 0, 1]])
 
+
+
+def test_detection_is_a_fraction_of_the_points_at_every_density():
+    counts = np.array([[400, 60, 0, 19540], [4000, 600, 40, 195360]])  # 20k and 200k points
+    # 0.3 % of the points: 60 of 20k and 600 of 200k alike; 40 of 200k is 0.02 %
+    np.testing.assert_array_equal(detected(counts, 0.003), [[1, 1, 0, 1], [1, 1, 0, 1]])
+    np.testing.assert_array_equal(detected(counts[0], 0.0), [1, 1, 0, 1])  # no point, no element
+    with pytest.raises(ValueError, match="min_fraction == 2"):
+        detected(counts, 2)
+    with pytest.raises(ValueError, match="non-negative counts"):
+        detected([[-1, 2]], 0.1)

@@ -83,8 +83,9 @@ def test_chosen_rules_and_voxel_lambda_are_the_best(fitted):
     best_voxel = max(e["miou"] for e in fitted.search_["voxel_mrf"])
     assert fitted.validation_["after"]["modes"]["voxel_mrf"]["miou"] == pytest.approx(best_voxel)
     candidates = fitted.search_["rules"]
-    # 3 deltas x 2 presence settings, then 4 likelihood weights x the same 2
-    assert [c["scoring"] for c in candidates] == ["rules"] * 6 + ["likelihood"] * 8
+    # 3 deltas x 2 presence settings, then 4 likelihood weights x the one presence fraction
+    assert [c["scoring"] for c in candidates] == ["rules"] * 6 + ["likelihood"] * 4
+    assert all(c["presence_min_points"] is None for c in candidates[6:])
     best = max(c["scene_oacc"] for c in candidates)
     chosen = fitted.search_["rules_cv"]["chosen"]
     assert chosen in candidates and chosen["scene_oacc"] == best
@@ -189,14 +190,13 @@ def test_likelihood_scoring_that_gains_under_cross_validation_is_chosen(labeler)
     assert cv["scene_oacc_model"] == 0.0
     assert cv["kept"] and cv["chosen"]["scoring"] == "likelihood" and cv["gain"] > 0
     assert fitted.rules_["scoring"] == "likelihood" and fitted.rules_["likelihood_weight"] == 0.5
-    # the written rates are the detection rates of every room under the chosen thresholds
-    miner = presence_rules(labeler.rules, fitted.config_)
+    # the written rates are the detection rates of every room at the chosen fraction
     present = []
     for room, prep in zip(rooms, prepared, strict=True):
         labels = fitted_labeler(labeler, fitted).label_prepared(
             room, prep, ("segment_mrf",))["segment_mrf"].labels
-        present.append([e in miner.present_elements(np.bincount(labels, minlength=15))
-                        for e in labeler.taxonomy.classes])
+        present.append(rules.detected(np.bincount(labels, minlength=15),
+                                      fitted.rules_["presence_min_fraction"]))
     expected = rules.SceneLikelihood().fit(present, [r.scene for r in rooms],
                                            labeler.taxonomy.classes, names)
     np.testing.assert_allclose(fitted.rules_["detection_rates"], expected.detection_rates_)

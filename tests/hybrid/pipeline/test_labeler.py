@@ -244,12 +244,13 @@ def test_likelihood_scoring_weighs_every_scene_by_the_detected_elements(checkpoi
     import rules
 
     plain = labeler.label(room)
-    present = labeler_module.presence_rules(labeler.rules, labeler.config).present_elements(
-        np.bincount(plain.labels, minlength=15))
+    # detected: at least the rules file's presence fraction of the points, whatever their count
+    present = rules.detected(np.bincount(plain.labels, minlength=15),
+                             labeler.rules.presence_min_fraction)
     scenes, classes = labeler.taxonomy.scenes, labeler.taxonomy.classes
     # the detected elements are near-certain in parlors and near-impossible elsewhere
     target = scenes.index("parlor")
-    rates = np.where(np.isin(classes, sorted(present)), 0.001, 0.999)[None].repeat(6, 0)
+    rates = np.where(present, 0.001, 0.999)[None].repeat(6, 0)
     rates[target] = 1 - rates[target]
     config = small_config()
     config.rules = replace(config.rules, scoring="likelihood", likelihood_weight=0.5,
