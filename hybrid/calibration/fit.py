@@ -113,7 +113,8 @@ class Calibrator(BaseEstimator):
         Presence-threshold grids of the rules.
     likelihood_weights : sequence of float in [0, 1]
         Weights of the likelihood scoring (:class:`rules.SceneLikelihood`) tried beside
-        the rules, each with every presence setting; empty: the rules' scoring only.
+        the rules, each with every presence fraction (its detection threshold,
+        :func:`rules.detected`); empty: the rules' scoring only.
         Each room is scored with detection rates fitted on the other folds' rooms.
     rules_folds : int >= 2, default=2
         Folds of rooms (room ``i`` in fold ``i % rules_folds``) that cross-validate the
@@ -597,7 +598,7 @@ def out_of_fold_likelihood(present: np.ndarray, scenes: np.ndarray, scene_probs:
     for fold in range(folds):
         held = fold_of_room == fold
         model = rules.SceneLikelihood(weight=weight).fit(present[~held], scenes[~held],
-                                                   element_names, scene_names)
+                                                         element_names, scene_names)
         chosen[held] = model.predict(scene_probs[held], present[held])
     return chosen
 

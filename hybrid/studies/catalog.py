@@ -7,8 +7,8 @@ rooms (``evaluation="model"``: ``scene_model``, ``seg_model``) or those of the h
 pipeline built on it (``evaluation="pipeline"``: the four labelings ``seg_<mode>`` of
 :data:`hybrid.pipeline.MODES`, the model's scene ``scene_model``, the scene after the
 rules ``scene_rules`` and after the element likelihood ``scene_likelihood``). Cells with
-the same content are trained once and shared by every study that uses them ([Dual-task]'s "Ours" row is the same model in Tables
-2, 4, 6, 8, 10, 11 and 13).
+the same content are trained once and shared by every study that uses them
+([Dual-task]'s "Ours" row is the same model in Tables 2, 4, 6, 8, 10, 11 and 13).
 
 The paper's figures are percentages as printed; ``acc`` holds the per-scene accuracy
 columns (Tables 3, 5, 7, ...), keyed by this toolkit's scene names (the paper's

@@ -216,7 +216,8 @@ class StudyRunner:
                     "n_points": self.budget.n_points, "batch_size": self.budget.batch_size}
         if evaluation == "pipeline":
             settings["pipeline"] = config_to_dict(self._pipeline_config())
-            settings["likelihood_weight"] = STUDY_LIKELIHOOD_WEIGHT
+            settings["likelihood"] = {"weight": STUDY_LIKELIHOOD_WEIGHT,
+                                      "detection": "fraction"}
         else:
             settings["max_points"] = self._pipeline_config().inference.max_points
         return json.loads(json.dumps(settings))
@@ -413,10 +414,12 @@ def _truth(rooms: Sequence[LabeledCloud]) -> dict:
 
 
 def _detected(miner, labels: np.ndarray) -> np.ndarray:
-    """(n_classes,) bool: the classes present in ``labels`` by ``miner``'s thresholds."""
-    present = miner.present_elements(np.bincount(labels[labels >= 0],
-                                                 minlength=len(miner.element_names_)))
-    return np.isin(miner.element_names_, sorted(present))
+    """(n_classes,) bool: the classes the likelihood scoring detects in ``labels``, at
+    ``miner``'s presence fraction (:func:`rules.detected`, as the pipeline does)."""
+    import rules
+
+    counts = np.bincount(labels[labels >= 0], minlength=len(miner.element_names_))
+    return rules.detected(counts, miner.presence_min_fraction)
 
 
 def _element_counts(rooms: Sequence[LabeledCloud]) -> np.ndarray:
