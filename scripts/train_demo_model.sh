@@ -9,15 +9,17 @@
 #   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2e bash scripts/train_demo_model.sh
 #                                               # stages 2f-2g only, from a model of stage 2e
 #   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2f bash scripts/train_demo_model.sh
-#                                               # stage 2g only, from a model of stage 2f
+#                                               # stages 2g-2h only, from a model of stage 2f
+#   DEMO_INIT=model.pt DEMO_INIT_INFO=model.json DEMO_INIT_AFTER=2g bash scripts/train_demo_model.sh
+#                                               # stage 2h only, from a model of stage 2g
 #   DEMO_EPOCHS=1 DEMO_FT_EPOCHS=1 DEMO_FULL_EPOCHS=1 DEMO_COSINE_EPOCHS=1 DEMO_MIX_EPOCHS=1 \
-#     DEMO_MIX2_EPOCHS=1 DEMO_MIX3_EPOCHS=1 \
+#     DEMO_MIX2_EPOCHS=1 DEMO_MIX3_EPOCHS=1 DEMO_MIX4_EPOCHS=1 \
 #     DEMO_ROOMS=5 \
 #     DEMO_POINTS=3000 DEMO_FULL_POINTS=6000 DEMO_N_POINTS=256 DEMO_BATCH=4 \
 #     DEMO_OUT=/tmp/demo DEMO_ASSETS=/tmp/demo/assets bash scripts/train_demo_model.sh
 #                                               # a smoke test of the whole chain
 #
-# Steps: generate the benchmark (hybrid synth), train in six stages (hybrid train; train/val
+# Steps: generate the benchmark (hybrid synth), train in eight stages (hybrid train; train/val
 # splits of the generator), score the best checkpoint on every point of the test rooms (hybrid
 # evaluate, 3 votes), then copy best.pt to $DEMO_ASSETS/demo_model.pt (<= 20 MB) and write
 # $DEMO_ASSETS/demo_model.json: test metrics, the exact commands, seed, wall times, config.
@@ -44,9 +46,13 @@
 # 2e had seen generator-version-3 rooms, its 2f the fuller version-4 ones). Stage 2g restarts
 # once more from 2f's best.pt, at a lower peak (DEMO_MIX3_LR, 1.5e-4) for DEMO_MIX3_EPOCHS: 2f's
 # restart at 3e-4 had first lost 0.04 validation mIoU and was still climbing when its cosine
-# ended; DEMO_MIX3_EPOCHS=0 ends the chain at 2f. DEMO_INIT_INFO
+# ended; DEMO_MIX3_EPOCHS=0 ends the chain at 2f. Stage 2h is a third warm restart from 2g's
+# best.pt on the same rooms, at a lower peak again (DEMO_MIX4_LR, 1e-4) for DEMO_MIX4_EPOCHS:
+# 2g's validation mIoU was still rising at its last epoch, and another pass over the same
+# rooms had beaten twice the rooms (docs/training.md); DEMO_MIX4_EPOCHS=0 ends the chain at
+# 2g. DEMO_INIT_INFO
 # (the JSON that came with DEMO_INIT) is kept in demo_model.json as the history of the
-# earlier stages; DEMO_INIT_AFTER=2d, 2e or 2f says DEMO_INIT is a model of that stage and
+# earlier stages; DEMO_INIT_AFTER=2d, 2e, 2f or 2g says DEMO_INIT is a model of that stage and
 # runs only the stages after it.
 # The paper's storage strategy (single-task optimum) picks best.pt of the last stage.
 # Every knob is an environment variable; DEMO_EXTRA / DEMO_FT_EXTRA add `hybrid train`
@@ -74,14 +80,19 @@ MIX_EPOCHS=${DEMO_MIX_EPOCHS:-12}
 MIX2_EPOCHS=${DEMO_MIX2_EPOCHS:-12}
 MIX3_EPOCHS=${DEMO_MIX3_EPOCHS:-10}
 MIX3_LR=${DEMO_MIX3_LR:-1.5e-4}
+MIX4_EPOCHS=${DEMO_MIX4_EPOCHS:-10}
+MIX4_LR=${DEMO_MIX4_LR:-1e-4}
 FULL_EXTRA=${DEMO_FULL_EXTRA:-}
 INIT=${DEMO_INIT:-}
 INIT_INFO=${DEMO_INIT_INFO:-}
 INIT_AFTER=${DEMO_INIT_AFTER:-2b}
-case "$INIT_AFTER" in 2b|2d|2e|2f) ;; *) echo "DEMO_INIT_AFTER must be 2b, 2d, 2e or 2f" >&2; exit 2;; esac
+case "$INIT_AFTER" in 2b|2d|2e|2f|2g) ;; *) echo "DEMO_INIT_AFTER must be 2b, 2d, 2e, 2f or 2g" >&2; exit 2;; esac
 if [ -z "$INIT" ]; then INIT_AFTER=""; fi
 if [ "$INIT_AFTER" = 2f ] && [ "$MIX3_EPOCHS" -le 0 ]; then
-    echo "DEMO_INIT_AFTER=2f trains stage 2g only: DEMO_MIX3_EPOCHS must be positive" >&2; exit 2
+    echo "DEMO_INIT_AFTER=2f trains stages 2g-2h: DEMO_MIX3_EPOCHS must be positive" >&2; exit 2
+fi
+if [ "$INIT_AFTER" = 2g ] && [ "$MIX4_EPOCHS" -le 0 ]; then
+    echo "DEMO_INIT_AFTER=2g trains stage 2h only: DEMO_MIX4_EPOCHS must be positive" >&2; exit 2
 fi
 # true when this run trains stage $1: every stage without DEMO_INIT, else those after its stage
 trains() { [ -z "$INIT_AFTER" ] || [[ "$1" > "$INIT_AFTER" ]]; }
@@ -100,11 +111,15 @@ COSINE_RUN="$OUT/full_cosine"
 MIX_RUN="$OUT/mixed"
 MIX2_RUN="$OUT/mixed2"
 MIX3_RUN="$OUT/mixed3"
+MIX4_RUN="$OUT/mixed4"
+if [ "$INIT_AFTER" = 2g ]; then MIX3_EPOCHS=0; fi  # stage 2g is DEMO_INIT itself
 # the run whose best.pt ships: the last stage trained
-if [ "$MIX3_EPOCHS" -gt 0 ]; then RUN="$MIX3_RUN"; else RUN="$MIX2_RUN"; fi
+if [ "$MIX4_EPOCHS" -gt 0 ]; then RUN="$MIX4_RUN"
+elif [ "$MIX3_EPOCHS" -gt 0 ]; then RUN="$MIX3_RUN"; else RUN="$MIX2_RUN"; fi
 if [ "$INIT_AFTER" = 2d ]; then MIX_START="$INIT"; else MIX_START="$COSINE_RUN/best.pt"; fi
 if [ "$INIT_AFTER" = 2e ]; then MIX2_START="$INIT"; else MIX2_START="$MIX_RUN/best.pt"; fi
 if [ "$INIT_AFTER" = 2f ]; then MIX3_START="$INIT"; else MIX3_START="$MIX2_RUN/best.pt"; fi
+if [ "$INIT_AFTER" = 2g ]; then MIX4_START="$INIT"; else MIX4_START="$MIX3_RUN/best.pt"; fi
 if [ -n "$INIT" ]; then START="$INIT"
 elif [ "$FT_EPOCHS" -gt 0 ]; then START="$FT_RUN/best.pt"
 else START="$BASE_RUN/best.pt"; fi
@@ -159,6 +174,10 @@ MIX2_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$MIX2_RUN" --overwrit
 MIX3_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$MIX3_RUN" --overwrite
           "${MIX_COMMON[@]}" --set "init_weights=$MIX3_START" --set "epochs=$MIX3_EPOCHS"
           --set "lr=$MIX3_LR" $FULL_EXTRA)
+# shellcheck disable=SC2206
+MIX4_CMD=("${BIN}hybrid" train --data "$MIXED_DATA" --out "$MIX4_RUN" --overwrite
+          "${MIX_COMMON[@]}" --set "init_weights=$MIX4_START" --set "epochs=$MIX4_EPOCHS"
+          --set "lr=$MIX4_LR" $FULL_EXTRA)
 # the headline scores stay those of the scanner test rooms; the RGB-D ones go beside them
 EVAL_CMD=("${BIN}hybrid" evaluate --checkpoint "$RUN/best.pt" --data "$FULL_DATA"
           --split test --votes "$VOTES" --seed "$SEED" --cache-dir "$OUT/cache_full"
@@ -229,6 +248,10 @@ if [ "$MIX3_EPOCHS" -gt 0 ]; then
     echo "== 2g/4 second warm restart, peak lr $MIX3_LR ($MIX3_EPOCHS epochs) from $MIX3_START"
     if [ -n "$REUSE" ] && [ -f "$MIX3_RUN/best.pt" ]; then echo "(reusing $MIX3_RUN)"; else "${MIX3_CMD[@]}"; fi
 fi
+if [ "$MIX4_EPOCHS" -gt 0 ]; then
+    echo "== 2h/4 third warm restart, peak lr $MIX4_LR ($MIX4_EPOCHS epochs) from $MIX4_START"
+    if [ -n "$REUSE" ] && [ -f "$MIX4_RUN/best.pt" ]; then echo "(reusing $MIX4_RUN)"; else "${MIX4_CMD[@]}"; fi
+fi
 t2=$(date +%s)
 echo "== 3/4 evaluation on the test split, scanner and RGB-D rooms ($VOTES votes)"
 "${EVAL_CMD[@]}"
@@ -238,7 +261,8 @@ echo "== 4/4 packaging into $ASSETS"
 
 # the stages this run trained, as "name=run_dir" words
 stages=""
-if [ "$MIX3_EPOCHS" -gt 0 ]; then stages="2g=$MIX3_RUN"; fi
+if [ "$MIX4_EPOCHS" -gt 0 ]; then stages="2h=$MIX4_RUN"; fi
+if [ "$MIX3_EPOCHS" -gt 0 ]; then stages="2g=$MIX3_RUN $stages"; fi
 if trains 2f; then stages="2f=$MIX2_RUN $stages"; fi
 if trains 2e; then stages="2e=$MIX_RUN $stages"; fi
 if trains 2c; then
@@ -263,6 +287,7 @@ DEMO_CMDS=$(if [ -z "$INIT" ]; then printf '%q ' "${SYNTH_CMD[@]}"; printf '\n';
             fi
             if trains 2f; then printf '%q ' "${MIX2_CMD[@]}"; printf '\n'; fi
             if [ "$MIX3_EPOCHS" -gt 0 ]; then printf '%q ' "${MIX3_CMD[@]}"; printf '\n'; fi
+            if [ "$MIX4_EPOCHS" -gt 0 ]; then printf '%q ' "${MIX4_CMD[@]}"; printf '\n'; fi
             printf '%q ' "${EVAL_CMD[@]}"; printf '\n'; printf '%q ' "${RGBD_EVAL_CMD[@]}")
 "${BIN}python" - <<'EOF'
 import hashlib, json, os, platform, shutil
