@@ -529,7 +529,8 @@ class Calibrator(BaseEstimator):
                 candidates.append({"scoring": "rules", "delta": float(delta),
                                    "presence_min_points": m, "presence_min_fraction": f})
         # the likelihood's presence is a fraction of the points alone (rules.detected)
-        detected_of = {f: rules.detected(np.stack(counts), f)
+        room_counts = np.stack(counts)
+        detected_of = {f: rules.detected(room_counts, f)
                        for f in dict.fromkeys(f for _, f in presence)}
         for f, present in detected_of.items():
             for weight in self.likelihood_weights:

@@ -357,16 +357,24 @@ class HybridLabeler:
         # points the sparse filter removed have no segment: they keep their own argmax
         return np.where(seg.point_segment >= 0, segment_labels, point_argmax), summary
 
+    def detected_elements(self, labels: np.ndarray) -> np.ndarray:
+        """(n_classes,) bool: the classes the likelihood scoring counts as detected in
+        ``labels`` ((n_points,) int, -1 = unlabeled), those with at least the presence
+        fraction of the points (the config's, else the rules file's; :func:`rules.detected`).
+        Needs rules."""
+        counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
+        fraction = presence_rules(self.rules, self.config).presence_min_fraction
+        return rules.detected(counts, fraction)
+
     def _correct_scene(self, scene_probs: np.ndarray | None,
                        labels: np.ndarray) -> rules.Correction | None:
         if scene_probs is None or self.rules is None or not self.config.rules.enabled:
             return None
-        counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
-        miner = presence_rules(self.rules, self.config)
         if self.scene_likelihood is not None:
-            return self.scene_likelihood.correct(
-                scene_probs, rules.detected(counts, miner.presence_min_fraction))
-        return self.rules.correct(scene_probs, miner.present_elements(counts),
+            return self.scene_likelihood.correct(scene_probs, self.detected_elements(labels))
+        counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
+        return self.rules.correct(scene_probs,
+                                  presence_rules(self.rules, self.config).present_elements(counts),
                                   delta=self.config.rules.delta)
 
 

@@ -281,7 +281,7 @@ class StudyRunner:
                 rooms["val"], desc="likelihood rates", unit="room", leave=False,
                 disable=not self.progress or None)]
             likelihood = rules.SceneLikelihood(weight=STUDY_LIKELIHOOD_WEIGHT).fit(
-                [_detected(miner, r.labels) for r in val], [r.scene for r in rooms["val"]],
+                [labeler.detected_elements(r.labels) for r in val], [r.scene for r in rooms["val"]],
                 taxonomy.classes, taxonomy.scenes)
         test = rooms["test"]
         seg = {mode: [] for mode in MODES}
@@ -297,7 +297,7 @@ class StudyRunner:
                 scenes["scene_rules"].append(taxonomy.scenes.index(final.scene))
             if likelihood is not None:
                 scenes["scene_likelihood"].append(int(likelihood.predict(
-                    final.scene_probs[None], [_detected(miner, final.labels)])[0]))
+                    final.scene_probs[None], [labeler.detected_elements(final.labels)])[0]))
         arrays = _truth(test)
         arrays.update({f"seg_{mode}": np.concatenate(v).astype(np.int16) for mode, v in seg.items()})
         arrays.update({key: np.asarray(v, np.int64) for key, v in scenes.items() if v})
@@ -411,15 +411,6 @@ def _truth(rooms: Sequence[LabeledCloud]) -> dict:
     return {"rooms": np.array([r.name for r in rooms]),
             "scene_true": np.array([r.scene for r in rooms], np.int64),
             "seg_true": np.concatenate([r.labels for r in rooms]).astype(np.int16)}
-
-
-def _detected(miner, labels: np.ndarray) -> np.ndarray:
-    """(n_classes,) bool: the classes the likelihood scoring detects in ``labels``, at
-    ``miner``'s presence fraction (:func:`rules.detected`, as the pipeline does)."""
-    import rules
-
-    counts = np.bincount(labels[labels >= 0], minlength=len(miner.element_names_))
-    return rules.detected(counts, miner.presence_min_fraction)
 
 
 def _element_counts(rooms: Sequence[LabeledCloud]) -> np.ndarray:

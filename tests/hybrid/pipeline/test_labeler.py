@@ -247,6 +247,7 @@ def test_likelihood_scoring_weighs_every_scene_by_the_detected_elements(checkpoi
     # detected: at least the rules file's presence fraction of the points, whatever their count
     present = rules.detected(np.bincount(plain.labels, minlength=15),
                              labeler.rules.presence_min_fraction)
+    np.testing.assert_array_equal(labeler.detected_elements(plain.labels), present)
     scenes, classes = labeler.taxonomy.scenes, labeler.taxonomy.classes
     # the detected elements are near-certain in parlors and near-impossible elsewhere
     target = scenes.index("parlor")
