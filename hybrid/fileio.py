@@ -93,8 +93,11 @@ def check_input_file(path: str | os.PathLike, what: str, hint: str = "") -> Path
     return path
 
 
-def check_output_dir(path: str | os.PathLike) -> Path:
+def check_output_dir(path: str | os.PathLike, what: str = "output folder",
+                     flag: str = "--out") -> Path:
     """Refuse an output folder that cannot be created or written, before any work.
+
+    ``what`` and ``flag`` name the folder and its option in the message.
 
     Raises
     ------
@@ -105,7 +108,7 @@ def check_output_dir(path: str | os.PathLike) -> Path:
     path = Path(path)
     problem = _unwritable(path)
     if problem:
-        raise InputError(f"output folder {path} {problem}; choose another --out")
+        raise InputError(f"{what} {path} {problem}; choose another {flag}")
     return path
 
 

@@ -164,6 +164,7 @@ def predict(model: torch.nn.Module, cloud: LabeledCloud, votes: int = 3, n_point
         counts["max_points"] = max_points
     for name, value in counts.items():
         check_number(value, name, numbers.Integral, min_val=1)
+    check_number(seed, "seed", numbers.Integral, min_val=0)
     precision.check_matmul_precision(matmul_precision)
     spec = input_spec or getattr(model, "input_spec", None) or InputSpec()
     if stride is None:

@@ -163,8 +163,10 @@ class RelationshipSample:
         path = Path(path)
         try:
             data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except yaml.YAMLError as exc:
-            raise RuleFileError(f"{path}: not a valid YAML file ({exc})") from None
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            # PyYAML's messages span lines (the problem, then where); keep them on one
+            raise RuleFileError(f"{path}: not a valid YAML file ({' '.join(str(exc).split())})"
+                                ) from None
         if not isinstance(data, Mapping) or data.get("format") != RELATIONSHIP_FORMAT:
             raise RuleFileError(f"{path}: not a relationship sample (expected 'format: "
                                 f"{RELATIONSHIP_FORMAT}' at the top level)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config
+from hybrid.cli.pipeline_options import add_pipeline_options, pipeline_config, pipeline_inputs
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -37,14 +37,20 @@ def run(args: argparse.Namespace) -> int:
 
     from hybrid.engine.dataset import load_split
     from hybrid.errors import InputError
-    from hybrid.fileio import write_json
-    from hybrid.pipeline import HybridLabeler
+    from hybrid.fileio import check_output_file, write_json
+    from hybrid.pipeline import MODES, HybridLabeler
     from hybrid.pipeline.ablation import evaluate_modes, format_table
 
     config = pipeline_config(args)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    if not modes:
+        raise InputError(f"--modes {args.modes!r} names no mode; give one or more of "
+                         f"{', '.join(MODES)}, comma-separated")
     if args.limit is not None and args.limit < 1:
         raise InputError(f"--limit must be >= 1, got {args.limit}")
+    if args.out is not None:  # refused before any room is labeled
+        compare = [args.compare] if args.compare not in (None, "auto", "none") else []
+        check_output_file(args.out, [*pipeline_inputs(args), *compare])
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
     other = None
     if args.compare is not None:

@@ -10,6 +10,7 @@ from hybrid.cli.pipeline_options import (
     add_pipeline_options,
     check_pipeline_files,
     pipeline_config,
+    pipeline_inputs,
 )
 
 _EPILOG = """\
@@ -133,11 +134,13 @@ def run(args: argparse.Namespace) -> int:
     from hybrid.config import config_to_dict
     from hybrid.engine.dataset import load_split
     from hybrid.errors import InputError
+    from hybrid.fileio import check_output_file
     from hybrid.infer import demo_model_path
     from hybrid.pipeline import HybridLabeler
 
-    if args.out.exists() and not args.overwrite:
-        raise InputError(f"{args.out} exists; pass --overwrite to replace it")
+    # refused before any work: an existing --out (without --overwrite), a folder, a path
+    # under a file, or one of the files this fit reads
+    check_output_file(args.out, pipeline_inputs(args), overwrite=args.overwrite)
     if args.limit is not None and args.limit < 1:
         raise InputError(f"--limit must be >= 1, got {args.limit}")
     if args.calibration is None:

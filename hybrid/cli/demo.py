@@ -35,9 +35,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from hybrid.data.io import write_cloud
     from hybrid.data.synthetic import generate_room
+    from hybrid.fileio import check_output_dir
     from hybrid.pipeline import HybridLabeler
     from hybrid.report.outputs import write_outputs
 
+    check_output_dir(args.out)  # a file, or a path under one, is refused before any work
     config = pipeline_config(args)
     labeler = HybridLabeler.from_files(args.model, args.rules, config=config)
     print(f"generating a synthetic {args.scene} (seed {args.seed}, {args.points} points)...")

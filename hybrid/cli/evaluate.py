@@ -76,6 +76,11 @@ def _run(args: argparse.Namespace) -> int:
               "max_points": args.max_points, "matmul_precision": args.matmul_precision}
     if args.n_points is not None:
         params["n_points"] = args.n_points
+    for name in ("votes", "n_points", "batch_size", "max_points"):
+        if params.get(name) is not None and params[name] < 1:
+            raise InputError(f"--{name.replace('_', '-')} must be >= 1, got {params[name]}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
     report = evaluate_checkpoint(args.checkpoint, args.data, args.split, out=args.out,
                                  device=args.device, cache_dir=args.cache_dir,
                                  data_format=args.data_format, **params)

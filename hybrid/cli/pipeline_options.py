@@ -69,3 +69,11 @@ def check_pipeline_files(args: argparse.Namespace, config: PipelineConfig) -> No
         from hybrid.engine.distributed import resolve_device
 
         resolve_device(config.inference.device)
+
+
+def pipeline_inputs(args: argparse.Namespace) -> list[str]:
+    """The files the pipeline options read (``--model``, ``--rules``, ``--config``,
+    ``--calibration``), so that an output never replaces one of them."""
+    keywords = ("auto", "none", "default")
+    return [path for path in (args.model, args.rules, args.config, args.calibration)
+            if path and str(path).lower() not in keywords]

@@ -125,6 +125,17 @@ def _mine(args: argparse.Namespace) -> int:
     existing = [str(p) for p in outputs if p.exists()]
     if existing and not args.overwrite:
         raise InputError(f"{', '.join(existing)} already exist(s); pass --overwrite to replace")
+    if args.relationship_out is not None and \
+            Path(args.relationship_out).resolve() == Path(args.out).resolve():
+        raise InputError(f"--out and --relationship-out are both {args.out}; give them "
+                         "different files")
+    # refused before the rooms are read: a folder, a path under a file, the input sample
+    inputs = [args.relationship] if args.relationship else []
+    check_output_file(args.out, inputs)
+    if args.relationship_out is not None:
+        check_output_file(args.relationship_out, inputs, flag="--relationship-out")
+    if args.relationship:
+        check_input_file(args.relationship, "--relationship sample")
     miner = RuleMiner(min_support=args.min_support, min_confidence=args.min_confidence,
                       min_lift=args.min_lift,
                       presence_min_points=args.presence_min_points,
@@ -267,8 +278,11 @@ def _scene_probs(spec: str, scene_names: tuple[str, ...]) -> list:
             raise InputError(f"--scene-probs {spec!r}: expected comma-separated numbers "
                              f"({len(scene_names)}: {', '.join(scene_names)}) or a .json "
                              "file") from None
+    check_input_file(path, "--scene-probs file")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path} is not a JSON file of scene probabilities ({exc})") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"{path} is not valid JSON: {exc}") from None
     # a `hybrid label` report holds them under scene.probabilities

@@ -55,6 +55,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from hybrid.errors import InputError
+    from hybrid.fileio import check_output_dir
     from hybrid.studies import STUDIES, get_budget, get_studies, run_studies, to_markdown
 
     if args.list:
@@ -65,6 +66,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise InputError("--out is required: the folder for the tables and the cell cache")
     budget = get_budget(args.budget, args.overrides)
+    # refused before the synthetic data set is generated and the first cell trains
+    from hybrid.engine.distributed import resolve_device
+
+    check_output_dir(args.out)
+    resolve_device(budget.device)
     tables = run_studies([s.name for s in studies], args.out, budget=budget, data=args.data,
                          progress=not args.quiet)
     for name, table in tables.items():

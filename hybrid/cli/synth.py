@@ -147,6 +147,9 @@ def _run(args: argparse.Namespace) -> int:
         print(f"wrote {cloud.name} ({len(cloud):,} points, {time.perf_counter() - started:.1f} s)"
               f" to {args.out}")
         return 0
+    from hybrid.fileio import check_output_dir
+
+    check_output_dir(args.out)  # a file, or a path under one, is refused before any room
     out = write_benchmark(args.out, args.rooms, args.seed, args.split, overwrite=args.overwrite,
                           **knobs)
     config = json.loads((out / "synth_config.json").read_text())

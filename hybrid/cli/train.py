@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-from pathlib import Path
 
 log = logging.getLogger(__name__)
 
@@ -65,8 +64,12 @@ def _run(args: argparse.Namespace) -> int:
     from hybrid.engine.config import TrainConfig
     from hybrid.engine.trainer import train
     from hybrid.errors import InputError
+    from hybrid.fileio import check_output_dir
 
-    out = Path(args.out)
+    out = check_output_dir(args.out)  # refused before the data load and the first epoch
+    if args.resume and not (out / "last.pt").is_file():
+        raise InputError(f"cannot resume: {out / 'last.pt'} does not exist; train without "
+                         "--resume")
     base = args.config
     if base is None and args.resume and (out / "config.yaml").is_file():
         base = out / "config.yaml"

@@ -186,6 +186,7 @@ def load_checkpoint(path: str | os.PathLike, *, map_location: Any = "cpu",
                               f"{exc}") from None
     if not isinstance(data["model_config"], dict):
         raise CheckpointError(f"checkpoint {path} has a malformed model config")
+    _check_weights(data["model_state"], path)
     data["model_config"] = {RENAMED_MODEL_KEYS.get(k, k): v
                             for k, v in data["model_config"].items()}
     if model_config is not None:
@@ -204,6 +205,31 @@ def load_checkpoint(path: str | os.PathLike, *, map_location: Any = "cpu",
         extra=data.get("extra") or {}, optimizer_state=data.get("optimizer_state"),
         scheduler_state=data.get("scheduler_state"), rng_state=data.get("rng_state"),
     )
+
+
+def _check_weights(state: Any, path: Path) -> None:
+    # a diverged run or a damaged file: NaN/inf weights would label every point the same
+    if not isinstance(state, dict):
+        raise CheckpointError(f"checkpoint {path} has a malformed model_state (expected a "
+                              f"mapping of parameter names to tensors, got "
+                              f"{type(state).__name__})")
+    bad = [name for name, value in state.items()
+           if isinstance(value, torch.Tensor) and value.is_floating_point()
+           and not bool(torch.isfinite(value).all())]
+    if bad:
+        raise CheckpointError(f"checkpoint {path} holds NaN or infinite weights in {len(bad)} "
+                              f"tensor(s), first {bad[0]!r}; the training diverged or the "
+                              "file is damaged: use an earlier checkpoint or retrain")
+
+
+def _state_dict_error(exc: Exception) -> str:
+    # load_state_dict's message opens with "Error(s) in loading state_dict for X:" and
+    # lists the missing, unexpected and mis-sized weights on the lines below
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    if len(lines) > 1 and lines[0].startswith("Error(s) in loading state_dict"):
+        detail = " ".join(lines[1:])
+        return detail if len(detail) <= 300 else detail[:297] + "..."
+    return lines[0] if lines else type(exc).__name__
 
 
 def _load_error(exc: Exception) -> str:
@@ -263,7 +289,7 @@ def model_from_checkpoint(ckpt: Checkpoint, *,
         model.load_state_dict(ckpt.model_state)
     except (RuntimeError, TypeError, ValueError) as exc:
         raise CheckpointError(f"checkpoint {ckpt.path}: the weights do not fit model "
-                              f"{ckpt.model_config}: {str(exc).splitlines()[0]}") from None
+                              f"{ckpt.model_config}: {_state_dict_error(exc)}") from None
     model.input_spec = ckpt.input_spec
     model.taxonomy = ckpt.taxonomy
     return model.to(device or "cpu").eval()

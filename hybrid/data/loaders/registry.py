@@ -80,6 +80,11 @@ def open_dataset(root: str | os.PathLike, split: str | None = None, *,
     InputError
         An unknown format, a folder of no known layout, or an unusable split.
     """
+    if cache_dir is not None and str(cache_dir) != "":
+        from hybrid.fileio import check_output_dir
+
+        # refused before any room is parsed (writing the first would fail)
+        check_output_dir(cache_dir, "cache folder", "--cache-dir")
     if data_format == "auto":
         data_format = detect_format(root)
     if data_format not in _OPENERS:

@@ -123,6 +123,32 @@ def test_weights_do_not_fit(tmp_path, model):
         load_model(path)
 
 
+def test_weights_that_do_not_fit_are_named_on_one_line(tmp_path, model):
+    # load_state_dict's first line ("Error(s) in loading state_dict for X:") says nothing;
+    # the missing key it lists below must reach the one-line message
+    path = _save(tmp_path / "c.pt", model)
+    data = torch.load(path, weights_only=True)
+    data["model_state"].pop("seg_head.bias")
+    torch.save(data, path)
+    with pytest.raises(CheckpointError) as info:
+        load_model(path)
+    message = str(info.value)
+    assert "\n" not in message
+    assert "Missing key(s)" in message and "seg_head.bias" in message, message
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_non_finite_weights_are_refused(tmp_path, model, value):
+    with torch.no_grad():
+        next(model.parameters()).view(-1)[0] = value
+    path = _save(tmp_path / "c.pt", model)
+    with pytest.raises(CheckpointError, match=r"holds NaN or infinite weights in 1 tensor\(s\), "
+                                              r"first '.+'; the training diverged"):
+        load_checkpoint(path)
+    with pytest.raises(CheckpointError, match="NaN or infinite weights"):
+        load_model(path)
+
+
 class Opaque:
     """A class torch's weights-only loader does not allow."""
 

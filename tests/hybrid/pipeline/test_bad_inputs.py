@@ -333,3 +333,131 @@ def test_evaluate_bad_inputs(capsys, tmp_path, checkpoint):
     ]
     for argv, names, fix in cases:
         refused(capsys, ["evaluate", *argv], None, names, fix, [checkpoint])
+
+
+# --- outputs refused before any work (folders that are files, outputs that are inputs) -----
+
+
+def test_folder_outputs_under_a_file(capsys, tmp_path, checkpoint):
+    afile = tmp_path / "afile"
+    afile.write_text("keep")
+    (tmp_path / "data").mkdir()
+    cases = [
+        (["demo", "--points", "500", "--model", checkpoint, "--out", afile], "afile",
+         r"output folder .*afile is a file; choose another --out"),
+        (["demo", "--points", "500", "--model", checkpoint, "--out", afile / "sub"], "afile",
+         r"lies under the file .*afile; choose another --out"),
+        (["train", "--data", tmp_path / "data", "--out", afile], "afile",
+         r"output folder .*afile is a file; choose another --out"),
+        (["synth", "--rooms", "1", "--points", "500", "--out", afile], "afile",
+         r"output folder .*afile is a file; choose another --out"),
+        (["study", "scene", "--out", afile / "s"], "afile",
+         r"lies under the file .*afile; choose another --out"),
+    ]
+    for argv, names, fix in cases:
+        refused(capsys, argv, None, names, fix, [afile, checkpoint])
+
+
+def test_study_bad_device_before_any_data(capsys, tmp_path):
+    out = tmp_path / "studies"
+    refused(capsys, ["study", "scene", "--out", out, "--set", "device=bogus"], out, "'bogus'",
+            r"not a torch device")
+    assert not out.exists()
+
+
+def test_train_resume_without_a_run(capsys, tmp_path):
+    out = tmp_path / "run"
+    refused(capsys, ["train", "--out", out, "--resume"], out, "last.pt",
+            r"cannot resume: .*last\.pt does not exist; train without --resume")
+
+
+def test_ablate_bad_options(capsys, tmp_path, checkpoint, rules_file):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "afile").write_text("")
+    base = ["ablate", "--data", tmp_path / "data", "--model", checkpoint, "--rules", rules_file]
+    cases = [
+        (["--modes", ""], "--modes", r"names no mode; give one or more of point_argmax"),
+        (["--modes", " , "], "--modes", r"names no mode"),
+        (["--out", tmp_path / "afile" / "s.json"], "afile", r"cannot be written: .*afile is a "
+                                                            r"file; choose another --out"),
+        (["--out", rules_file], "rules.json", r"is the input file; inputs are never modified"),
+        (["--cache-dir", tmp_path / "afile"], "afile",
+         r"cache folder .*afile is a file; choose another --cache-dir"),
+    ]
+    for argv, names, fix in cases:
+        refused(capsys, [*base, *argv], None, names, fix, [rules_file, checkpoint])
+
+
+def test_calibrate_bad_outputs(capsys, tmp_path, checkpoint, rules_file):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "afile").write_text("")
+    base = ["calibrate", "--data", tmp_path / "data", "--model", checkpoint, "--rules",
+            rules_file]
+    cases = [
+        (["--out", tmp_path / "afile" / "c.json"], "afile",
+         r"cannot be written: .*afile is a file; choose another --out"),
+        (["--out", tmp_path, "--overwrite"], str(tmp_path), r"is a folder; give a file name"),
+        (["--out", rules_file, "--overwrite"], "rules.json",
+         r"is the input file; inputs are never modified"),
+    ]
+    for argv, names, fix in cases:
+        refused(capsys, [*base, *argv], None, names, fix, [rules_file, checkpoint])
+
+
+def test_rules_mine_bad_paths(capsys, tmp_path):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "afile").write_text("")
+    sample = tmp_path / "sample.yaml"
+    sample.write_text("format: scene-element-relationship\n")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("scenes: [bed\n")
+    out = tmp_path / "rules.json"
+    base = ["rules", "mine", "--data", tmp_path / "data"]
+    cases = [
+        (["--out", out, "--relationship", tmp_path / "none.yaml"], "none.yaml",
+         r"--relationship sample .* does not exist"),
+        (["--out", out, "--relationship", broken], "broken.yaml",
+         r"not a valid YAML file \(.*\)$"),
+        (["--out", sample, "--relationship", sample, "--overwrite"], "sample.yaml",
+         r"is the input file; inputs are never modified"),
+        (["--out", out, "--relationship", sample, "--relationship-out", sample, "--overwrite"],
+         "sample.yaml", r"is the input file; inputs are never modified"),
+        (["--out", out, "--relationship-out", out], "rules.json",
+         r"--out and --relationship-out are both"),
+        (["--out", out, "--relationship-out", tmp_path / "afile" / "s.yaml"], "afile",
+         r"cannot be written: .*afile is a file; choose another --relationship-out"),
+        (["--out", tmp_path / "afile" / "r.json"], "afile",
+         r"cannot be written: .*afile is a file; choose another --out"),
+    ]
+    for argv, names, fix in cases:
+        refused(capsys, [*base, *argv], None, names, fix, [sample])
+        assert not out.exists()
+
+
+def test_rules_apply_bad_probability_files(capsys, tmp_path, rules_file):
+    labeled = write_cloud(tmp_path / "l.ply", LabeledCloud(np.random.default_rng(0).random(
+        (20, 3)), labels=np.zeros(20, int)))
+    (tmp_path / "d.json").mkdir()
+    (tmp_path / "bin.json").write_bytes(bytes(range(256)))
+    cases = [
+        (tmp_path / "none.json", "none.json", r"--scene-probs file .* does not exist"),
+        (tmp_path / "d.json", "d.json", r"--scene-probs file .* is a folder, not a file"),
+        (tmp_path / "bin.json", "bin.json", r"is not a JSON file of scene probabilities"),
+    ]
+    for probs, names, fix in cases:
+        refused(capsys, ["rules", "apply", rules_file, "--cloud", labeled, "--scene-probs",
+                         probs], None, names, fix, [labeled])
+
+
+def test_evaluate_bad_counts_before_the_rooms_load(capsys, tmp_path, checkpoint):
+    (tmp_path / "data").mkdir()  # empty: the refusal must come before it is read
+    base = ["evaluate", "--checkpoint", checkpoint, "--data", tmp_path / "data"]
+    cases = [
+        (["--seed", "-1"], "--seed", r"must be >= 0, got -1"),
+        (["--votes", "0"], "--votes", r"must be >= 1, got 0"),
+        (["--n-points", "-5"], "--n-points", r"must be >= 1, got -5"),
+        (["--batch-size", "0"], "--batch-size", r"must be >= 1, got 0"),
+        (["--max-points", "0"], "--max-points", r"must be >= 1, got 0"),
+    ]
+    for argv, names, fix in cases:
+        refused(capsys, [*base, *argv], None, names, fix, [checkpoint])
