@@ -11,6 +11,7 @@ Layout (JSON, ``format`` = :data:`CALIBRATION_FORMAT`)::
      "fitted_on": {"data": .., "split": .., "rooms": .., "model": .., "model_sha256": ..,
                    "rules": .., "rules_sha256": ..},
      "search": {...},                                   # the grids and every score
+     "segment_classifier": {...} or absent,             # SegmentClassifier.to_dict()
      "created": .., "hybrid": .., "seconds": ..}
 
 ``values`` are :class:`~hybrid.pipeline.PipelineConfig` keys, so a calibration is a
@@ -53,6 +54,9 @@ class Calibration:
         The candidate grids and their scores.
     meta : dict
         ``created``, ``hybrid`` version, ``seconds`` of the fit.
+    segment_classifier : dict or None
+        A fitted segment classifier's stored form
+        (:meth:`~hybrid.calibration.segment_classifier.SegmentClassifier.to_dict`).
     source : str
         The file it was read from (``"<unsaved>"`` before :meth:`save`).
     """
@@ -62,6 +66,7 @@ class Calibration:
     fitted_on: dict = field(default_factory=dict)
     search: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
+    segment_classifier: dict | None = None
     source: str = "<unsaved>"
 
     def config_values(self) -> dict:
@@ -77,10 +82,21 @@ class Calibration:
         data["calibration"]["file"] = self.source
         return config_from_dict(type(config), data)
 
+    def classifier(self):
+        """The :class:`~hybrid.calibration.segment_classifier.SegmentClassifier` of this
+        file, or None when it has none."""
+        from hybrid.calibration.segment_classifier import SegmentClassifier
+
+        if self.segment_classifier is None:
+            return None
+        return SegmentClassifier.from_dict(self.segment_classifier)
+
     def to_dict(self) -> dict:
+        extra = ({} if self.segment_classifier is None
+                 else {"segment_classifier": self.segment_classifier})
         return {"format": CALIBRATION_FORMAT, "values": self.values,
                 "validation": self.validation, "fitted_on": self.fitted_on,
-                "search": self.search, **self.meta}
+                "search": self.search, **extra, **self.meta}
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the file atomically; ``source`` becomes ``path``."""
@@ -122,11 +138,18 @@ class Calibration:
             load_config(PipelineConfig, base=values)
         except InputError as exc:
             raise InputError(f"calibration file {path}: {exc}") from None
-        meta = {k: v for k, v in data.items()
-                if k not in ("format", "values", "validation", "fitted_on", "search")}
-        return cls(values=values, validation=data.get("validation") or {},
-                   fitted_on=data.get("fitted_on") or {}, search=data.get("search") or {},
-                   meta=meta, source=os.fspath(path))
+        meta = {k: v for k, v in data.items() if k not in (
+            "format", "values", "validation", "fitted_on", "search", "segment_classifier")}
+        calibration = cls(values=values, validation=data.get("validation") or {},
+                          fitted_on=data.get("fitted_on") or {},
+                          search=data.get("search") or {}, meta=meta,
+                          segment_classifier=data.get("segment_classifier"),
+                          source=os.fspath(path))
+        try:
+            calibration.classifier()  # refused here, not when a cloud is labeled
+        except InputError as exc:
+            raise InputError(f"calibration file {path}: {exc}") from None
+        return calibration
 
 
 def file_sha256(path: str | os.PathLike) -> str:

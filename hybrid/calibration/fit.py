@@ -14,14 +14,20 @@ expensive stages) is cached; every candidate is scored from that cache:
    shrinkage of best ``bias_folds``-fold cross-validated mIoU (rooms split into folds)
    and kept when that held-out mIoU gains ``min_gain`` over no biases. The reported
    probabilities stay unbiased.
-3. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
-   calibrated class probabilities and the segment biases; the best pooled mIoU of the segment-MRF
+3. **Segment classifier** (:mod:`hybrid.calibration.segment_classifier`): a small MLP
+   from each segment's mean log-probabilities and geometry to its class, fitted on the
+   rooms of all but one of ``classifier_folds`` folds and scored on the held-out fold;
+   kept when that out-of-fold segment-argmax mIoU gains ``min_gain`` over the biased
+   segment argmax, then fitted again on every room. Its out-of-fold scores are then the
+   segment unaries of steps 4 and 6, so those see the labels of rooms it was not fitted on.
+4. **Segment MRF**: every ``unary_scale`` x ``edge_weights`` x ``eta`` x ``lam`` of the grid, with the
+   calibrated class probabilities and the segment biases (or the classifier's scores); the best pooled mIoU of the segment-MRF
    labels wins (``lam = 0`` is the segment argmax, so the MRF cannot lose to it on the
    validation rooms), unless it gains less than ``min_gain`` over the best ``lam = 0``
    entry: then the MRF stays off. Ties go to the earlier grid entry.
-4. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels, the
+5. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels, the
    same ``min_gain`` over ``lam = 0``).
-5. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
+6. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
    MRF and the calibrated scene probabilities; the best scene accuracy with rules wins,
    ties going to the one that changes fewest scenes, then to the smaller delta. The rules
    stay on only when the same choice, cross-validated over ``rules_folds`` folds of rooms
@@ -64,6 +70,7 @@ from hybrid.calibration.grids import (
     DEFAULT_PRESENCE_POINTS,
     DEFAULT_VOXEL_LAMS,
 )
+from hybrid.calibration.segment_classifier import SegmentClassifier, segment_features
 from hybrid.calibration.temperature import apply_temperature, fit_temperature, temperature_nll
 from hybrid.config import check_number
 from hybrid.data.cloud import LabeledCloud
@@ -100,6 +107,16 @@ class Calibrator(BaseEstimator):
         Scale factors of the fitted biases that cross-validation chooses from.
     bias_folds : int >= 2, default=2
         Folds of rooms (room ``i`` in fold ``i % bias_folds``) for that choice.
+    segment_classifier : bool, default=True
+        Fit a :class:`~hybrid.calibration.segment_classifier.SegmentClassifier` for the
+        segment labelings, kept when its out-of-fold segment-argmax mIoU gains
+        ``min_gain`` over the biased segment argmax; the segment-MRF grid and the rules
+        are then fitted on its out-of-fold labels, as unseen rooms would get them.
+    classifier_folds : int >= 2, default=2
+        Folds of rooms (room ``i`` in fold ``i % classifier_folds``) of that choice.
+    classifier_hidden : sequence of int, default=(128, 128)
+        Hidden layer widths of the classifier.
+    classifier_epochs : int >= 1, default=80
     lams, etas : sequence of float
         Segment-MRF grid of lambda (>= 0) and eta (in [0, 1]).
     edge_weights : sequence of str, default=all of :data:`~hybrid.pipeline.EDGE_WEIGHTS`
@@ -137,6 +154,8 @@ class Calibrator(BaseEstimator):
     segment_class_bias_, point_class_bias_ : list of float or None
         One log-bias per class for the segment and for the point labelings (None: no
         biases).
+    segment_classifier_ : SegmentClassifier or None
+        Fitted on every room when kept.
     mrf_ : dict
         ``lam``, ``eta``, ``edge_weights``, ``unary_scale`` chosen.
     voxel_lam_ : float or None
@@ -163,7 +182,9 @@ class Calibrator(BaseEstimator):
     def __init__(self, *, temperatures: bool = True, class_bias: bool = True,
                  bias_grid: Sequence[float] = DEFAULT_BIAS_GRID,
                  bias_shrinkages: Sequence[float] = DEFAULT_BIAS_SHRINKAGES,
-                 bias_folds: int = 2, lams: Sequence[float] = DEFAULT_LAMS,
+                 bias_folds: int = 2, segment_classifier: bool = True,
+                 classifier_folds: int = 2, classifier_hidden: Sequence[int] = (128, 128),
+                 classifier_epochs: int = 80, lams: Sequence[float] = DEFAULT_LAMS,
                  etas: Sequence[float] = DEFAULT_ETAS,
                  edge_weights: Sequence[str] = tuple(EDGE_WEIGHTS),
                  unary_scales: Sequence[str] = tuple(UNARY_SCALES),
@@ -179,6 +200,10 @@ class Calibrator(BaseEstimator):
         self.bias_grid = bias_grid
         self.bias_shrinkages = bias_shrinkages
         self.bias_folds = bias_folds
+        self.segment_classifier = segment_classifier
+        self.classifier_folds = classifier_folds
+        self.classifier_hidden = classifier_hidden
+        self.classifier_epochs = classifier_epochs
         self.lams = lams
         self.etas = etas
         self.edge_weights = edge_weights
@@ -250,6 +275,20 @@ class Calibrator(BaseEstimator):
                                             numbers.Integral, min_val=2)
         params["rules_folds"] = check_number(params["rules_folds"], "rules_folds",
                                              numbers.Integral, min_val=2)
+        params["classifier_folds"] = check_number(params["classifier_folds"],
+                                                  "classifier_folds", numbers.Integral,
+                                                  min_val=2)
+        params["classifier_epochs"] = check_number(params["classifier_epochs"],
+                                                   "classifier_epochs", numbers.Integral,
+                                                   min_val=1)
+        hidden = tuple(params["classifier_hidden"])
+        if any(isinstance(h, bool) or not isinstance(h, numbers.Integral) or h < 1
+               for h in hidden):
+            raise InputError(f"classifier_hidden must hold integers >= 1, got {list(hidden)}")
+        params["classifier_hidden"] = tuple(int(h) for h in hidden)
+        if not isinstance(params["segment_classifier"], bool):
+            raise InputError(f"segment_classifier must be true or false, got "
+                             f"{params['segment_classifier']!r}")
         params["nll_points"] = check_number(params["nll_points"], "nll_points",
                                             numbers.Integral, min_val=1)
         params["seed"] = check_number(params["seed"], "seed", numbers.Integral, min_val=0)
@@ -313,14 +352,17 @@ class Calibrator(BaseEstimator):
             "scene_nll_after": (self._scene_nll(rooms, self.scene_temperature_)
                                 if has_scene else None)},
             "class_bias": bias_search}
-        labels = self._fit_segment_mrf(probs, truth, base, progress)
+        classifier_log_probs = self._fit_segment_classifier(rooms, probs, truth, labeler,
+                                                            base)
+        labels = self._fit_segment_mrf(probs, truth, base, progress, classifier_log_probs)
         self._fit_voxel_mrf(rooms, point_probs, truth, base, progress)
         config = replace(
             base, calibration=replace(base.calibration, file="<fitted>",
                                       class_temperature=self.class_temperature_,
                                       scene_temperature=self.scene_temperature_,
                                       segment_class_bias=self.segment_class_bias_,
-                                      point_class_bias=self.point_class_bias_),
+                                      point_class_bias=self.point_class_bias_,
+                                      segment_classifier=self.segment_classifier_ is not None),
             mrf=replace(base.mrf, **self.mrf_),
             voxel=replace(base.voxel, lam=self.voxel_lam_))
         self.rules_ = {}
@@ -329,7 +371,8 @@ class Calibrator(BaseEstimator):
             config = replace(config, rules=replace(config.rules, **self.rules_))
         self.config_ = config
 
-        after = HybridLabeler(labeler.model, labeler.rules, config=config)
+        after = HybridLabeler(labeler.model, labeler.rules, config=config,
+                              segment_classifier=self.segment_classifier_)
         self.validation_ = {
             "before": _summary(evaluate_modes(labeler, rooms, progress=progress,
                                               prepared=self.prepared_)),
@@ -339,13 +382,16 @@ class Calibrator(BaseEstimator):
         values = {"calibration": {"class_temperature": self.class_temperature_,
                                   "scene_temperature": self.scene_temperature_,
                                   "segment_class_bias": self.segment_class_bias_,
-                                  "point_class_bias": self.point_class_bias_},
+                                  "point_class_bias": self.point_class_bias_,
+                                  "segment_classifier": self.segment_classifier_ is not None},
                   "mrf": dict(self.mrf_), "voxel": {"lam": self.voxel_lam_}}
         if self.rules_:
             values["rules"] = dict(self.rules_)
         self.calibration_ = Calibration(
             values=values, validation=self.validation_,
             fitted_on={"rooms": len(rooms), **(fitted_on or {})}, search=self.search_,
+            segment_classifier=(None if self.segment_classifier_ is None
+                                else self.segment_classifier_.to_dict()),
             meta={"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                   "hybrid": __version__, "seconds": round(self.seconds_, 1),
                   "grid": self._grid()})
@@ -439,18 +485,70 @@ class Calibrator(BaseEstimator):
                         fit["miou_before"], fit["miou_after"])
         return search
 
+    def _fit_segment_classifier(self, rooms: Sequence[LabeledCloud], probs: list[np.ndarray],
+                                truth: list[_RoomTruth], labeler: HybridLabeler,
+                                base: PipelineConfig) -> list[np.ndarray] | None:
+        # sets segment_classifier_; returns every room's out-of-fold segment
+        # log-probabilities when the classifier is kept, else None
+        self.segment_classifier_ = None
+        if not self.segment_classifier:
+            return None
+        floor, classes = base.mrf.floor, labeler.taxonomy.classes
+        features = [segment_features(room.xyz, p.grower.segmentation_, p.point_probs, floor)
+                    for room, p in zip(rooms, self.prepared_, strict=True)]
+        hists = [t.hist for t in truth]
+        options = {"hidden": self.classifier_hidden, "epochs": self.classifier_epochs,
+                   "seed": self.seed}
+        fold_of_room = np.arange(len(rooms)) % self.classifier_folds
+        out_of_fold: list[np.ndarray | None] = [None] * len(rooms)
+        for fold in range(self.classifier_folds):
+            train = np.flatnonzero(fold_of_room != fold)
+            held = np.flatnonzero(fold_of_room == fold)
+            if len(train) == 0 or len(held) == 0 or not any(hists[i].any() for i in train):
+                continue
+            fitted = SegmentClassifier.fit(np.concatenate([features[i] for i in train]),
+                                           np.concatenate([hists[i] for i in train]),
+                                           classes, **options)
+            for i in held:
+                out_of_fold[i] = fitted.log_proba(features[i])
+        n = truth[0].n_classes
+        before = sum((t.segment_confusion(segment_unary(p, t.segmentation, floor).argmin(axis=1))
+                      for t, p in zip(truth, probs, strict=True)), np.zeros((n, n), np.int64))
+        complete = all(lp is not None for lp in out_of_fold)
+        after = (sum((t.segment_confusion(lp.argmax(axis=1))
+                      for t, lp in zip(truth, out_of_fold, strict=True)),
+                     np.zeros((n, n), np.int64)) if complete else None)
+        miou_before = segmentation_scores(before).miou
+        miou_after = segmentation_scores(after).miou if complete else None
+        kept = bool(complete and miou_after - miou_before >= self.min_gain)
+        self.search_["segment_classifier"] = {
+            "folds": self.classifier_folds, "segments": int(sum(len(f) for f in features)),
+            "segment_argmax_miou": miou_before, "out_of_fold_miou": miou_after, "kept": kept}
+        logger.info("segment classifier: out-of-fold segment-argmax val mIoU %s against %.4f "
+                    "(%s)", "n/a" if miou_after is None else f"{miou_after:.4f}", miou_before,
+                    "kept" if kept else "not kept")
+        if not kept:
+            return None
+        self.segment_classifier_ = SegmentClassifier.fit(
+            np.concatenate(features), np.concatenate(hists), classes, **options)
+        return out_of_fold
+
     def _fit_segment_mrf(self, probs: list[np.ndarray], truth: list[_RoomTruth],
-                         base: PipelineConfig, progress: bool) -> list[np.ndarray]:
+                         base: PipelineConfig, progress: bool,
+                         log_probs: list[np.ndarray] | None = None) -> list[np.ndarray]:
+        # log_probs: the segment classifier's per room, or None for the probabilities' mean
         cfg = base.mrf
         keys = [(u, w, eta, lam) for u in self.unary_scales for w in self.edge_weights
                 for eta in self.etas for lam in self.lams]
         confusion = {key: np.zeros((truth[0].n_classes,) * 2, np.int64) for key in keys}
         labels: dict[tuple, list[np.ndarray]] = {key: [] for key in keys}
-        for p, t, room_probs in tqdm(list(zip(self.prepared_, truth, probs, strict=True)),
-                                     desc="segment MRF grid", unit="room",
-                                     disable=not progress or None):
+        log_probs = log_probs or [None] * len(truth)
+        for p, t, room_probs, room_log_probs in tqdm(
+                list(zip(self.prepared_, truth, probs, log_probs, strict=True)),
+                desc="segment MRF grid", unit="room", disable=not progress or None):
             seg = p.grower.segmentation_
-            unaries = {u: segment_unary(room_probs, seg, cfg.floor, u) for u in self.unary_scales}
+            unaries = {u: segment_unary(room_probs, seg, cfg.floor, u, room_log_probs)
+                       for u in self.unary_scales}
             for u, w, eta, lam in keys:
                 weights = segment_weights(seg, lam, eta, w)
                 node = mrf.solve(unaries[u], seg.edges, weights, cfg.method,

@@ -56,7 +56,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run inference and region growing once per room of SPLIT, then fit: "
         "temperatures of the class and scene probabilities (NLL), per-class decision "
         "biases of the segment and of the point labelings (coordinate ascent on their "
-        "argmax mIoU, shrunk by cross-validation over rooms), the segment MRF's "
+        "argmax mIoU, shrunk by cross-validation over rooms), a segment classifier "
+        "(an MLP from each segment's mean log-probabilities and geometry, kept when it "
+        "gains out of fold), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
         "mIoU; also its data-term scaling), and the scene correction: the rules' delta or "
         "the likelihood scoring's weight, with presence thresholds (best scene accuracy, "
@@ -117,6 +119,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                            f"biases over none, and cross-validated scene accuracy the rules "
                            f"must gain over the model, to be kept (default "
                            f"{fit.DEFAULT_MIN_GAIN}; 0 takes the best)")
+    grid.add_argument("--no-segment-classifier", action="store_true",
+                      help="fit no segment classifier: the segment labelings keep [DetSMRF]'s "
+                           "mean log-probabilities (with the class biases)")
+    grid.add_argument("--classifier-folds", type=int, default=2,
+                      help="folds of rooms that score the segment classifier out of fold "
+                           "(default 2)")
+    grid.add_argument("--classifier-epochs", type=int, default=80,
+                      help="training epochs of the segment classifier (default 80)")
     grid.add_argument("--no-temperatures", action="store_true",
                       help="keep the temperatures of the starting config")
     grid.add_argument("--no-class-bias", action="store_true",
@@ -150,7 +160,9 @@ def run(args: argparse.Namespace) -> int:
     calibrator = Calibrator(
         temperatures=not args.no_temperatures, class_bias=not args.no_class_bias,
         bias_grid=args.bias_grid, bias_shrinkages=args.bias_shrinkages,
-        bias_folds=args.bias_folds, lams=args.lams, etas=args.etas,
+        bias_folds=args.bias_folds, segment_classifier=not args.no_segment_classifier,
+        classifier_folds=args.classifier_folds, classifier_epochs=args.classifier_epochs,
+        lams=args.lams, etas=args.etas,
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
         presence_min_fractions=args.presence_fractions,

@@ -159,6 +159,10 @@ class CalibrationConfig:
     scene_temperature: float = 1.0
     segment_class_bias: list[float] | None = None
     point_class_bias: list[float] | None = None
+    #: the segment labelings decide on the calibration file's segment classifier
+    #: (:mod:`hybrid.calibration.segment_classifier`) when it has one; false gives
+    #: [DetSMRF]'s unaries (with ``segment_class_bias``)
+    segment_classifier: bool = True
 
 
 @dataclass
@@ -266,6 +270,9 @@ def _check_calibrated_values(config: PipelineConfig) -> None:
                              f"got {value!r}")
     for key in ("segment_class_bias", "point_class_bias"):
         check_class_bias(getattr(config.calibration, key), name=f"calibration.{key}")
+    if not isinstance(config.calibration.segment_classifier, bool):
+        raise ValueError("calibration.segment_classifier must be true or false, got "
+                         f"{config.calibration.segment_classifier!r}")
     points = config.rules.presence_min_points
     if points is not None and (isinstance(points, bool) or not isinstance(points, int)
                                or points < 1):

@@ -34,6 +34,8 @@ import rules
 import segmentation
 from hybrid.assets import DEFAULT_RULES
 from hybrid.calibration.bias import apply_class_bias, check_class_bias
+from hybrid.calibration.file import Calibration
+from hybrid.calibration.segment_classifier import SegmentClassifier, segment_features
 from hybrid.calibration.temperature import apply_temperature
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
@@ -58,6 +60,8 @@ BIAS_OF_MODE: dict[str, str] = {"point_argmax": "point_class_bias",
                                 "segment_argmax": "segment_class_bias",
                                 "segment_mrf": "segment_class_bias",
                                 "voxel_mrf": "point_class_bias"}
+#: The labelings whose units are segments (those a segment classifier decides).
+SEGMENT_MODES: tuple[str, ...] = ("segment_argmax", "segment_mrf")
 
 
 @dataclass
@@ -84,7 +88,7 @@ class PreparedCloud:
 
 
 def segment_unary(probs: np.ndarray, seg: segmentation.Segmentation, floor: float,
-                  unary_scale: str = "mean") -> np.ndarray:
+                  unary_scale: str = "mean", log_probs: np.ndarray | None = None) -> np.ndarray:
     """Segment data costs (n_segments, n_classes) of the segment MRF (``mrf.unary_scale``).
 
     ``mean``: [DetSMRF]'s negative log geometric mean, ``Ψ_v`` (every segment weighs the
@@ -93,9 +97,14 @@ def segment_unary(probs: np.ndarray, seg: segmentation.Segmentation, floor: floa
     is 1 and λ keeps its meaning; with ``contact`` edge weights this is the point-level
     Potts energy on the k-NN graph restricted to segment-constant labelings, so large
     segments are hard to flip and small ones follow their neighbours.
+
+    ``log_probs`` (n_segments, n_classes), optional: segment class log-probabilities
+    (a :class:`~hybrid.calibration.segment_classifier.SegmentClassifier`'s) used as
+    ``-Ψ_v`` in place of the mean over ``probs``.
     """
-    unary = mrf.unary_from_point_probs(probs, seg.point_segment, floor,
-                                       n_segments=seg.n_segments)
+    unary = (-np.asarray(log_probs, dtype=np.float64) if log_probs is not None
+             else mrf.unary_from_point_probs(probs, seg.point_segment, floor,
+                                             n_segments=seg.n_segments))
     if unary_scale == "size":
         sizes = seg.sizes.astype(np.float64)
         unary = unary * (sizes / sizes.mean())[:, None]
@@ -134,6 +143,9 @@ class HybridLabeler:
         Fitted scene-element rules; None turns scene correction off.
     config : PipelineConfig, optional
         Defaults: the papers' values.
+    segment_classifier : SegmentClassifier, optional
+        A calibration's segment classifier; the segment labelings decide on its class
+        log-probabilities while ``config.calibration.segment_classifier`` is true.
 
     Examples
     --------
@@ -144,13 +156,20 @@ class HybridLabeler:
     """
 
     def __init__(self, model, rules: rules.RuleMiner | None = None, *,
-                 config: PipelineConfig | None = None) -> None:
+                 config: PipelineConfig | None = None,
+                 segment_classifier: SegmentClassifier | None = None) -> None:
         self.model = model
         self.rules = rules
         self.config = config or PipelineConfig()
         self.taxonomy: Taxonomy = model.taxonomy
+        self.segment_classifier = segment_classifier
         if rules is not None:
             check_rules_taxonomy(rules, self.taxonomy)
+        if segment_classifier is not None and \
+                tuple(segment_classifier.classes) != tuple(self.taxonomy.classes):
+            raise InputError("the segment classifier was fitted for the classes "
+                             f"{list(segment_classifier.classes)}, the model predicts "
+                             f"{list(self.taxonomy.classes)}; refit the calibration")
         try:
             for key in dict.fromkeys(BIAS_OF_MODE.values()):
                 check_class_bias(getattr(self.config.calibration, key), self.taxonomy.n_classes,
@@ -177,13 +196,17 @@ class HybridLabeler:
         if not checkpoint.is_file():
             raise CheckpointError(f"checkpoint {checkpoint} does not exist")
         model = load_model(checkpoint, device=config.inference.device)
+        classifier = None
+        if config.calibration.segment_classifier and config.calibration.file not in (
+                None, "none"):
+            classifier = Calibration.load(config.calibration.file).classifier()
         miner = None
         if config.rules.enabled:
             path = Path(rules_path) if rules_path is not None else DEFAULT_RULES
             if not path.is_file():
                 raise InputError(f"rules file {path} does not exist (or pass rules.enabled=false)")
             miner = rules.RuleMiner.from_file(path)
-        return cls(model, miner, config=config)
+        return cls(model, miner, config=config, segment_classifier=classifier)
 
     # --- stages -------------------------------------------------------------------------
 
@@ -285,12 +308,18 @@ class HybridLabeler:
                        else apply_temperature(prepared.scene_probs, cal.scene_temperature))
         grower, timings = prepared.grower, prepared.timings
         seg = grower.segmentation_
+        segment_log_probs = None
+        if self.uses_segment_classifier and any(m in SEGMENT_MODES for m in modes):
+            clock = time.perf_counter()
+            segment_log_probs = self.segment_classifier.log_proba(segment_features(
+                cloud.xyz, seg, prepared.point_probs, self.config.mrf.floor))
+            timings = {**timings, "segment_classifier": time.perf_counter() - clock}
         results = {}
         for mode in modes:
             stage_times = dict(timings)
             clock = time.perf_counter()
             labels, summary = self._labeling(mode, cloud, decision_probs[BIAS_OF_MODE[mode]],
-                                             seg)
+                                             seg, segment_log_probs)
             stage_times["labeling"] = time.perf_counter() - clock
             clock = time.perf_counter()
             correction = self._correct_scene(scene_probs, labels)
@@ -334,8 +363,14 @@ class HybridLabeler:
                        batch_size=inf.batch_size, device=inf.device, seed=inf.seed,
                        max_points=inf.max_points, matmul_precision=inf.matmul_precision)
 
+    @property
+    def uses_segment_classifier(self) -> bool:
+        """Whether the segment labelings decide on the segment classifier's scores."""
+        return self.segment_classifier is not None and self.config.calibration.segment_classifier
+
     def _labeling(self, mode: str, cloud: LabeledCloud, probs: np.ndarray,
-                  seg: segmentation.Segmentation) -> tuple[np.ndarray, MRFSummary | None]:
+                  seg: segmentation.Segmentation, segment_log_probs: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, MRFSummary | None]:
         cfg = self.config.mrf
         point_argmax = probs.argmax(axis=1)
         if mode == "point_argmax":
@@ -345,11 +380,12 @@ class HybridLabeler:
             return vox.point_labels_, MRFSummary.from_result(vox.result_, len(vox.coords_),
                                                              len(vox.edges_))
         if mode == "segment_argmax":
-            unary = segment_unary(probs, seg, cfg.floor)
+            unary = segment_unary(probs, seg, cfg.floor, log_probs=segment_log_probs)
             segment_labels = unary.argmin(axis=1)[seg.point_segment]
             summary = None
         else:
-            result = mrf.solve(segment_unary(probs, seg, cfg.floor, cfg.unary_scale), seg.edges,
+            unary = segment_unary(probs, seg, cfg.floor, cfg.unary_scale, segment_log_probs)
+            result = mrf.solve(unary, seg.edges,
                                segment_weights(seg, cfg.lam, cfg.eta, cfg.edge_weights),
                                cfg.method, max_cycles=cfg.max_cycles)
             segment_labels = result.labels[seg.point_segment]

@@ -30,9 +30,11 @@ from hybrid.pipeline.labeler import edge_factors, presence_rules, segment_unary
 
 # bedroom rooms: {bed}, {bed}; office rooms: {bed, board}, {board}
 LIKELIHOOD_PRESENT = np.array([[1, 0], [1, 0], [1, 1], [0, 1]], bool)
+# the segment classifier has tests of its own (tests/hybrid/calibration): these check the
+# grids on [DetSMRF]'s unaries, which the pipeline reproduces from the same cache
 GRID = {"lams": (0.0, 0.5, 3.0), "etas": (0.0, 0.8), "voxel_lams": (0.0, 0.5),
         "deltas": (0.0, 0.2, 1.0), "presence_min_points": (20, 200),
-        "presence_min_fractions": (0.005,)}
+        "presence_min_fractions": (0.005,), "segment_classifier": False}
 
 
 @pytest.fixture(scope="module")
