@@ -2,7 +2,9 @@
 
 One inference and one segmentation per validation room are cached; from them
 :class:`Calibrator` fits the temperatures of the class and scene probabilities (NLL),
-per-class decision biases (mIoU of the segment argmax, :mod:`.bias`), the segment MRF's lambda, eta and edge weighting and the voxel MRF's lambda (mIoU), and
+per-class decision biases (mIoU of the segment argmax, :mod:`.bias`), a segment classifier
+over each segment's mean probabilities and geometry (:mod:`.segment_classifier`, kept when
+it gains out of fold), the segment MRF's lambda, eta and edge weighting and the voxel MRF's lambda (mIoU), and
 the rules' delta and presence thresholds (scene accuracy with rules, kept when it
 gains under cross-validation). The result is a
 versioned :class:`Calibration` file that :func:`hybrid.pipeline.load_pipeline_config`
@@ -16,6 +18,7 @@ _LAZY = {"BUNDLED_CALIBRATION": "file", "CALIBRATION_FORMAT": "file", "Calibrati
          "resolve_calibration": "file", "apply_temperature": "temperature",
          "fit_temperature": "temperature", "temperature_nll": "temperature",
          "apply_class_bias": "bias", "fit_class_bias": "bias",
+         "SegmentClassifier": "segment_classifier", "segment_features": "segment_classifier",
          "Calibrator": "fit", "calibrate": "fit"}
 
 __all__ = list(_LAZY)
