@@ -196,10 +196,10 @@ class HybridLabeler:
         if not checkpoint.is_file():
             raise CheckpointError(f"checkpoint {checkpoint} does not exist")
         model = load_model(checkpoint, device=config.inference.device)
-        classifier = None
-        if config.calibration.segment_classifier and config.calibration.file not in (
-                None, "none"):
-            classifier = Calibration.load(config.calibration.file).classifier()
+        classifier = None  # the segment classifier of the calibration file applied, if any
+        source = config.calibration.file
+        if config.calibration.segment_classifier and source and Path(source).is_file():
+            classifier = Calibration.load(source).classifier()
         miner = None
         if config.rules.enabled:
             path = Path(rules_path) if rules_path is not None else DEFAULT_RULES
@@ -325,7 +325,8 @@ class HybridLabeler:
             correction = self._correct_scene(scene_probs, labels)
             stage_times["rules"] = time.perf_counter() - clock
             stage_times["total"] = (stage_times["prepare"] + stage_times["labeling"]
-                                    + stage_times["rules"])
+                                    + stage_times["rules"]
+                                    + stage_times.get("segment_classifier", 0.0))
             results[mode] = LabelingResult(
                 labels=labels, segment_ids=seg.point_segment,
                 point_probs=point_probs, scene_probs=scene_probs,

@@ -193,7 +193,9 @@ def test_labeler_decides_the_segments_on_the_classifier(labeler, room):
         assert (got[mode].labels[inside] == 9).all()
         np.testing.assert_array_equal(got[mode].labels[~inside], plain[mode].labels[~inside])
     np.testing.assert_array_equal(got["point_argmax"].labels, plain["point_argmax"].labels)
-    assert "segment_classifier" in got["segment_argmax"].timings
+    t = got["segment_argmax"].timings
+    assert t["total"] == pytest.approx(t["prepare"] + t["segment_classifier"] + t["labeling"]
+                                       + t["rules"])
     # switched off in the config: [DetSMRF]'s unaries again
     off = replace(labeler.config, calibration=replace(labeler.config.calibration,
                                                       segment_classifier=False))
@@ -270,3 +272,14 @@ def test_calibrator_scores_the_classifier_out_of_fold(labeler):
     off = Calibrator(**options, segment_classifier=False).fit(labeler, rooms, progress=False)
     assert off.segment_classifier_ is None and "segment_classifier" not in off.search_
     assert off.calibration_.segment_classifier is None
+
+
+def test_bundled_labeler_carries_the_shipped_classifier():
+    from hybrid.pipeline import load_pipeline_config
+
+    shipped = HybridLabeler.from_files()
+    assert shipped.uses_segment_classifier
+    assert shipped.segment_classifier.classes == CLASSES
+    for override in ("calibration.segment_classifier=false", "calibration.file=none"):
+        labeler = HybridLabeler.from_files(config=load_pipeline_config(overrides=[override]))
+        assert labeler.segment_classifier is None and not labeler.uses_segment_classifier
