@@ -249,6 +249,13 @@ class Calibrator(BaseEstimator):
                 raise InputError(f"{name} must hold numbers in [{low}, {high}], got {bad}")
             params[name] = tuple(float(v) for v in values)
 
+        def integers(name: str) -> None:
+            values = tuple(params[name])
+            if any(isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1
+                   for v in values):
+                raise InputError(f"{name} must hold integers >= 1, got {list(values)}")
+            params[name] = tuple(int(v) for v in values)
+
         def choices(name: str, known: Sequence[str]) -> None:
             values = tuple(params[name])
             if not values or any(v not in known for v in values):
@@ -266,11 +273,8 @@ class Calibrator(BaseEstimator):
         floats("likelihood_weights", 0.0, 1.0, True)
         choices("edge_weights", EDGE_WEIGHTS)
         choices("unary_scales", UNARY_SCALES)
-        points = tuple(params["presence_min_points"])
-        if any(isinstance(p, bool) or not isinstance(p, numbers.Integral) or p < 1
-               for p in points):
-            raise InputError(f"presence_min_points must hold integers >= 1, got {list(points)}")
-        params["presence_min_points"] = tuple(int(p) for p in points)
+        integers("presence_min_points")
+        integers("classifier_hidden")
         params["bias_folds"] = check_number(params["bias_folds"], "bias_folds",
                                             numbers.Integral, min_val=2)
         params["rules_folds"] = check_number(params["rules_folds"], "rules_folds",
@@ -281,11 +285,6 @@ class Calibrator(BaseEstimator):
         params["classifier_epochs"] = check_number(params["classifier_epochs"],
                                                    "classifier_epochs", numbers.Integral,
                                                    min_val=1)
-        hidden = tuple(params["classifier_hidden"])
-        if any(isinstance(h, bool) or not isinstance(h, numbers.Integral) or h < 1
-               for h in hidden):
-            raise InputError(f"classifier_hidden must hold integers >= 1, got {list(hidden)}")
-        params["classifier_hidden"] = tuple(int(h) for h in hidden)
         if not isinstance(params["segment_classifier"], bool):
             raise InputError(f"segment_classifier must be true or false, got "
                              f"{params['segment_classifier']!r}")

@@ -38,6 +38,7 @@ import numpy as np
 
 import mrf
 import segmentation
+from hybrid.engine.features import InputSpec, frame_and_uv
 from hybrid.errors import InputError
 
 #: Features after the per-class mean log-probabilities, in order.
@@ -75,8 +76,6 @@ def segment_features(xyz: np.ndarray, seg: segmentation.Segmentation, probs: np.
     -------
     ndarray of shape (n_segments, n_classes + len(GEOMETRY_FEATURES)), float64
     """
-    from hybrid.engine.features import InputSpec, frame_and_uv
-
     xyz = np.asarray(xyz, dtype=np.float64)
     n_seg = seg.n_segments
     mean_logp = -mrf.unary_from_point_probs(probs, seg.point_segment, floor, n_segments=n_seg)

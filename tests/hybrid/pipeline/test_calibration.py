@@ -382,6 +382,8 @@ def test_presence_overrides_apply_to_a_copy(labeler):
     ({"etas": (1.5,)}, r"etas must hold numbers in \[0.0, 1.0\]"),
     ({"edge_weights": ("bogus",)}, "edge_weights must be a non-empty subset of uniform"),
     ({"presence_min_points": (0,)}, "presence_min_points must hold integers >= 1"),
+    ({"classifier_hidden": (64, 0)}, "classifier_hidden must hold integers >= 1"),
+    ({"segment_classifier": "yes"}, "segment_classifier must be true or false"),
     ({"unary_scales": ("sum",)}, "unary_scales must be a non-empty subset of mean, size"),
     ({"bias_shrinkages": (1.5,)}, r"bias_shrinkages must hold numbers in \[0.0, 1.0\]"),
     ({"bias_grid": ()}, "bias_grid needs at least one value"),
