@@ -1,6 +1,7 @@
 """Scene-element association rules ([Dual-task] §3.3): occurrence statistics, the
 human-reviewable relationship sample, rule mining with mlxtend, scene correction with
-explanations (by the rules, or by the likelihood of the detected elements), and versioned
+explanations (by the rules, by the likelihood of the detected elements, or by a logistic
+model of the elements' shares of the points), and versioned
 rules files.
 
 Knows nothing of torch or of :mod:`hybrid`; works on plain arrays and names. Names load
@@ -33,10 +34,13 @@ _LAZY = {
     "RuleFileError": "_validation",
     "RuleMiner": "miner",
     "SceneLikelihood": "likelihood",
+    "SceneLogistic": "logistic",
     "association_rules_kwargs": "association",
     "correct": "correction",
     "detected": "likelihood",
     "load_rule_file": "rulefile",
+    "log_shares": "logistic",
+    "room_features": "logistic",
     "mine_rules": "association",
     "mine_scene_rules": "miner",
     "occurrence_table": "occurrence",

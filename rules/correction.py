@@ -115,10 +115,12 @@ class Correction:
     margin : float
         Probability gap between the top scene and the second one (inf with one scene).
     scoring : str, default="rules"
-        ``"rules"`` (this module's scoring) or ``"likelihood"``
-        (:class:`rules.SceneLikelihood`, where ``delta`` is 0 and nothing fires).
+        ``"rules"`` (this module's scoring), ``"likelihood"``
+        (:class:`rules.SceneLikelihood`) or ``"logistic"`` (:class:`rules.SceneLogistic`);
+        under the last two ``delta`` is 0 and nothing fires.
     posterior : tuple of float
-        Likelihood scoring: the corrected probability of every scene; empty otherwise.
+        Likelihood and logistic scoring: the corrected probability of every scene; empty
+        otherwise.
     """
 
     scene: str

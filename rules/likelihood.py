@@ -178,6 +178,31 @@ class SceneLikelihood(BaseEstimator):
         rates = self.detection_rates_
         return present @ np.log(rates).T + (1.0 - present) @ np.log1p(-rates).T
 
+    def predict_proba(self, scene_probs: ArrayLike, present: ArrayLike) -> np.ndarray:
+        """The corrected scene probabilities (the posterior of :meth:`correct`).
+
+        Parameters
+        ----------
+        scene_probs : array-like of shape (n_rooms, n_scenes)
+            The model's scene probabilities.
+        present : array-like of shape (n_rooms, n_elements), bool
+
+        Returns
+        -------
+        ndarray of shape (n_rooms, n_scenes), float64, rows summing to 1
+        """
+        scores = self._scores(scene_probs, present)
+        posterior = np.exp(scores - scores.max(axis=1, keepdims=True))
+        return posterior / posterior.sum(axis=1, keepdims=True)
+
+    def _scores(self, scene_probs: ArrayLike, present: ArrayLike) -> np.ndarray:
+        weight = self._validate_params()["weight"]
+        probs = np.asarray(scene_probs, dtype=np.float64)
+        if probs.ndim != 2 or probs.shape[1] != len(self.scene_names_):
+            raise ValueError(f"scene_probs must have shape (n_rooms, {len(self.scene_names_)}), "
+                             f"got {probs.shape}")
+        return _log_prior(probs) + weight * self.log_likelihood(present)
+
     def predict(self, scene_probs: ArrayLike, present: ArrayLike) -> np.ndarray:
         """The corrected scene of each room.
 
@@ -192,13 +217,8 @@ class SceneLikelihood(BaseEstimator):
         ndarray of shape (n_rooms,), int64
             Scene indices; the model's argmax where no other scene scores higher.
         """
-        weight = self._validate_params()["weight"]
-        probs = np.asarray(scene_probs, dtype=np.float64)
-        if probs.ndim != 2 or probs.shape[1] != len(self.scene_names_):
-            raise ValueError(f"scene_probs must have shape (n_rooms, {len(self.scene_names_)}), "
-                             f"got {probs.shape}")
-        scores = _log_prior(probs) + weight * self.log_likelihood(present)
-        return _argmax_keeping(scores, probs.argmax(axis=1))
+        scores = self._scores(scene_probs, present)
+        return _argmax_keeping(scores, np.asarray(scene_probs).argmax(axis=1))
 
     def correct(self, scene_probs: ArrayLike,
                 elements_present: Iterable[str] | np.ndarray) -> Correction:

@@ -20,6 +20,7 @@ _LAZY = {
     "auto_sparse_radius": "filtering",
     "auto_voxel_size": "thinning",
     "boundary_recall_precision": "metrics",
+    "count_instances": "instances",
     "estimate_normals": "normals",
     "evaluate_segmentation": "metrics",
     "knn": "neighbors",

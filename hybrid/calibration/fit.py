@@ -28,11 +28,17 @@ expensive stages) is cached; every candidate is scored from that cache:
 5. **Voxel MRF**: ``voxel.lam`` the same way (best mIoU of the voxel-MRF labels, the
    same ``min_gain`` over ``lam = 0``).
 6. **Rules**: every ``delta`` x presence thresholds, on the labels of the fitted segment
-   MRF and the calibrated scene probabilities; the best scene accuracy with rules wins,
-   ties going to the one that changes fewest scenes, then to the smaller delta. The rules
-   stay on only when the same choice, cross-validated over ``rules_folds`` folds of rooms
-   (each fold decided by the candidate that wins on the others), gains ``min_gain`` of
-   scene accuracy over the model alone; otherwise ``delta`` is 0 and they change nothing.
+   MRF and the calibrated scene probabilities, beside the likelihood scoring (each
+   ``likelihood_weight`` x presence fraction) and the logistic scoring (each
+   ``logistic_l2``), both scored out of fold (a candidate of these two whose held-out
+   posterior has a higher log-loss than the model's own scene probabilities is
+   overfitted and not chosen). Each scoring's choice is cross-validated
+   over ``rules_folds`` folds of rooms (each fold decided by the candidate of that scoring
+   that wins on the others); the scoring of best held-out scene accuracy is taken, and
+   within it the candidate of best scene accuracy on every room, ties going to the one
+   that changes fewest scenes, then to the earlier candidate. The correction stays on
+   only when that held-out accuracy gains ``min_gain`` over the model alone; otherwise
+   ``delta`` is 0 and it changes nothing.
 
 Finally the rooms are labeled by the pipeline itself with the starting config and with
 the fitted one (:func:`hybrid.pipeline.ablation.evaluate_modes`): the ``before`` and
@@ -65,6 +71,7 @@ from hybrid.calibration.grids import (
     DEFAULT_ETAS,
     DEFAULT_LAMS,
     DEFAULT_LIKELIHOOD_WEIGHTS,
+    DEFAULT_LOGISTIC_L2S,
     DEFAULT_MIN_GAIN,
     DEFAULT_PRESENCE_FRACTIONS,
     DEFAULT_PRESENCE_POINTS,
@@ -82,6 +89,7 @@ from hybrid.pipeline.labeler import (
     HybridLabeler,
     PreparedCloud,
     presence_rules,
+    segment_instances,
     segment_unary,
     segment_weights,
 )
@@ -133,9 +141,13 @@ class Calibrator(BaseEstimator):
         the rules, each with every presence fraction (its detection threshold,
         :func:`rules.detected`); empty: the rules' scoring only.
         Each room is scored with detection rates fitted on the other folds' rooms.
+    logistic_l2s : sequence of float > 0
+        Penalties of the logistic scoring (:class:`rules.SceneLogistic`) tried beside
+        them; each room is scored by a model fitted on the other folds' rooms. Empty: no
+        logistic scoring.
     rules_folds : int >= 2, default=2
         Folds of rooms (room ``i`` in fold ``i % rules_folds``) that cross-validate the
-        choice among the rules and likelihood candidates.
+        choice among the rules, likelihood and logistic candidates.
     min_gain : float, default=0.005
         Validation mIoU a lambda > 0 (segment or voxel MRF), or a set of class biases,
         must gain over lambda = 0 (no biases) to be chosen, and cross-validated scene
@@ -161,9 +173,10 @@ class Calibrator(BaseEstimator):
     voxel_lam_ : float or None
     rules_ : dict
         ``scoring``, ``delta``, ``presence_min_points``, ``presence_min_fraction`` chosen,
-        and under likelihood scoring ``likelihood_weight`` and ``detection_rates``
-        (fitted on every room); empty without rules; ``delta`` 0 and ``scoring`` "rules"
-        when cross-validation switched the correction off.
+        under likelihood scoring ``likelihood_weight`` and ``detection_rates``, under
+        logistic scoring ``scene_logistic`` (each fitted on every room); empty without
+        rules; ``delta`` 0 and ``scoring`` "rules" when cross-validation switched the
+        correction off.
     search_ : dict
         Every candidate's score.
     validation_ : dict
@@ -193,6 +206,7 @@ class Calibrator(BaseEstimator):
                  presence_min_points: Sequence[int] = DEFAULT_PRESENCE_POINTS,
                  presence_min_fractions: Sequence[float] = DEFAULT_PRESENCE_FRACTIONS,
                  likelihood_weights: Sequence[float] = DEFAULT_LIKELIHOOD_WEIGHTS,
+                 logistic_l2s: Sequence[float] = DEFAULT_LOGISTIC_L2S,
                  rules_folds: int = 2, min_gain: float = DEFAULT_MIN_GAIN, nll_points: int = 200_000,
                  seed: int = 0) -> None:
         self.temperatures = temperatures
@@ -213,6 +227,7 @@ class Calibrator(BaseEstimator):
         self.presence_min_points = presence_min_points
         self.presence_min_fractions = presence_min_fractions
         self.likelihood_weights = likelihood_weights
+        self.logistic_l2s = logistic_l2s
         self.rules_folds = rules_folds
         self.min_gain = min_gain
         self.nll_points = nll_points
@@ -271,6 +286,7 @@ class Calibrator(BaseEstimator):
         floats("deltas", 0.0, 1.0, True)
         floats("presence_min_fractions", 0.0, 1.0, True)
         floats("likelihood_weights", 0.0, 1.0, True)
+        floats("logistic_l2s", 1e-9, 1e9, True)
         choices("edge_weights", EDGE_WEIGHTS)
         choices("unary_scales", UNARY_SCALES)
         integers("presence_min_points")
@@ -407,6 +423,7 @@ class Calibrator(BaseEstimator):
                 "deltas": list(self.deltas), "presence_min_points": list(self.presence_min_points),
                 "presence_min_fractions": list(self.presence_min_fractions),
                 "likelihood_weights": list(self.likelihood_weights),
+                "logistic_l2s": list(self.logistic_l2s),
                 "rules_folds": self.rules_folds,
                 "temperatures": self.temperatures, "nll_points": self.nll_points}
 
@@ -629,20 +646,46 @@ class Calibrator(BaseEstimator):
         room_counts = np.stack(counts)
         detected_of = {f: rules.detected(room_counts, f)
                        for f in dict.fromkeys(f for _, f in presence)}
+        # a probabilistic scoring whose held-out posterior fits worse than the model's own
+        # probabilities (higher log-loss) is overfitted, whatever its accuracy: not chosen
+        model_loss = log_loss(probs_matrix, truth_index)
+        eligible = [True] * len(candidates)
         for f, present in detected_of.items():
             for weight in self.likelihood_weights:
-                scenes = out_of_fold_likelihood(present, truth_index, probs_matrix, weight,
-                                                self.rules_folds, miner.element_names_, names)
+                scenes, posterior = out_of_fold_likelihood(
+                    present, truth_index, probs_matrix, weight, self.rules_folds,
+                    miner.element_names_, names)
                 right.append(scenes == truth_index)
                 changed.append(scenes != model_scene)
+                loss = log_loss(posterior, truth_index)
+                eligible.append(loss <= model_loss)
                 candidates.append({"scoring": "likelihood", "likelihood_weight": weight,
-                                   "presence_min_points": None, "presence_min_fraction": f})
+                                   "presence_min_points": None, "presence_min_fraction": f,
+                                   "log_loss": loss})
+        instances = np.stack([segment_instances(t.segmentation, node, labeler.taxonomy.classes)
+                              for t, node in zip(truth, labels, strict=True)])
+        for l2 in self.logistic_l2s:
+            scenes, posterior = out_of_fold_logistic(
+                probs_matrix, room_counts, truth_index, l2, self.rules_folds,
+                miner.element_names_, names, instances)
+            right.append(scenes == truth_index)
+            changed.append(scenes != model_scene)
+            loss = log_loss(posterior, truth_index)
+            eligible.append(loss <= model_loss)
+            candidates.append({"scoring": "logistic", "logistic_l2": l2,
+                               "presence_min_points": None, "presence_min_fraction": None,
+                               "log_loss": loss})
         right_rules, changed_rules = np.array(right, bool), np.array(changed, bool)
-        for candidate, r, c in zip(candidates, right_rules, changed_rules, strict=True):
-            candidate.update(scene_oacc=float(r.mean()), changed=int(c.sum()))
+        for candidate, r, c, ok in zip(candidates, right_rules, changed_rules, eligible,
+                                       strict=True):
+            candidate.update(scene_oacc=float(r.mean()), changed=int(c.sum()), eligible=ok)
         right_model = model_scene == truth_index
-        best = best_rules(right_rules, changed_rules, np.ones(len(rooms), bool))
-        right_cv = cross_validated_rules(right_rules, changed_rules, self.rules_folds)
+        scorings = np.where(eligible, [c["scoring"] for c in candidates], "")
+        scoring, right_cv, family_cv = best_scoring(scorings, right_rules, changed_rules,
+                                                    self.rules_folds)
+        family = np.flatnonzero(scorings == scoring)
+        best = int(family[best_rules(right_rules[family], changed_rules[family],
+                                     np.ones(len(rooms), bool))])
         cv_gain = float(right_cv.mean() - right_model.mean())
         kept = bool(changed_rules[best].any() and cv_gain >= self.min_gain)
         chosen = candidates[best]
@@ -657,8 +700,14 @@ class Calibrator(BaseEstimator):
             self.rules_.update(scoring="likelihood",
                                likelihood_weight=chosen["likelihood_weight"],
                                detection_rates=fitted.detection_rates_.tolist())
+        elif chosen["scoring"] == "logistic":
+            fitted = rules.SceneLogistic(l2=chosen["logistic_l2"]).fit(
+                probs_matrix, room_counts, truth_index, miner.element_names_, names,
+                instances)
+            self.rules_.update(scoring="logistic", scene_logistic=fitted.to_dict())
         self.search_["rules"] = candidates
         self.search_["rules_cv"] = {"chosen": dict(chosen), "folds": self.rules_folds,
+                                    "scorings": family_cv, "model_log_loss": model_loss,
                                     "scene_oacc_model": float(right_model.mean()),
                                     "scene_oacc_rules": float(right_cv.mean()),
                                     "gain": cv_gain, "kept": kept}
@@ -690,15 +739,75 @@ def out_of_fold_likelihood(present: np.ndarray, scenes: np.ndarray, scene_probs:
     -------
     (rooms,) int64
         Corrected scene indices.
+    (rooms, scenes) float64
+        Their posteriors.
     """
-    fold_of_room = np.arange(len(scenes)) % folds
-    chosen = np.empty(len(scenes), np.int64)
+    def fit_predict(train: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        model = rules.SceneLikelihood(weight=weight).fit(present[train], scenes[train],
+                                                         element_names, scene_names)
+        return (model.predict(scene_probs[held], present[held]),
+                model.predict_proba(scene_probs[held], present[held]))
+
+    return _out_of_fold(len(scenes), len(scene_names), folds, fit_predict)
+
+
+def out_of_fold_logistic(scene_probs: np.ndarray, counts: np.ndarray, scenes: np.ndarray,
+                         l2: float, folds: int, element_names: Sequence[str],
+                         scene_names: Sequence[str],
+                         instances: np.ndarray | None = None) -> np.ndarray:
+    """The logistic scoring's scene for every room, from a :class:`rules.SceneLogistic`
+    fitted on the rooms of the other folds (room ``i`` in fold ``i % folds``).
+
+    Parameters
+    ----------
+    scene_probs : (rooms, scenes) float
+        The model's (calibrated) scene probabilities.
+    counts : (rooms, elements) int
+        Points per class in each room's labels.
+    scenes : (rooms,) int
+        True scenes.
+    l2 : float > 0
+    folds : int >= 2
+    element_names, scene_names : sequence of str
+    instances : (rooms, elements) int, optional
+        Objects per class in each room's labels.
+
+    Returns
+    -------
+    (rooms,) int64
+        Corrected scene indices.
+    (rooms, scenes) float64
+        Their posteriors.
+    """
+    def fit_predict(train: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        model = rules.SceneLogistic(l2=l2).fit(
+            scene_probs[train], counts[train], scenes[train], element_names, scene_names,
+            None if instances is None else instances[train])
+        held_instances = None if instances is None else instances[held]
+        return (model.predict(scene_probs[held], counts[held], held_instances),
+                model.predict_proba(scene_probs[held], counts[held], held_instances))
+
+    return _out_of_fold(len(scenes), len(scene_names), folds, fit_predict)
+
+
+def _out_of_fold(n_rooms: int, n_scenes: int, folds: int,
+                 fit_predict: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Each fold's rooms decided by ``fit_predict(train_mask, held_mask)`` (scenes and
+    posteriors)."""
+    fold_of_room = np.arange(n_rooms) % folds
+    chosen = np.empty(n_rooms, np.int64)
+    posterior = np.empty((n_rooms, n_scenes))
     for fold in range(folds):
         held = fold_of_room == fold
-        model = rules.SceneLikelihood(weight=weight).fit(present[~held], scenes[~held],
-                                                         element_names, scene_names)
-        chosen[held] = model.predict(scene_probs[held], present[held])
-    return chosen
+        chosen[held], posterior[held] = fit_predict(~held, held)
+    return chosen, posterior
+
+
+def log_loss(scene_probs: np.ndarray, scenes: np.ndarray) -> float:
+    """Mean negative log-probability of the true scenes, (rooms, scenes) and (rooms,)."""
+    rows = np.arange(len(scenes))
+    return float(-np.log(np.clip(scene_probs[rows, scenes], 1e-12, None)).mean())
 
 
 def best_rules(right: np.ndarray, changed: np.ndarray, rooms: np.ndarray) -> int:
@@ -719,6 +828,41 @@ def best_rules(right: np.ndarray, changed: np.ndarray, rooms: np.ndarray) -> int
     """
     score = right[:, rooms].sum(axis=1) * (right.shape[1] + 1) - changed[:, rooms].sum(axis=1)
     return int(np.argmax(score))  # argmax takes the first of equal scores
+
+
+def best_scoring(scorings: np.ndarray, right: np.ndarray, changed: np.ndarray,
+                 folds: int) -> tuple[str, np.ndarray, dict[str, float]]:
+    """The scene scoring whose candidates, chosen by :func:`best_rules` on the other
+    folds, decide the held-out rooms best (:func:`cross_validated_rules` within each).
+
+    Comparing scorings by their cross-validated choice, not by their best candidate,
+    keeps a scoring with many candidates (the likelihood's weights x fractions) from
+    winning by the luck of one of them.
+
+    Parameters
+    ----------
+    scorings : (candidates,) str
+        The scoring of each candidate ("rules", "likelihood", "logistic"; "" for a
+        candidate that may not be chosen).
+    right, changed : (candidates, rooms) bool
+        As in :func:`best_rules`.
+    folds : int >= 2
+
+    Returns
+    -------
+    scoring : str
+        The winner; ties go to the scoring listed first.
+    right_cv : (rooms,) bool
+        Its :func:`cross_validated_rules`.
+    accuracy : dict
+        Cross-validated scene accuracy of every scoring.
+    """
+    held_out = {name: cross_validated_rules(right[scorings == name], changed[scorings == name],
+                                            folds)
+                for name in dict.fromkeys(scorings.tolist()) if name}
+    accuracy = {name: float(r.mean()) for name, r in held_out.items()}
+    winner = max(accuracy, key=accuracy.get)  # the first of equal accuracies
+    return winner, held_out[winner], accuracy
 
 
 def cross_validated_rules(right: np.ndarray, changed: np.ndarray, folds: int) -> np.ndarray:
@@ -827,6 +971,7 @@ def _summary(report: dict) -> dict:
             "scene": report["scene"],
             "ece": {"class": report["calibration"]["ece_class"],
                     "scene": report["calibration"]["ece_scene"],
+                    "scene_final": report["calibration"]["ece_scene_final"],
                     "scene_reference": report["calibration"]["ece_scene_reference"]}}
 
 

@@ -17,6 +17,9 @@ DEFAULT_PRESENCE_FRACTIONS = (0.001, 0.0025, 0.005, 0.01, 0.02)
 #: Weights w of the element likelihood (``rules.scoring = "likelihood"``) tried beside the
 #: rules' deltas.
 DEFAULT_LIKELIHOOD_WEIGHTS = (0.25, 0.5, 0.75, 1.0)
+#: L2 penalties of the logistic scene scoring (``rules.scoring = "logistic"``) tried beside
+#: them (per standardised log share; larger trusts the model's scene more).
+DEFAULT_LOGISTIC_L2S = (0.003, 0.01, 0.03, 0.1, 0.3)
 #: Validation mIoU an MRF (lambda > 0) must gain over lambda = 0 to be kept: half a point.
 #: Smaller gains are within the noise of a validation split of 60-120 rooms (a fitted
 #: lambda of 0.05 that gained 0.0005 there lost 0.001-0.012 on four held-out sets).

@@ -61,7 +61,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "gains out of fold), the segment MRF's "
         "lambda, eta and edge weighting and the voxel MRF's lambda (grid search, best "
         "mIoU; also its data-term scaling), and the scene correction: the rules' delta or "
-        "the likelihood scoring's weight, with presence thresholds (best scene accuracy, "
+        "the likelihood scoring's weight, with presence thresholds, or the logistic scoring's "
+        "penalty (best scene accuracy, "
         "kept when it gains under cross-validation). "
         "Writes a versioned calibration file with the fitted values and the validation "
         "scores before and after (mIoU of the four labelings, scene accuracy, ECE); "
@@ -111,6 +112,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help=f"weights w of the likelihood scene scoring, tried beside the rules' "
                            f"deltas; empty: the rules only (default "
                            f"{show(fit.DEFAULT_LIKELIHOOD_WEIGHTS)})")
+    grid.add_argument("--logistic-l2s", type=_floats, default=list(fit.DEFAULT_LOGISTIC_L2S),
+                      help=f"L2 penalties of the logistic scene scoring (the elements' shares "
+                           f"of the points), tried beside them; empty: none (default "
+                           f"{show(fit.DEFAULT_LOGISTIC_L2S)})")
     grid.add_argument("--rules-folds", type=int, default=2,
                       help="folds of rooms that cross-validate the scene correction's choice "
                            "(default 2)")
@@ -166,7 +171,8 @@ def run(args: argparse.Namespace) -> int:
         edge_weights=args.edge_weights, unary_scales=args.unary_scales, voxel_lams=args.voxel_lams, deltas=args.deltas,
         presence_min_points=args.presence_points,
         presence_min_fractions=args.presence_fractions,
-        likelihood_weights=args.likelihood_weights, rules_folds=args.rules_folds,
+        likelihood_weights=args.likelihood_weights, logistic_l2s=args.logistic_l2s,
+        rules_folds=args.rules_folds,
         min_gain=args.min_gain,
         nll_points=args.nll_points)
     calibrator._validate_params()  # before the model and the rooms load
@@ -206,6 +212,9 @@ def format_calibration(data: dict) -> str:
         lines.append(f"{label:<16}{before['scene'][key]:>12.4f}{after['scene'][key]:>12.4f}")
     for label, key in (("ECE classes", "class"), ("ECE scenes", "scene")):
         lines.append(f"{label:<16}{before['ece'][key]:>12.4f}{after['ece'][key]:>12.4f}")
+    if after["ece"].get("scene_final") is not None:
+        lines.append(f"{'ECE final scene':<16}{'':>12}{after['ece']['scene_final']:>12.4f}  "
+                     "(the corrected scene's posterior)")
     reference = after["ece"]["scene_reference"]
     lines.append(f"(a perfectly calibrated model with the fitted scene confidences: ECE "
                  f"{reference['mean']:.4f} on average, {reference['p95']:.4f} at the "

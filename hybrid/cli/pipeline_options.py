@@ -18,8 +18,9 @@ _SHORTCUTS = (
     ("--delta", ("rules.delta",), float, "rules decide when the top-2 scenes differ by < "
                                          "delta (default 0.1; rules scoring)"),
     ("--scene-scoring", ("rules.scoring",), str,
-     "scene correction: 'rules' ([Dual-task]) or 'likelihood' of the detected elements "
-     "(needs a calibration that fitted it)"),
+     "scene correction: 'rules' ([Dual-task]), 'likelihood' of the detected elements or "
+     "'logistic' on the elements' shares of the points (the last two need a calibration "
+     "that fitted them)"),
     ("--preset", ("segmentation.preset",), str, "region-growing preset: auto or paper"),
     ("--device", ("inference.device",), str, "torch device for the model (default: cpu)"),
     ("--calibration", ("calibration.file",), str, "calibration file from `hybrid "

@@ -58,6 +58,7 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
     changes: list[dict] = []  # one record per scene the rules changed
     timings: dict[str, float] = {}
     point_conf, point_right, scene_conf, scene_right = [], [], [], []
+    final_conf, final_right = [], []  # the corrected scene's posterior, where it has one
     scene_mode = "segment_mrf" if "segment_mrf" in modes else modes[0]
     for k, room in enumerate(tqdm(rooms, desc="rooms", unit="room",
                                   disable=not progress or None)):
@@ -77,6 +78,9 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
         if result.scene_probs is not None:
             scene_conf.append(float(result.scene_probs.max()))
             scene_right.append(right)
+        if result.correction is not None and result.correction.posterior:
+            final_conf.append(max(result.correction.posterior))
+            final_right.append(result.scene == room.scene_name)
         model_right += right
         if result.scene != result.model_scene:
             changes.append({"room": room.name, "truth": room.scene_name,
@@ -96,6 +100,9 @@ def evaluate_modes(labeler: HybridLabeler, rooms: Iterable[LabeledCloud],
             "ece_class": binned_calibration_error(np.concatenate(point_conf),
                                                   np.concatenate(point_right)),
             "ece_scene": binned_calibration_error(scene_conf, scene_right),
+            # the likelihood's or logistic scoring's posterior of the final scene
+            "ece_scene_final": (binned_calibration_error(final_conf, final_right)
+                                if final_conf and len(final_conf) == len(rooms) else None),
             # what sampling alone gives a perfectly calibrated model at this room count
             "ece_scene_reference": {"mean": reference[0], "p95": reference[1]},
             "class_temperature": labeler.config.calibration.class_temperature,
@@ -134,4 +141,6 @@ def format_table(report: dict) -> str:
         lines.append(f"scene ECE of a perfectly calibrated model with these confidences "
                      f"({sc['rooms']} rooms): {ref['mean']:.4f} on average, "
                      f"{ref['p95']:.4f} at the 95th percentile")
+        if cal.get("ece_scene_final") is not None:
+            lines.append(f"ECE of the corrected scene's posterior: {cal['ece_scene_final']:.4f}")
     return "\n".join(lines)

@@ -48,6 +48,8 @@ SCORINGS: dict[str, str] = {
     "rules": "[Dual-task]'s rules decide between the scenes within delta of the top",
     "likelihood": "model probabilities x likelihood of the detected elements, every scene "
                   "(rules.SceneLikelihood)",
+    "logistic": "a logistic model of the model's scene log-probabilities and the elements' "
+                "shares of the points, every scene (rules.SceneLogistic)",
 }
 
 
@@ -129,13 +131,18 @@ class RulesConfig:
     presence_min_fraction: float | None = None
     #: "rules" ([Dual-task]'s rules decide between the scenes within delta) or
     #: "likelihood" (every scene, weighed by the likelihood of the detected elements,
-    #: rules.SceneLikelihood: needs detection_rates, which `hybrid calibrate` fits)
+    #: rules.SceneLikelihood: needs detection_rates, which `hybrid calibrate` fits) or
+    #: "logistic" (every scene, by a logistic model of the elements' shares of the points,
+    #: rules.SceneLogistic: needs scene_logistic, which `hybrid calibrate` fits)
     scoring: str = "rules"
     #: likelihood scoring: the weight w of the element likelihood, in [0, 1]
     likelihood_weight: float = 0.5
     #: likelihood scoring: per scene, the rate at which each class is detected in its
     #: rooms, (n_scenes, n_classes) in the taxonomy's order; None: not fitted
     detection_rates: list[list[float]] | None = None
+    #: logistic scoring: the fitted weights (rules.SceneLogistic.to_dict, classes and
+    #: scenes in the taxonomy's order); None: not fitted
+    scene_logistic: dict | None = None
 
 
 @dataclass
@@ -290,6 +297,9 @@ def _check_calibrated_values(config: PipelineConfig) -> None:
     if config.rules.scoring == "likelihood" and config.rules.detection_rates is None:
         raise ValueError("rules.scoring 'likelihood' needs rules.detection_rates: fit them "
                          "with `hybrid calibrate`, or use a calibration file that has them")
+    if config.rules.scoring == "logistic" and config.rules.scene_logistic is None:
+        raise ValueError("rules.scoring 'logistic' needs rules.scene_logistic: fit it with "
+                         "`hybrid calibrate`, or use a calibration file that has it")
 
 
 def load_pipeline_config(path: str | os.PathLike | None = None, overrides: Iterable[str] = (),

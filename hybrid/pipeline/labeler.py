@@ -174,7 +174,7 @@ class HybridLabeler:
             for key in dict.fromkeys(BIAS_OF_MODE.values()):
                 check_class_bias(getattr(self.config.calibration, key), self.taxonomy.n_classes,
                                  f"calibration.{key}")
-            self.scene_likelihood = scene_likelihood(self.config, self.taxonomy)
+            self.scene_scorer = scene_scorer(self.config, self.taxonomy)
         except ValueError as exc:
             raise InputError(str(exc)) from None
 
@@ -322,7 +322,7 @@ class HybridLabeler:
                                              seg, segment_log_probs)
             stage_times["labeling"] = time.perf_counter() - clock
             clock = time.perf_counter()
-            correction = self._correct_scene(scene_probs, labels)
+            correction = self._correct_scene(scene_probs, labels, seg)
             stage_times["rules"] = time.perf_counter() - clock
             stage_times["total"] = (stage_times["prepare"] + stage_times["labeling"]
                                     + stage_times["rules"]
@@ -403,16 +403,55 @@ class HybridLabeler:
         fraction = presence_rules(self.rules, self.config).presence_min_fraction
         return rules.detected(counts, fraction)
 
-    def _correct_scene(self, scene_probs: np.ndarray | None,
-                       labels: np.ndarray) -> rules.Correction | None:
+    def _correct_scene(self, scene_probs: np.ndarray | None, labels: np.ndarray,
+                       seg: segmentation.Segmentation) -> rules.Correction | None:
         if scene_probs is None or self.rules is None or not self.config.rules.enabled:
             return None
-        if self.scene_likelihood is not None:
-            return self.scene_likelihood.correct(scene_probs, self.detected_elements(labels))
         counts = np.bincount(labels[labels >= 0], minlength=self.taxonomy.n_classes)
+        if isinstance(self.scene_scorer, rules.SceneLogistic):
+            instances = None
+            if self.scene_scorer.uses_instances_:
+                instances = segment_instances(seg, majority_segment_labels(
+                    seg, labels, self.taxonomy.n_classes), self.taxonomy.classes)
+            return self.scene_scorer.correct(scene_probs, counts, instances)
+        if self.scene_scorer is not None:
+            return self.scene_scorer.correct(scene_probs, self.detected_elements(labels))
         return self.rules.correct(scene_probs,
                                   presence_rules(self.rules, self.config).present_elements(counts),
                                   delta=self.config.rules.delta)
+
+
+#: Objects smaller than this fraction of the segmented points are not counted by
+#: :func:`segment_instances` (stray fragments of a class).
+INSTANCE_MIN_FRACTION = 0.001
+#: The classes whose objects :func:`segment_instances` counts: furniture and boards,
+#: discrete things. Walls, floors, ceilings, beams, openings and ``other`` clutter break
+#: into groups whose number follows the segmentation (density, noise) more than the room:
+#: at 50k points the fresh rooms showed 13.5 ``other`` groups where the 20k-point
+#: validation rooms showed 10.5.
+COUNTED_OBJECTS = ("board", "bed", "chair", "table", "bookshelf", "pillow", "cushion", "sofa")
+
+
+def segment_instances(seg: segmentation.Segmentation, segment_labels: np.ndarray,
+                      classes: tuple[str, ...]) -> np.ndarray:
+    """(n_classes,) int64: objects per class of a segment labeling
+    (:func:`segmentation.count_instances`; groups of at least
+    :data:`INSTANCE_MIN_FRACTION` of the segmented points), 0 for the classes outside
+    :data:`COUNTED_OBJECTS`."""
+    min_points = max(1, int(np.ceil(INSTANCE_MIN_FRACTION * seg.sizes.sum())))
+    counts = segmentation.count_instances(segment_labels, seg.edges, seg.sizes, len(classes),
+                                          min_points)
+    return np.where(np.isin(classes, COUNTED_OBJECTS), counts, 0)
+
+
+def majority_segment_labels(seg: segmentation.Segmentation, labels: np.ndarray,
+                            n_classes: int) -> np.ndarray:
+    """(n_segments,) int64: the most frequent of ``labels`` ((n_points,) int, -1 =
+    unlabeled) in each segment (the segment's own label under the segment labelings)."""
+    use = (seg.point_segment >= 0) & (labels >= 0)
+    votes = np.bincount(seg.point_segment[use] * n_classes + labels[use],
+                        minlength=seg.n_segments * n_classes)
+    return votes.reshape(seg.n_segments, n_classes).argmax(axis=1)
 
 
 def fit_region_growing(cloud: LabeledCloud,
@@ -503,23 +542,28 @@ def presence_rules(miner: rules.RuleMiner, config: PipelineConfig) -> rules.Rule
     return copy.copy(miner).set_params(**params) if params else miner
 
 
-def scene_likelihood(config: PipelineConfig, taxonomy: Taxonomy) -> rules.SceneLikelihood | None:
-    """The likelihood scoring of ``config.rules`` over ``taxonomy``, or None under the
-    rules' own scoring.
+def scene_scorer(config: PipelineConfig, taxonomy: Taxonomy
+                 ) -> rules.SceneLikelihood | rules.SceneLogistic | None:
+    """The fitted scene scoring of ``config.rules`` over ``taxonomy`` (likelihood or
+    logistic), or None under the rules' own scoring.
 
     Raises
     ------
     ValueError
-        ``rules.detection_rates`` of another shape than (scenes, classes).
+        ``rules.detection_rates`` or ``rules.scene_logistic`` of other shapes than the
+        taxonomy's scenes and classes.
     """
-    if config.rules.scoring != "likelihood":
-        return None
     try:
-        return rules.SceneLikelihood.from_rates(config.rules.detection_rates, taxonomy.classes,
-                                                taxonomy.scenes,
-                                                weight=config.rules.likelihood_weight)
+        if config.rules.scoring == "likelihood":
+            return rules.SceneLikelihood.from_rates(config.rules.detection_rates,
+                                                    taxonomy.classes, taxonomy.scenes,
+                                                    weight=config.rules.likelihood_weight)
+        if config.rules.scoring == "logistic":
+            return rules.SceneLogistic.from_dict(config.rules.scene_logistic, taxonomy.classes,
+                                                 taxonomy.scenes)
     except ValueError as exc:
         raise ValueError(f"rules.{exc}") from None
+    return None
 
 
 def check_rules_taxonomy(miner: rules.RuleMiner, taxonomy: Taxonomy) -> None:

@@ -32,6 +32,7 @@ def test_posterior_by_hand():
     assert (c.scene, c.model_scene, c.changed, c.scoring) == ("office", "bedroom", True,
                                                               "likelihood")
     np.testing.assert_allclose(c.posterior, [0.0375 / 0.1875, 0.15 / 0.1875])
+    np.testing.assert_allclose(model.predict_proba([[0.6, 0.4]], [[0, 1]]), [c.posterior])
     assert c.candidates == ("office", "bedroom") and c.margin == pytest.approx(0.2)
     assert c.fired == () and c.scores == ()
     # the strongest evidence first: board x3 (3/4 against 1/4), bed absent x2 (2/4 : 1/4)

@@ -146,12 +146,15 @@ def label_options(tmp_path, good_cloud, checkpoint, rules_file):
                                     "--calibration", "none", *base], "likelihood",
                                    r"needs rules\.detection_rates: fit them with `hybrid "
                                    r"calibrate`"),
+        "logistic-unfitted": ([good_cloud, "--scene-scoring", "logistic",
+                               "--calibration", "none", *base], "logistic",
+                              r"needs rules\.scene_logistic: fit it with `hybrid calibrate`"),
     }
 
 
 LABEL_OPTIONS = ["missing", "out-is-input", "device-bogus", "set-section", "config-text",
                  "config-missing", "model-folder", "rules-missing", "out-under-file", "jobs",
-                 "scene-scoring-unfitted"]
+                 "scene-scoring-unfitted", "logistic-unfitted"]
 
 
 @pytest.mark.parametrize("case", LABEL_OPTIONS)

@@ -19,14 +19,27 @@ from hybrid.calibration import (
     apply_temperature,
     fit_temperature,
 )
-from hybrid.calibration.fit import best_rules, cross_validated_rules, out_of_fold_likelihood
+from hybrid.calibration.fit import (
+    best_rules,
+    best_scoring,
+    cross_validated_rules,
+    log_loss,
+    out_of_fold_likelihood,
+    out_of_fold_logistic,
+)
 from hybrid.cli.main import main
 from hybrid.data.synthetic import generate_room, write_benchmark
 from hybrid.errors import InputError
 from hybrid.metrics import calibrated_ece_reference
 from hybrid.pipeline import HybridLabeler
 from hybrid.pipeline.ablation import evaluate_modes
-from hybrid.pipeline.labeler import edge_factors, presence_rules, segment_unary
+from hybrid.pipeline.labeler import (
+    edge_factors,
+    majority_segment_labels,
+    presence_rules,
+    segment_instances,
+    segment_unary,
+)
 
 # bedroom rooms: {bed}, {bed}; office rooms: {bed, board}, {board}
 LIKELIHOOD_PRESENT = np.array([[1, 0], [1, 0], [1, 1], [0, 1]], bool)
@@ -85,14 +98,28 @@ def test_chosen_rules_and_voxel_lambda_are_the_best(fitted):
     best_voxel = max(e["miou"] for e in fitted.search_["voxel_mrf"])
     assert fitted.validation_["after"]["modes"]["voxel_mrf"]["miou"] == pytest.approx(best_voxel)
     candidates = fitted.search_["rules"]
-    # 3 deltas x 2 presence settings, then 4 likelihood weights x the one presence fraction
-    assert [c["scoring"] for c in candidates] == ["rules"] * 6 + ["likelihood"] * 4
+    # 3 deltas x 2 presence settings, then 4 likelihood weights x the one presence fraction,
+    # then the 5 logistic penalties
+    assert [c["scoring"] for c in candidates] == (["rules"] * 6 + ["likelihood"] * 4
+                                                  + ["logistic"] * 5)
     assert all(c["presence_min_points"] is None for c in candidates[6:])
-    best = max(c["scene_oacc"] for c in candidates)
-    chosen = fitted.search_["rules_cv"]["chosen"]
-    assert chosen in candidates and chosen["scene_oacc"] == best
+    cv = fitted.search_["rules_cv"]
+    chosen = cv["chosen"]
+    # the scoring of best cross-validated choice (the first of equals), then its best
+    # candidate on every room
+    assert "rules" in cv["scorings"] and set(cv["scorings"]) <= {"rules", "likelihood",
+                                                                 "logistic"}
+    assert chosen["scoring"] == max(cv["scorings"], key=cv["scorings"].get)
+    assert cv["scene_oacc_rules"] == cv["scorings"][chosen["scoring"]]
+    # a likelihood or logistic candidate that fits worse than the model is never chosen
+    for c in candidates[6:]:
+        assert c["eligible"] == (c["log_loss"] <= cv["model_log_loss"])
+    assert chosen["eligible"]
+    family = [c for c in candidates if c["scoring"] == chosen["scoring"] and c["eligible"]]
+    best = max(c["scene_oacc"] for c in family)
+    assert chosen in family and chosen["scene_oacc"] == best
     # ties go to the fewest changed scenes
-    assert chosen["changed"] == min(c["changed"] for c in candidates if c["scene_oacc"] == best)
+    assert chosen["changed"] == min(c["changed"] for c in family if c["scene_oacc"] == best)
     after = fitted.validation_["after"]["scene"]
     shared = ("presence_min_points", "presence_min_fraction")
     assert {k: fitted.rules_[k] for k in shared} == {k: chosen[k] for k in shared}
@@ -101,11 +128,14 @@ def test_chosen_rules_and_voxel_lambda_are_the_best(fitted):
         if chosen["scoring"] == "rules":
             assert fitted.rules_["delta"] == chosen["delta"]
             assert after["oacc_rules"] == pytest.approx(best)
-        else:
+        elif chosen["scoring"] == "likelihood":
             assert fitted.rules_["likelihood_weight"] == chosen["likelihood_weight"]
+        else:
+            assert set(fitted.rules_["scene_logistic"]) == {
+                "prior_weight", "intercept", "coef", "feature_mean", "feature_scale"}
     else:
         assert (fitted.rules_["scoring"], fitted.rules_["delta"]) == ("rules", 0.0)
-        assert "detection_rates" not in fitted.rules_
+        assert "detection_rates" not in fitted.rules_ and "scene_logistic" not in fitted.rules_
         assert after["oacc_rules"] == pytest.approx(after["oacc_model"])
 
 
@@ -125,6 +155,24 @@ def test_rules_choice_and_its_cross_validation_by_hand():
     tied_right = np.array([[1, 0], [1, 0], [1, 0]], bool)
     tied_changed = np.array([[1, 1], [0, 1], [0, 1]], bool)
     assert best_rules(tied_right, tied_changed, np.ones(2, bool)) == 1
+
+
+def test_scoring_choice_by_its_cross_validated_choice_by_hand():
+    # 4 rooms; two likelihood candidates, one of them right everywhere by luck on fold 1's
+    # rooms only, and one logistic candidate right on 3 of 4 everywhere
+    scorings = np.array(["likelihood", "likelihood", "logistic"])
+    right = np.array([[1, 0, 1, 0], [0, 1, 0, 1], [1, 1, 1, 0]], bool)
+    changed = np.zeros((3, 4), bool)
+    scoring, right_cv, accuracy = best_scoring(scorings, right, changed, 2)
+    # likelihood: fold 0 (rooms 0, 2) by the winner on rooms 1, 3 (candidate 1) -> wrong,
+    # wrong; fold 1 by candidate 0 -> wrong, wrong: 0 of 4. Logistic: its one candidate
+    assert accuracy == {"likelihood": 0.0, "logistic": 0.75}
+    assert scoring == "logistic"
+    np.testing.assert_array_equal(right_cv, [1, 1, 1, 0])
+    # equal held-out accuracy: the scoring listed first
+    scoring, _, accuracy = best_scoring(np.array(["rules", "logistic"]), right[[2, 2]],
+                                        changed[:2], 2)
+    assert scoring == "rules" and accuracy == {"rules": 0.75, "logistic": 0.75}
 
 
 def test_rules_stay_on_only_when_they_gain_under_cross_validation(fitted):
@@ -169,11 +217,12 @@ def test_rules_that_gain_under_cross_validation_stay_on(labeler, rooms):
 
 
 
-def test_likelihood_scoring_that_gains_under_cross_validation_is_chosen(labeler):
-    # six rooms, each fold one bedroom, office and parlor; the labels are told the truth
-    # (near one-hot class probabilities) and the scene head is wrong on every room, with a
-    # margin that the elements the labels show can overturn
-    scenes = ("bedroom", "office", "parlor", "bedroom", "office", "parlor")
+@pytest.fixture(scope="module")
+def misled_rooms(labeler):
+    """Twelve rooms, each fold two bedrooms, offices and parlors; the labels are told the
+    truth (near one-hot class probabilities) and the scene head is wrong on every room,
+    with a margin that the elements the labels show can overturn."""
+    scenes = ("bedroom", "office", "parlor") * 4
     rooms = [generate_room(scene, 10 + i, points=2500) for i, scene in enumerate(scenes)]
     names = labeler.taxonomy.scenes
     prepared = []
@@ -185,9 +234,15 @@ def test_likelihood_scoring_that_gains_under_cross_validation_is_chosen(labeler)
         point_probs = np.full((len(room.labels), 15), 0.01 / 14, np.float32)
         point_probs[np.arange(len(room.labels)), room.labels] = 0.99
         prepared.append(replace(prep, point_probs=point_probs, scene_probs=probs))
+    return rooms, prepared
+
+
+def test_likelihood_scoring_that_gains_under_cross_validation_is_chosen(labeler, misled_rooms):
+    rooms, prepared = misled_rooms
+    names = labeler.taxonomy.scenes
     fitted = Calibrator(**{**GRID, "deltas": (0.0,)}, temperatures=False, class_bias=False,
-                        likelihood_weights=(0.5,)).fit(labeler, rooms, progress=False,
-                                                       prepared=prepared)
+                        likelihood_weights=(0.5,), logistic_l2s=()).fit(
+        labeler, rooms, progress=False, prepared=prepared)
     cv = fitted.search_["rules_cv"]
     assert cv["scene_oacc_model"] == 0.0
     assert cv["kept"] and cv["chosen"]["scoring"] == "likelihood" and cv["gain"] > 0
@@ -203,7 +258,59 @@ def test_likelihood_scoring_that_gains_under_cross_validation_is_chosen(labeler)
                                            labeler.taxonomy.classes, names)
     np.testing.assert_allclose(fitted.rules_["detection_rates"], expected.detection_rates_)
     after = fitted.validation_["after"]["scene"]
-    assert after["oacc_rules"] == 1.0 and after["fixed"] == 6
+    assert after["oacc_rules"] == 1.0 and after["fixed"] == len(rooms)
+
+
+def test_logistic_scoring_that_gains_under_cross_validation_is_chosen(labeler, misled_rooms):
+    rooms, prepared = misled_rooms
+    names = labeler.taxonomy.scenes
+    fitted = Calibrator(**{**GRID, "deltas": (0.0,)}, temperatures=False, class_bias=False,
+                        likelihood_weights=(), logistic_l2s=(0.01, 1.0)).fit(
+        labeler, rooms, progress=False, prepared=prepared)
+    cv = fitted.search_["rules_cv"]
+    assert cv["kept"] and cv["chosen"]["scoring"] == "logistic" and cv["gain"] > 0
+    logistic = [c for c in fitted.search_["rules"] if c["scoring"] == "logistic"]
+    assert [c["logistic_l2"] for c in logistic] == [0.01, 1.0]
+    # both fit the held-out rooms better than the model, which is wrong on every room
+    assert all(c["eligible"] and c["log_loss"] < cv["model_log_loss"] for c in logistic)
+    assert cv["model_log_loss"] == pytest.approx(-np.log(0.40))
+    assert fitted.rules_["scoring"] == "logistic"
+    # the written weights are a fit on every room's labels (shares and objects) at the
+    # chosen penalty
+    counts, instances = [], []
+    for room, prep in zip(rooms, prepared, strict=True):
+        labels = fitted_labeler(labeler, fitted).label_prepared(
+            room, prep, ("segment_mrf",))["segment_mrf"].labels
+        counts.append(np.bincount(labels, minlength=15))
+        seg = prep.grower.segmentation_
+        instances.append(segment_instances(seg, majority_segment_labels(seg, labels, 15),
+                                           labeler.taxonomy.classes))
+    expected = rules.SceneLogistic(l2=cv["chosen"]["logistic_l2"]).fit(
+        np.stack([p.scene_probs for p in prepared]), np.stack(counts),
+        [r.scene for r in rooms], labeler.taxonomy.classes, names, np.stack(instances))
+    stored = rules.SceneLogistic.from_dict(fitted.rules_["scene_logistic"],
+                                           labeler.taxonomy.classes, names)
+    np.testing.assert_allclose(stored.coef_, expected.coef_)
+    after = fitted.validation_["after"]
+    assert after["scene"]["oacc_rules"] == 1.0 and after["scene"]["fixed"] == len(rooms)
+    assert after["ece"]["scene_final"] is not None  # the posterior's calibration is reported
+
+
+def test_out_of_fold_logistic_comes_from_the_other_folds():
+    rng = np.random.default_rng(0)
+    probs = rng.dirichlet([1, 1], 8)
+    counts = rng.integers(0, 100, (8, 2))
+    labels = np.arange(8) % 3 % 2
+    elements, scenes = ["bed", "board"], ["bedroom", "office"]
+    chosen, posterior = out_of_fold_logistic(probs, counts, labels, 0.1, 2, elements, scenes)
+    for fold in (0, 1):
+        held = np.arange(8) % 2 == fold
+        model = rules.SceneLogistic(l2=0.1).fit(probs[~held], counts[~held], labels[~held],
+                                                elements, scenes)
+        np.testing.assert_array_equal(chosen[held], model.predict(probs[held], counts[held]))
+        np.testing.assert_allclose(posterior[held], model.predict_proba(probs[held], counts[held]))
+    assert log_loss(posterior, labels) == pytest.approx(
+        -np.mean(np.log(posterior[np.arange(8), labels])))
 
 
 def fitted_labeler(labeler: HybridLabeler, fitted: Calibrator) -> HybridLabeler:
@@ -213,7 +320,8 @@ def test_out_of_fold_scenes_come_from_the_other_folds_rates():
     probs = np.array([[0.3, 0.7], [0.8, 0.2], [0.6, 0.4], [0.45, 0.55]])
     labels = np.array([0, 0, 1, 1])
     elements, scenes = ["bed", "board"], ["bedroom", "office"]
-    chosen = out_of_fold_likelihood(LIKELIHOOD_PRESENT, labels, probs, 1.0, 2, elements, scenes)
+    chosen, posterior = out_of_fold_likelihood(LIKELIHOOD_PRESENT, labels, probs, 1.0, 2,
+                                               elements, scenes)
     # room 0 (fold 0) from rooms 1 and 3: bedroom bed 2/3 board 1/3, office bed 1/3 board 2/3;
     # bed seen, board not: bedroom 0.3 * 2/3 * 2/3 = 0.133 > office 0.7 * 1/3 * 1/3 = 0.078
     assert chosen[0] == 0
@@ -223,6 +331,10 @@ def test_out_of_fold_scenes_come_from_the_other_folds_rates():
                                                       elements, scenes)
         np.testing.assert_array_equal(chosen[held],
                                       model.predict(probs[held], LIKELIHOOD_PRESENT[held]))
+        np.testing.assert_allclose(posterior[held],
+                                   model.predict_proba(probs[held], LIKELIHOOD_PRESENT[held]))
+    # room 0 by hand: 0.133 / (0.133 + 0.078)
+    np.testing.assert_allclose(posterior[0], np.array([0.3 * 4 / 9, 0.7 / 9]) / (0.3 * 4 / 9 + 0.7 / 9))
 
 
 def test_file_holds_values_scores_and_provenance(fitted, tmp_path):

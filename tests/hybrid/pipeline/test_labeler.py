@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import mrf
+import segmentation
 from hybrid.data.cloud import LabeledCloud
 from hybrid.data.taxonomy import Taxonomy
 from hybrid.errors import CheckpointError, InputError
@@ -266,6 +267,65 @@ def test_likelihood_scoring_weighs_every_scene_by_the_detected_elements(checkpoi
     assert report["corrected"] == "parlor" and report["explanation"] == expected.explanation
     assert sum(report["posterior"].values()) == pytest.approx(1.0)
     assert plain.to_report(room)["scene"]["scoring"] == "rules"
+
+
+def test_logistic_scoring_weighs_every_scene_by_the_shares_of_the_points(checkpoint, rules_file,
+                                                                          labeler, room):
+    import rules
+
+    plain = labeler.label(room)
+    counts = np.bincount(plain.labels, minlength=15)
+    scenes, classes = labeler.taxonomy.scenes, labeler.taxonomy.classes
+    # weights that favour parlors by the room's largest class
+    coef = np.zeros((6, 15))
+    coef[scenes.index("parlor"), int(np.argmax(counts))] = 5.0
+    weights = {"prior_weight": 1.0, "intercept": [0.0] * 6, "coef": coef.tolist(),
+               "feature_mean": [-5.0] * 15, "feature_scale": [1.0] * 15}
+    config = small_config()
+    config.rules = replace(config.rules, scoring="logistic", scene_logistic=weights)
+    result = HybridLabeler.from_files(checkpoint, rules_file, config=config).label(room)
+    np.testing.assert_array_equal(result.labels, plain.labels)  # the labels do not change
+    model = rules.SceneLogistic.from_dict(weights, classes, scenes)
+    assert result.correction == model.correct(result.scene_probs, counts)
+    np.testing.assert_allclose(result.correction.posterior,
+                               model.predict_proba(result.scene_probs[None], counts[None])[0])
+    assert result.scene == "parlor"
+    report = json.loads(json.dumps(result.to_report(room)))["scene"]
+    assert report["scoring"] == "logistic" and report["corrected"] == "parlor"
+    assert sum(report["posterior"].values()) == pytest.approx(1.0)
+    # with object counts: the labeling's segments, grouped by class; furniture and boards
+    # only are counted. A chair bias makes this untrained model's segments chairs
+    coef = np.zeros((6, 30))
+    coef[scenes.index("office"), 15 + classes.index("chair")] = 5.0
+    weights = {**weights, "coef": coef.tolist(), "feature_mean": [-5.0] * 15 + [0.0] * 15,
+               "feature_scale": [1.0] * 30}
+    bias = [0.0] * 15
+    bias[classes.index("chair")] = 10.0
+    config.rules = replace(config.rules, scene_logistic=weights)
+    config.calibration = replace(config.calibration, segment_class_bias=bias)
+    labeler_with_objects = HybridLabeler.from_files(checkpoint, rules_file, config=config)
+    prepared = labeler_with_objects.prepare(room)
+    result = labeler_with_objects.label_prepared(room, prepared, ("segment_mrf",))["segment_mrf"]
+    seg = prepared.grower.segmentation_
+    segment_labels = np.zeros(seg.n_segments, np.int64)
+    inside = seg.point_segment >= 0
+    segment_labels[seg.point_segment[inside]] = result.labels[inside]
+    min_points = int(np.ceil(0.001 * seg.sizes.sum()))
+    objects = segmentation.count_instances(segment_labels, seg.edges, seg.sizes, 15, min_points)
+    objects = np.where(np.isin(classes, ("board", "bed", "chair", "table", "bookshelf",
+                                         "pillow", "cushion", "sofa")), objects, 0)
+    assert objects[classes.index("chair")] >= 1
+    model = rules.SceneLogistic.from_dict(weights, classes, scenes)
+    assert model.uses_instances_
+    counts = np.bincount(result.labels, minlength=15)
+    assert result.correction == model.correct(result.scene_probs, counts, objects)
+    assert result.scene == "office"
+    with pytest.raises(ValueError, match="needs rules.scene_logistic"):
+        replace(config, rules=replace(config.rules, scene_logistic=None))
+    config.rules = replace(config.rules, scene_logistic={**weights, "coef": [[0.0] * 15] * 5})
+    with pytest.raises(InputError, match=r"rules.scene_logistic.coef must be finite numbers of "
+                                         r"shape \(6, 15\)"):
+        HybridLabeler.from_files(checkpoint, rules_file, config=config)
 
 
 def test_likelihood_scoring_needs_rates_of_the_taxonomy_shape(checkpoint, rules_file):
