@@ -719,7 +719,7 @@ class Calibrator(BaseEstimator):
 
 def out_of_fold_likelihood(present: np.ndarray, scenes: np.ndarray, scene_probs: np.ndarray,
                            weight: float, folds: int, element_names: Sequence[str],
-                           scene_names: Sequence[str]) -> np.ndarray:
+                           scene_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
     """The likelihood scoring's scene for every room, from detection rates fitted on the
     rooms of the other folds (room ``i`` in fold ``i % folds``).
 
@@ -754,7 +754,8 @@ def out_of_fold_likelihood(present: np.ndarray, scenes: np.ndarray, scene_probs:
 def out_of_fold_logistic(scene_probs: np.ndarray, counts: np.ndarray, scenes: np.ndarray,
                          l2: float, folds: int, element_names: Sequence[str],
                          scene_names: Sequence[str],
-                         instances: np.ndarray | None = None) -> np.ndarray:
+                         instances: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
     """The logistic scoring's scene for every room, from a :class:`rules.SceneLogistic`
     fitted on the rooms of the other folds (room ``i`` in fold ``i % folds``).
 
