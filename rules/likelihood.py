@@ -191,9 +191,7 @@ class SceneLikelihood(BaseEstimator):
         -------
         ndarray of shape (n_rooms, n_scenes), float64, rows summing to 1
         """
-        scores = self._scores(scene_probs, present)
-        posterior = np.exp(scores - scores.max(axis=1, keepdims=True))
-        return posterior / posterior.sum(axis=1, keepdims=True)
+        return _softmax(self._scores(scene_probs, present))
 
     def _scores(self, scene_probs: ArrayLike, present: ArrayLike) -> np.ndarray:
         weight = self._validate_params()["weight"]
@@ -248,8 +246,7 @@ class SceneLikelihood(BaseEstimator):
         order = np.argsort(-probs, kind="stable")
         top = int(order[0])
         chosen = int(_argmax_keeping(scores[None], np.array([top]))[0])
-        posterior = np.exp(scores - scores.max())
-        posterior /= posterior.sum()
+        posterior = _softmax(scores)
         names = self.scene_names_
         margin = float(probs[order[0]] - probs[order[1]]) if len(order) > 1 else float("inf")
         # the scene the decision was against: the model's when it changed, else the best
@@ -277,6 +274,12 @@ def _check_present_matrix(present: ArrayLike, n_elements: int) -> np.ndarray:
 def _log_prior(probs: np.ndarray) -> np.ndarray:
     # a scene the model rules out stays possible, as after temperature scaling
     return np.log(np.clip(probs, 1e-12, None))
+
+
+def _softmax(scores: np.ndarray) -> np.ndarray:
+    """Probabilities from log-scores along the last axis."""
+    exp = np.exp(scores - scores.max(axis=-1, keepdims=True))
+    return exp / exp.sum(axis=-1, keepdims=True)
 
 
 def _argmax_keeping(scores: np.ndarray, model: np.ndarray) -> np.ndarray:

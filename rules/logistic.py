@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 from estimator_base import BaseEstimator, check_param
 from rules._validation import check_names, check_scene_labels, check_scene_probs
 from rules.correction import Correction
+from rules.likelihood import _log_prior, _softmax
 
 #: Added to every share before the log: 0.1 % of the points, about the smallest share a
 #: detected element has.
@@ -350,7 +351,7 @@ class SceneLogistic(BaseEstimator):
                              f"got {counts.shape}")
         instances = None if instance_counts is None else np.asarray(instance_counts)[None]
         raw = self._features(counts[None], instances, 1)
-        logits, per_feature = self._terms(_log(probs[None]), raw)
+        logits, per_feature = self._terms(_log_prior(probs[None]), raw)
         posterior, per_feature = _softmax(logits)[0], per_feature[0]
         order = np.argsort(-probs, kind="stable")
         top = int(order[0])
@@ -360,7 +361,7 @@ class SceneLogistic(BaseEstimator):
         margin = float(probs[order[0]] - probs[order[1]]) if len(order) > 1 else float("inf")
         others = np.where(np.arange(len(names)) == top, -np.inf, posterior)
         loser = top if chosen != top or len(names) == 1 else int(np.argmax(others))
-        log_prior = _log(probs)
+        log_prior = _log_prior(probs)
         explanation = _explain(names, top, chosen, loser, probs, posterior,
                                per_feature[chosen] - per_feature[loser],
                                _describe(raw[0], self.element_names_),
@@ -380,7 +381,7 @@ def _check_probs_matrix(scene_probs: ArrayLike, n_scenes: int) -> np.ndarray:
                          f"room, got {probs.shape}")
     if not np.isfinite(probs).all() or probs.min() < 0 or probs.max() > 1:
         raise ValueError("scene_probs must lie in [0, 1]")
-    return _log(probs)
+    return _log_prior(probs)
 
 
 def _check_features(element_counts: ArrayLike, instance_counts: ArrayLike | None,
@@ -405,14 +406,6 @@ def _describe(raw: np.ndarray, element_names: tuple[str, ...]) -> list[str]:
     return words
 
 
-def _log(probs: np.ndarray) -> np.ndarray:
-    # a scene the model rules out stays possible, as after temperature scaling
-    return np.log(np.clip(probs, 1e-12, None))
-
-
-def _softmax(logits: np.ndarray) -> np.ndarray:
-    exp = np.exp(logits - logits.max(axis=-1, keepdims=True))
-    return exp / exp.sum(axis=-1, keepdims=True)
 
 
 def _explain(names: tuple[str, ...], top: int, chosen: int, loser: int, probs: np.ndarray,
